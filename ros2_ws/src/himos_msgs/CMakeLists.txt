@@ -1,0 +1,24 @@
+cmake_minimum_required(VERSION 3.8)
+project(himos_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ScoutingObservation.msg"
+  "msg/DlcSample.msg"
+  "msg/GlobalDirective.msg"
+  "msg/GlobalSolveStats.msg"
+  "msg/LocalPlan.msg"
+  "msg/MissionStatus.msg"
+  "msg/BeliefState.msg"
+  "srv/PlanGlobal.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

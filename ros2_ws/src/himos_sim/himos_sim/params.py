@@ -1,0 +1,167 @@
+"""The HIMoS parameter file (Tab. I plus the values the paper leaves open).
+
+One YAML file, ``config/himos_params.yaml`` inside this package, is read by the batch runner
+and by every node, so both run with the same numbers.  :func:`load_params` turns it into
+frozen dataclasses and rejects a broken file with one :class:`ParamError` line that names the
+file, the key and the problem.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+class ParamError(ValueError):
+    """A parameter file or value is invalid; the message is one line naming the problem."""
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    resolution: float = 0.25
+
+    def check(self) -> None:
+        _positive("world.resolution", self.resolution)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    dt: float = 0.5
+    v_max: float = 0.5
+    omega_max: float = 1.0
+
+    def check(self) -> None:
+        _positive("vehicle.dt", self.dt)
+        _positive("vehicle.v_max", self.v_max)
+        _positive("vehicle.omega_max", self.omega_max)
+
+
+@dataclass(frozen=True)
+class ScoutingSensorParams:
+    """A sector sensor with linear error profile: P_TP = 1 - a d/R, P_FP = a d/R (Tab. I)."""
+
+    range: float
+    fov_deg: float
+    error_slope: float
+
+    @property
+    def half_fov(self) -> float:
+        return math.radians(self.fov_deg) / 2.0
+
+    def check(self, name: str) -> None:
+        _positive(f"sensors.{name}.range", self.range)
+        if not 0.0 < self.fov_deg <= 360.0:
+            raise ParamError(f"sensors.{name}.fov_deg must be in (0, 360], got {self.fov_deg}")
+        # P_TP > P_FP at every distance d <= R keeps each observation informative.
+        if not 0.0 <= self.error_slope < 0.5:
+            raise ParamError(f"sensors.{name}.error_slope must be in [0, 0.5), got {self.error_slope}")
+
+
+@dataclass(frozen=True)
+class DlcParams:
+    side: float = 1.0
+
+    def check(self) -> None:
+        _positive("sensors.dlc.side", self.side)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    fls: ScoutingSensorParams = ScoutingSensorParams(range=6.0, fov_deg=90.0, error_slope=0.1)
+    flc: ScoutingSensorParams = ScoutingSensorParams(range=2.5, fov_deg=60.0, error_slope=0.15)
+    dlc: DlcParams = DlcParams()
+
+    def check(self) -> None:
+        self.fls.check("fls")
+        self.flc.check("flc")
+        self.dlc.check()
+
+
+@dataclass(frozen=True)
+class BeliefParams:
+    prior: float = 0.5
+    l_min: float = -6.9
+    l_max: float = 6.9
+
+    def check(self) -> None:
+        if not 0.0 < self.prior < 1.0:
+            raise ParamError(f"belief.prior must be in (0, 1), got {self.prior}")
+        if not self.l_min < 0.0 < self.l_max:
+            raise ParamError(f"belief.l_min < 0 < belief.l_max required, got [{self.l_min}, {self.l_max}]")
+
+
+@dataclass(frozen=True)
+class Params:
+    world: WorldParams = WorldParams()
+    vehicle: VehicleParams = VehicleParams()
+    sensors: SensorParams = SensorParams()
+    belief: BeliefParams = BeliefParams()
+
+    def check(self) -> None:
+        for f in fields(self):
+            getattr(self, f.name).check()
+
+
+def _positive(key: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParamError(f"{key} must be a positive finite number, got {value!r}")
+
+
+def default_params_path() -> Path:
+    """The parameter file shipped with himos_sim."""
+    return Path(str(resources.files("himos_sim") / "config" / "himos_params.yaml"))
+
+
+def _build(default: Any, data: Any, where: str) -> Any:
+    """A copy of dataclass instance ``default`` with the values of mapping ``data``."""
+    if not isinstance(data, Mapping):
+        raise ParamError(f"{where or 'top level'} must be a mapping, got {type(data).__name__}")
+    names = [f.name for f in fields(default)]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ParamError(f"unknown key {where + '.' if where else ''}{unknown[0]}")
+    kwargs = {}
+    for name in names:
+        key = f"{where}.{name}" if where else name
+        current = getattr(default, name)
+        if name not in data:
+            kwargs[name] = current
+        elif dataclasses.is_dataclass(current):
+            kwargs[name] = _build(current, data[name], key)
+        else:
+            value = data[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParamError(f"{key} must be a number, got {value!r}")
+            kwargs[name] = float(value)
+    return dataclasses.replace(default, **kwargs)
+
+
+def params_from_dict(data: Mapping[str, Any]) -> Params:
+    """Validate ``data`` (the parsed YAML) into :class:`Params`; missing keys take Tab. I defaults."""
+    params = _build(Params(), data, "")
+    params.check()
+    return params
+
+
+def load_params(path: str | Path | None = None) -> Params:
+    """Read and validate a parameter file (default: the one shipped with himos_sim)."""
+    path = Path(path) if path is not None else default_params_path()
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParamError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ParamError(f"{path}: not valid YAML{at}") from None
+    try:
+        return params_from_dict(data if data is not None else {})
+    except ParamError as exc:
+        raise ParamError(f"{path}: {exc}") from None

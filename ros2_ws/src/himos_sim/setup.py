@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = "himos_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["config/*.yaml", "maps/*/*"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["himos_sim/config/himos_params.yaml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="HIMoS developers",
+    maintainer_email="himos@example.org",
+    description="HIMoS seabed world, vehicle, sensors, scoring and simulator node",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+        ],
+    },
+)

@@ -1,0 +1,37 @@
+"""docker/ stays consistent with the project venv (no engine runs here, so the files are checked)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# Releases that must differ in the container, and why: ROS 2 Jazzy's message extensions are
+# built against numpy 1.26, so numpy stays the distribution's and these are the last releases
+# supporting it (documented in docker/constraints-jazzy.txt).
+NUMPY1_EXCEPTIONS = {"numpy", "scipy", "contourpy"}
+
+
+def _pins(path: Path) -> dict[str, str]:
+    pins = {}
+    for line in path.read_text().splitlines():
+        m = re.match(r"^([A-Za-z0-9_.\-]+)==(\S+)", line)
+        if m:
+            pins[m.group(1).lower().replace("_", "-")] = m.group(2)
+    return pins
+
+
+def test_container_pins_match_the_venv_pins():
+    venv = _pins(ROOT / "requirements" / "constraints.txt")
+    docker = _pins(ROOT / "docker" / "constraints-jazzy.txt")
+    for name in ["casadi", "mcap", "rosbags", "matplotlib", "pillow", "pyyaml", "pytest"]:
+        assert name in docker, f"{name} is not pinned for the container"
+    differing = {n for n in docker if n in venv and docker[n] != venv[n]}
+    assert differing <= NUMPY1_EXCEPTIONS, differing
+    assert not (set(docker) - set(venv) - NUMPY1_EXCEPTIONS), set(docker) - set(venv)
+
+
+def test_dockerfile_installs_the_core_requirements_with_those_pins():
+    text = (ROOT / "docker" / "Dockerfile").read_text()
+    assert text.startswith("#") and "FROM ros:jazzy" in text
+    assert "-r requirements/core.txt -c docker/constraints-jazzy.txt" in text
+    assert "colcon build" in text
