@@ -55,7 +55,9 @@ if stamp_ok requirements "$REQ_STAMP"; then
     say "python packages up to date"
 else
     say "installing pinned python packages (ROS 2 Jazzy wheels, casadi, numpy, ...)"
-    "${PIP[@]}" install -r requirements/ros.txt -r requirements/core.txt -c requirements/constraints.txt
+    # (The machine's pip config names local wheel folders that may be absent; drop that noise.)
+    "${PIP[@]}" install -r requirements/ros.txt -r requirements/core.txt -c requirements/constraints.txt \
+        2> >(grep -v -E "is ignored: it is neither a file nor a directory" >&2)
     "$VENV/bin/python" scripts/fix_ros_cmake_exports.py "$VENV"
     stamp_set requirements "$REQ_STAMP"
     rm -f "$VENV/.stamp-msgs"   # new generators or headers: rebuild the interfaces too
