@@ -22,6 +22,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("doctor", help="check the ROS 2 installation: interfaces and a DDS service round trip")
     p.add_argument("--calls", type=int, default=20, help="number of service round trips to time")
     p.set_defaults(func=_doctor)
+
+    from himos_sim.world import suite_cli
+
+    suite_cli.add_subcommand(sub)
     return parser
 
 
