@@ -1,0 +1,13 @@
+image: easy_02.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: easy_02_targets.csv
+seed: 102
+name: easy_02

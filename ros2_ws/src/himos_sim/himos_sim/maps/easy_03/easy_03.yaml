@@ -1,0 +1,13 @@
+image: easy_03.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: easy_03_targets.csv
+seed: 103
+name: easy_03

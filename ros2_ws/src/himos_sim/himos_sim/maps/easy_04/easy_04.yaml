@@ -1,0 +1,13 @@
+image: easy_04.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: easy_04_targets.csv
+seed: 104
+name: easy_04
