@@ -12,6 +12,8 @@ setup:
 
 demo: setup
 	@$(VENV)/bin/himos doctor
+	@$(VENV)/bin/himos run --planner boustrophedon --map easy_01 --budget 2000 --seed 0 \
+		--out out/demo/result.json --plot out/demo/mission.png --quiet
 
 test: setup
 	@bash scripts/run_tests.sh

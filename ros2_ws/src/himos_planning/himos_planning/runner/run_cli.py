@@ -58,6 +58,7 @@ def add_subcommand(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and planners")
     p.add_argument("--params", default=None, help="parameter file (default: the shipped Tab. I file)")
     p.add_argument("--out", default="result.json", help="where to write the result")
+    p.add_argument("--plot", default=None, metavar="PNG", help="also draw the mission to this PNG")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=main)
 
@@ -85,6 +86,10 @@ def main(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
         return 2
+    if args.plot:
+        from himos_planning.runner.plot import render_mission
+
+        print(f"drew {render_mission(world, result, args.plot)}")
     print(f"{result.planner} on {result.map}: sampled {result.sampled} / {result.total_targets} "
           f"targets (ratio {result.ratio:.3f}) in {result.budget_s:.0f} s; wall {result.wall_s:.1f} s; "
           f"wrote {out}")

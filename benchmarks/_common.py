@@ -1,0 +1,39 @@
+"""Helpers shared by the benchmark scripts: distribution summaries and the JSON record."""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def summary(samples_s) -> dict:
+    """median / p95 / max / mean of a list of durations [s], plus the count."""
+    a = np.asarray(samples_s, dtype=float)
+    if a.size == 0:
+        return {"n": 0}
+    return {"n": int(a.size), "median_s": float(np.median(a)), "p95_s": float(np.percentile(a, 95)),
+            "max_s": float(a.max()), "mean_s": float(a.mean())}
+
+
+def machine() -> dict:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent).stdout.strip()
+    except OSError:
+        commit = ""
+    return {"date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": commit, "cpus": os.cpu_count(),
+            "machine": platform.machine(), "python": platform.python_version()}
+
+
+def save(name: str, record: dict) -> Path:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps({"machine": machine(), **record}, indent=2))
+    return path
