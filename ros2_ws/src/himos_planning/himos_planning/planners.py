@@ -12,8 +12,15 @@ def _boustrophedon() -> Planner:
     return Boustrophedon()
 
 
+def _himos() -> Planner:
+    from himos_planning.hierarchy import HimosPlanner
+
+    return HimosPlanner()
+
+
 PLANNERS: dict[str, Callable[[], Planner]] = {
     "boustrophedon": _boustrophedon,
+    "himos": _himos,
 }
 
 

@@ -96,11 +96,57 @@ class BeliefParams:
 
 
 @dataclass(frozen=True)
+class LocalPlannerParams:
+    """Sec. V: weights of Tab. I and the values the paper leaves open (see the YAML comments)."""
+
+    w_sub: float = 1.0
+    w_search: float = 10.0
+    w_samp: float = 5.0
+    delta: float = 0.8
+    n_exec: int = 4
+    pool_factor: int = 4
+    gamma_d: float = 4.0
+    gamma_a: float = 20.0
+    epsilon: float = 0.15
+    eta_down: float = 1.0
+    lambda_samp: float = 1.0
+    d_floor: float = 0.25
+    h_max: int = 24
+    h_min: int = 8
+    w_energy: float = 0.1
+    w_jerk: float = 1.0
+    w_terminal: float = 2.0
+    w_terminal_tie: float = 0.01
+    cull_sigmas: float = 10.0
+    max_wall_time: float = 1.0
+    max_iter: int = 60
+    tol: float = 1e-4
+
+    def check(self) -> None:
+        for name in ("w_sub", "w_search", "w_samp", "w_energy", "w_jerk", "w_terminal", "w_terminal_tie"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ParamError(f"local_planner.{name} must be a non-negative number, got {getattr(self, name)}")
+        for name in ("gamma_d", "gamma_a", "epsilon", "eta_down", "lambda_samp", "d_floor", "cull_sigmas",
+                     "max_wall_time", "tol"):
+            _positive(f"local_planner.{name}", getattr(self, name))
+        if not 0.0 < self.delta < 1.0:
+            raise ParamError(f"local_planner.delta must be in (0, 1), got {self.delta}")
+        for name in ("n_exec", "pool_factor", "h_max", "h_min", "max_iter"):
+            v = getattr(self, name)
+            if v != int(v) or v < 1:
+                raise ParamError(f"local_planner.{name} must be a positive integer, got {v}")
+        if not self.n_exec <= self.h_min <= self.h_max:
+            raise ParamError(
+                f"local_planner: n_exec <= h_min <= h_max required, got {self.n_exec}, {self.h_min}, {self.h_max}")
+
+
+@dataclass(frozen=True)
 class Params:
     world: WorldParams = WorldParams()
     vehicle: VehicleParams = VehicleParams()
     sensors: SensorParams = SensorParams()
     belief: BeliefParams = BeliefParams()
+    local_planner: LocalPlannerParams = LocalPlannerParams()
 
     def check(self) -> None:
         for f in fields(self):
@@ -137,7 +183,7 @@ def _build(default: Any, data: Any, where: str) -> Any:
             value = data[name]
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParamError(f"{key} must be a number, got {value!r}")
-            kwargs[name] = float(value)
+            kwargs[name] = int(value) if isinstance(current, int) and float(value).is_integer() else float(value)
     return dataclasses.replace(default, **kwargs)
 
 

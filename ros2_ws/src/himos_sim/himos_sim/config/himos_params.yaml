@@ -28,3 +28,49 @@ belief:
   # tighter bound would make a single observation final, a looser one keeps p=1 unreachable anyway.
   l_min: -6.9
   l_max: 6.9
+
+local_planner:              # Sec. V; the receding-horizon NLP
+  w_sub: 1.0                # weight of substrate (FLS) entropy reduction in J_scout (Tab. I)
+  w_search: 10.0            # weight of target (FLC) entropy reduction in J_scout (Tab. I)
+  w_samp: 5.0               # weight of expected DLC sampling in J_samp (Tab. I)
+  delta: 0.8                # candidate threshold on P(c=1) (Tab. I)
+  n_exec: 4                 # steps executed per solve, 2.0 s (Tab. I)
+  # chosen: 4x pooling gives 1 m cells, the DLC footprint size: coarse enough for ~1000 active
+  # cells within reach of a 12 s horizon, fine enough to resolve the 2.5 m FLC sector.
+  pool_factor: 4
+  # chosen: a 0.25 m range transition (1/gamma_d) is a quarter of a pooled cell, so the soft FOV
+  # edge still moves J smoothly as the sector sweeps over 1 m cells.
+  gamma_d: 4.0
+  # chosen: on cos(bearing); at the FLS half-angle (45 deg) a 10 deg step outside gives
+  # alpha ~ 0.06, i.e. a transition band of about one pooled cell at mid range.
+  gamma_a: 20.0
+  # chosen: DLC edge softness [m]; gradients reach ~0.5 m beyond the footprint (Fig. 4a)
+  # without crediting passes that miss a candidate by more than a cell.
+  epsilon: 0.15
+  # chosen: eta_down = lambda = 1 gives P_samp = 0.63 for one step with the cell fully inside
+  # the footprint and 0.98 after the ~4 steps of one pass at v_max, so a second pass earns
+  # almost nothing (the diminishing return of Eq. 9).
+  eta_down: 1.0
+  lambda_samp: 1.0
+  # chosen: distance floor [m] in eta(d) (Eq. 6 diverges at d = 0 where P_FP = 0); one fine cell.
+  d_floor: 0.25
+  # chosen: horizon cap 24 steps (12 s, 6 m at v_max): T_local = c ||e_next|| reaches 100 s, and a
+  # longer horizon only adds cells the receding horizon replans anyway; floor = 2 x n_exec.
+  h_max: 24
+  h_min: 8
+  # chosen: regulariser weights. Energy and jerk are small against J_scout/J_samp (order 1-10
+  # per step) so they only smooth; the terminal weight [1/m^2] applies to the distance that
+  # cannot be covered any more in the remaining T_local (see nlp.py), plus a weak tie-breaker.
+  w_energy: 0.1
+  w_jerk: 1.0
+  w_terminal: 2.0
+  w_terminal_tie: 0.01
+  # chosen: culling margin in units of the sigmoid width: cells and candidates farther than
+  # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-10) = 5e-5;
+  # measured on a mission snapshot: J changes by 3e-8 relative (limit 1e-6, test_local_planner).
+  cull_sigmas: 10.0
+  # chosen: IPOPT wall-time cap [s], below the 2.0 s execution horizon so a late plan never
+  # stalls the vehicle; iteration cap and tolerances for a receding-horizon solve.
+  max_wall_time: 1.0
+  max_iter: 60
+  tol: 1.0e-4

@@ -1,0 +1,96 @@
+"""HIMoS: the event-triggered global planner above the 2 Hz receding-horizon local planner (Sec. III).
+
+At every 0.5 s step :meth:`HimosPlanner.control` returns the next command of the current local
+plan.  A new local plan is made every N_exec steps (the plan's first N_exec controls are
+executed, then the belief is snapshotted again).  The global planner is asked for a new
+directive (v_next, T_local) at the start, when the vehicle reaches the region of v_next
+(HasReached, which marks it visited), and when the local budget T_local has run out without
+reaching it (the node is then marked visited too, so that an unreachable region cannot hold the
+vehicle; this case is counted in ``local_timeouts``).  When the global planner reports that no
+reward is left anywhere, the local planner continues without a terminal target, purely on
+information, and the global planner is asked again every ``EXHAUSTED_RETRY_S``.
+
+The same class serves the With Prior baseline, with a global planner that follows a fixed route.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+
+from himos_planning.global_planner import GlobalPlanner
+from himos_planning.local_planner.planner import LocalPlanner
+from himos_planning.runner.mission import MissionContext, PlannerTimings
+
+EXHAUSTED_RETRY_S = 20.0
+
+
+class HimosPlanner:
+    name = "himos"
+    needs_ground_truth = False
+
+    def __init__(self) -> None:
+        self.timings = PlannerTimings()
+        self.local_timeouts = 0
+        self.directives = []
+
+    def make_global(self, ctx: MissionContext):
+        return GlobalPlanner(ctx.grid, ctx.params, seed=ctx.seed)
+
+    def reset(self, ctx: MissionContext) -> None:
+        self.ctx = ctx
+        self.global_planner = self.make_global(ctx)
+        self.local = LocalPlanner(ctx.grid, ctx.params)
+        self.timings = PlannerTimings()
+        self.local_timeouts = 0
+        self.directive = None
+        self.t_directive = 0.0
+        self.t_next_global = 0.0
+        self._buffer: deque = deque()
+        self._u_prev = np.zeros(3)
+        self.directives = []
+        self.plans = []
+
+    # -- global layer ----------------------------------------------------------------------
+    def _ask_global(self, t: float, pose: np.ndarray, belief) -> None:
+        t0 = time.perf_counter()
+        self.directive = self.global_planner.plan(pose, belief, max(self.ctx.budget - t, 0.0))
+        self.timings.global_solve_s.append(time.perf_counter() - t0)
+        self.t_directive = t
+        self.t_next_global = t + EXHAUSTED_RETRY_S if self.directive.exhausted else np.inf
+        self.directives.append((t, self.directive))
+        self._buffer.clear()
+
+    def _needs_global(self, t: float, pose: np.ndarray) -> bool:
+        d = self.directive
+        if d is None or t >= self.t_next_global:
+            return True
+        if d.exhausted:
+            return False
+        if self.global_planner.has_reached(pose, d):
+            self.global_planner.mark_visited(d.v_next_id)
+            return True
+        if t - self.t_directive >= d.t_local:
+            self.local_timeouts += 1
+            self.global_planner.mark_visited(d.v_next_id)
+            return True
+        return False
+
+    # -- local layer -----------------------------------------------------------------------
+    def control(self, t: float, pose: np.ndarray, belief) -> np.ndarray:
+        if self._needs_global(t, pose):
+            self._ask_global(t, pose, belief)
+        if not self._buffer:
+            d = self.directive
+            if d.exhausted:
+                v_next, t_local_rem, reach = None, self.local.params.local_planner.h_max * 1e3, 0.0
+            else:
+                v_next, t_local_rem, reach = d.v_next, d.t_local - (t - self.t_directive), d.reach_radius
+            plan = self.local.plan(pose, belief, v_next, t_local_rem, reach_radius=reach, u_prev=self._u_prev)
+            self.timings.local_solve_s.append(plan.solve_time)
+            self.plans.append((t, plan))
+            self._buffer.extend(plan.u[: self.local.params.local_planner.n_exec])
+        u = self._buffer.popleft()
+        self._u_prev = u
+        return u

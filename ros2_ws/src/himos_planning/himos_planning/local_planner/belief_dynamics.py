@@ -1,0 +1,99 @@
+"""Differentiable belief dynamics (HIMoS Sec. V-A, V-B, V-D).
+
+* :func:`snapshot` - the belief snapshot of one planning cycle: the pooled active map M_act with
+  Lambda_0 = |l| for FLS and FLC (Sec. V-B, V-D), and the candidate map
+  m_samp = I(P(c=1) > delta) over cells the DLC has not covered (Sec. V-A).
+* :func:`h_proxy` - Eq. (8), the proxy entropy of an accumulated confidence Lambda.
+* :func:`p_samp` - Eq. (9), the sampling probability of a verification intensity Lambda^down.
+* Eq. (6) eta(d) is :func:`himos_planning.local_planner.soft_fov.linear_eta`; Eq. (7), the
+  accumulation over the horizon, is summed in :mod:`himos_planning.local_planner.objective`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from himos_planning.belief import Belief
+
+
+def h_proxy(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (8): H(L) = ln(1 + e^L) - L sigma(L), with dH/dL and d2H/dL2.
+
+    dH/dL = -L s (1 - s) and d2H/dL2 = s (1 - s) (L (2 s - 1) - 1), s = sigma(L).  H decreases
+    for L > 0; it is convex only for L > 1.543 (where L tanh(L/2) = 1) and concave below, since
+    at L = 0 it is the maximum ln 2 of the binary entropy (the paper calls it convex).
+    """
+    lam = np.asarray(lam, dtype=float)
+    s = 0.5 * (1.0 + np.tanh(0.5 * lam))
+    h = np.logaddexp(0.0, lam) - lam * s
+    v = s * (1.0 - s)
+    return h, -lam * v, v * (lam * (2.0 * s - 1.0) - 1.0)
+
+
+def p_samp(lam_down: np.ndarray, lambda_samp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (9): P_samp = 1 - exp(-lambda L), with its first and second derivatives."""
+    e = np.exp(-lambda_samp * np.asarray(lam_down, dtype=float))
+    return 1.0 - e, lambda_samp * e, -lambda_samp * lambda_samp * e
+
+
+@dataclass
+class Snapshot:
+    """What one planning cycle optimises over, frozen at the start of the cycle."""
+
+    act_xy: np.ndarray        # (N, 2) centres of the pooled active cells [m]
+    lam0_fls: np.ndarray      # (N,) Lambda_0^FLS = mean |l^S| over each pooled cell
+    lam0_flc: np.ndarray      # (N,) Lambda_0^FLC = mean |l^C|
+    cand_xy: np.ndarray       # (M,) x 2 centres of the candidate cells (fine grid)
+    cand_flat: np.ndarray     # (M,) their flat indices
+    pool_size: float          # side of a pooled cell [m]
+
+
+def pool_mean(values: np.ndarray, shape: tuple[int, int], factor: int) -> np.ndarray:
+    """Block means of a (rows, cols) layer over factor x factor blocks (edge blocks partial)."""
+    rows, cols = shape
+    a = values.reshape(rows, cols)
+    pr, pc = -(-rows // factor), -(-cols // factor)
+    padded = np.zeros((pr * factor, pc * factor))
+    count = np.zeros_like(padded)
+    padded[:rows, :cols] = a
+    count[:rows, :cols] = 1.0
+    s = padded.reshape(pr, factor, pc, factor).sum(axis=(1, 3))
+    n = count.reshape(pr, factor, pc, factor).sum(axis=(1, 3))
+    return s / n
+
+
+def snapshot(belief: Belief, delta: float, pool_factor: int, centre: np.ndarray | None = None,
+             radius: float | None = None) -> Snapshot:
+    """Snapshot the belief for one cycle; keep only cells within ``radius`` of ``centre`` if given.
+
+    Lambda_0 uses the coupled substrate log-odds (logit B^S) for the FLS and l^C for the FLC, so
+    a cell the DLC has proven counts as known to both.
+    """
+    g = belief.grid
+    l_s = np.abs(belief.substrate_logodds())
+    l_c = np.abs(belief.l_c.astype(np.float64))
+    lam_s = pool_mean(l_s, g.shape, pool_factor)
+    lam_c = pool_mean(l_c, g.shape, pool_factor)
+    size = g.resolution * pool_factor
+    pr, pc = lam_s.shape
+    rr, cc = np.mgrid[0:pr, 0:pc]
+    # Centre of each (possibly partial) pooled block = centre of the fine cells it covers.
+    f = pool_factor
+    x0 = g.origin_x + g.resolution * (cc * f + np.minimum((cc + 1) * f, g.width)) / 2.0
+    y0 = g.origin_y + g.resolution * (rr * f + np.minimum((rr + 1) * f, g.height)) / 2.0
+    act_xy = np.stack([x0.ravel(), y0.ravel()], axis=1)
+    lam_s, lam_c = lam_s.ravel(), lam_c.ravel()
+
+    cand = (belief.target_prob() > delta) & ~belief.dlc_covered
+    cand_flat = np.flatnonzero(cand)
+    rows, cols = np.divmod(cand_flat, g.width)
+    cx, cy = g.centre_of(rows, cols)
+    cand_xy = np.stack([cx, cy], axis=1)
+
+    if centre is not None and radius is not None:
+        keep = np.hypot(act_xy[:, 0] - centre[0], act_xy[:, 1] - centre[1]) <= radius
+        act_xy, lam_s, lam_c = act_xy[keep], lam_s[keep], lam_c[keep]
+        near = np.hypot(cand_xy[:, 0] - centre[0], cand_xy[:, 1] - centre[1]) <= radius
+        cand_xy, cand_flat = cand_xy[near], cand_flat[near]
+    return Snapshot(act_xy, lam_s, lam_c, cand_xy, cand_flat, size)

@@ -1,0 +1,284 @@
+"""The local planner's NLP (HIMoS Sec. V-E): direct multiple shooting, solved by CasADi + IPOPT.
+
+Structure, as one would write it in rockit::
+
+    variables    X = [x_0 .. x_H]  (3 x H+1),  U = [u_0 .. u_{H-1}]  (3 x H)
+    parameters   x_init, v_next, u_prev, r_allow, terminal_on
+    minimise     J_info(x_1..x_H) + J_reg(U, x_H)          J_info = J_scout + J_samp (objective.py)
+    subject to   x_0 = x_init
+                 x_{k+1} = f(x_k, u_k)                       (the vehicle's kinematics, vehicle.step)
+                 v_x,k^2 + v_y,k^2 <= v_max^2,  |omega_k| <= omega_max      (Tab. I)
+                 p_k inside the map
+
+J_reg = w_energy sum ||u_k||^2 + w_jerk sum ||u_{k+1} - 2 u_k + u_{k-1}||^2 (u_{-1} = last command)
+        + terminal_on [ w_terminal hinge(||p_H - v_next|| - r_allow)^2 + w_terminal_tie ||p_H - v_next||^2 ],
+where r_allow is the distance the vehicle can still cover after the horizon within T_local (plus
+the radius at which v_next counts as reached): the planner is free to deviate for information
+as long as it can still reach v_next in its local time budget.
+
+What is built once per horizon length H and reused every cycle: the symbolic problem, the
+IPOPT instance, and the callbacks.  What changes per cycle: the parameter vector and the belief
+snapshot that the callbacks read (:class:`InfoObjective`).  J_info and its exact gradient and
+Hessian come from numpy (objective.py) through CasADi callbacks, and are handed to IPOPT as the
+``grad_f`` and ``hess_lag`` functions; the constraints and J_reg keep CasADi's own derivatives.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from himos_planning.local_planner.objective import InfoObjective
+from himos_sim.params import Params
+
+N_P = 10  # x_init (3), v_next (2), u_prev (3), r_allow, terminal_on
+
+
+def dynamics(x, u, dt: float):
+    """x_{k+1} = f(x_k, u_k): the same Euler step as himos_sim.vehicle.step, in CasADi."""
+    c, s = ca.cos(x[2]), ca.sin(x[2])
+    return ca.vertcat(x[0] + dt * (c * u[0] - s * u[1]), x[1] + dt * (s * u[0] + c * u[1]), x[2] + dt * u[2])
+
+
+class _Info:
+    """Holds the current cycle's objective and memoises its derivatives by iterate."""
+
+    def __init__(self, horizon: int):
+        self.horizon = horizon
+        self.objective: InfoObjective | None = None
+        self._key = None
+        self._deriv = None
+        self.evals = 0
+
+    def value(self, flat: np.ndarray) -> float:
+        self.evals += 1
+        return self.objective.value(flat.reshape(self.horizon, 3))
+
+    def derivatives(self, flat: np.ndarray):
+        key = flat.tobytes()
+        if key != self._key:
+            self._key, self._deriv = key, self.objective.derivatives(flat.reshape(self.horizon, 3))
+            self.evals += 1
+        return self._deriv
+
+
+class _ValueCallback(ca.Callback):
+    def __init__(self, info: _Info):
+        ca.Callback.__init__(self)
+        self.info = info
+        self.construct(f"j_info_{info.horizon}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(3 * self.info.horizon, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
+
+    def eval(self, arg):
+        return [self.info.value(np.asarray(arg[0]).ravel())]
+
+    # First-order derivative for CasADi's own bookkeeping (IPOPT's final multipliers); the
+    # solver's iterations use the grad_f / hess_lag functions built in LocalNlp.
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        x = ca.MX.sym("x", 3 * self.info.horizon)
+        out = ca.MX.sym("out", 1)
+        grad = self.deriv(x)[1]
+        return ca.Function(name, [x, out], [grad.T], inames, onames, opts)
+
+
+class _DerivCallback(ca.Callback):
+    def __init__(self, info: _Info):
+        ca.Callback.__init__(self)
+        self.info = info
+        self.construct(f"j_info_derivs_{info.horizon}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 3
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(3 * self.info.horizon, 1)
+
+    def get_sparsity_out(self, i):
+        n = 3 * self.info.horizon
+        return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(n, 1), ca.Sparsity.dense(n, n)][i]
+
+    def eval(self, arg):
+        j, g, h = self.info.derivatives(np.asarray(arg[0]).ravel())
+        return [j, g.ravel(), h]
+
+
+@dataclass
+class NlpSolution:
+    u: np.ndarray            # (H, 3) controls
+    x: np.ndarray            # (H+1, 3) states (rolled out from u)
+    status: str              # IPOPT return status
+    success: bool
+    iterations: int
+    solve_time: float
+
+
+class LocalNlp:
+    """The NLP for one horizon length H, built once (about 0.1 s) and solved every cycle."""
+
+    def __init__(self, horizon: int, params: Params, extent: tuple[float, float, float, float]):
+        self.horizon = H = horizon
+        self.params = params
+        lp, veh = params.local_planner, params.vehicle
+        X = ca.MX.sym("X", 3, H + 1)
+        U = ca.MX.sym("U", 3, H)
+        p = ca.MX.sym("p", N_P)
+        x_init, v_next, u_prev, r_allow, terminal_on = p[0:3], p[3:5], p[5:8], p[8], p[9]
+        w = ca.vertcat(ca.vec(X), ca.vec(U))
+        self.n_w = w.shape[0]
+
+        g_dyn = [X[:, k + 1] - dynamics(X[:, k], U[:, k], veh.dt) for k in range(H)]
+        g_speed = (U[0, :] ** 2 + U[1, :] ** 2).T
+        g = ca.vertcat(*g_dyn, g_speed)
+        self.lbg = np.concatenate([np.zeros(3 * H), np.full(H, -np.inf)])
+        self.ubg = np.concatenate([np.zeros(3 * H), np.full(H, veh.v_max ** 2)])
+
+        prev = ca.horzcat(u_prev, U)
+        jerk = prev[:, 2:] - 2 * prev[:, 1:-1] + prev[:, :-2] if H >= 2 else ca.MX.zeros(3, 0)
+        dist = ca.sqrt(ca.sumsqr(X[0:2, H] - v_next) + 1e-4)
+        excess = dist - r_allow
+        hinge = 0.5 * (excess + ca.sqrt(excess ** 2 + 1e-2))
+        j_reg = (lp.w_energy * ca.sumsqr(U) + lp.w_jerk * ca.sumsqr(jerk)
+                 + terminal_on * (lp.w_terminal * hinge ** 2 + lp.w_terminal_tie * dist ** 2))
+        self.j_reg = ca.Function("j_reg", [w, p], [j_reg])
+
+        self.info = _Info(H)
+        self._cb_deriv = _DerivCallback(self.info)
+        self._cb_value = _ValueCallback(self.info)
+        self._cb_value.deriv = self._cb_deriv
+        future = ca.vec(X[:, 1:])
+        f = self._cb_value(future) + j_reg
+        j_info, g_info, h_info = self._cb_deriv(future)
+        grad_reg = ca.gradient(j_reg, w)
+        grad_f = ca.vertcat(ca.MX.zeros(3, 1), g_info, ca.MX.zeros(3 * H, 1)) + grad_reg
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", g.shape[0])
+        h_info_full = ca.diagcat(ca.MX(3, 3), h_info, ca.MX(3 * H, 3 * H))
+        h_rest = ca.hessian(lam_f * j_reg + ca.dot(lam_g, g), w)[0]
+        hess = ca.triu(lam_f * h_info_full + h_rest)
+        opts = {
+            "grad_f": ca.Function("nlp_grad_f", [w, p], [j_info + j_reg, grad_f], ["x", "p"], ["f", "grad_f_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [hess],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+            "print_time": False,
+            "error_on_fail": False,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": lp.max_iter,
+                "max_wall_time": lp.max_wall_time,
+                "tol": lp.tol,
+                "acceptable_tol": 1e-2,
+                "acceptable_iter": 5,
+                "constr_viol_tol": 1e-8,
+                "mu_strategy": "adaptive",
+                "linear_solver": "mumps",
+            },
+        }
+        self.solver = ca.nlpsol(f"local_nlp_{H}", "ipopt", {"x": w, "p": p, "f": f, "g": g}, opts)
+
+        x_min, x_max, y_min, y_max = extent
+        margin = 1e-3
+        lbx_x = np.tile([x_min + margin, y_min + margin, -np.inf], H + 1)
+        ubx_x = np.tile([x_max - margin, y_max - margin, np.inf], H + 1)
+        lbx_u = np.tile([-veh.v_max, -veh.v_max, -veh.omega_max], H)
+        ubx_u = np.tile([veh.v_max, veh.v_max, veh.omega_max], H)
+        self.lbx = np.concatenate([lbx_x, lbx_u])
+        self.ubx = np.concatenate([ubx_x, ubx_u])
+
+    @staticmethod
+    def pack(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(x, dtype=float).ravel(), np.asarray(u, dtype=float).ravel()])
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        H = self.horizon
+        w = np.asarray(w, dtype=float).ravel()
+        return w[: 3 * (H + 1)].reshape(H + 1, 3), w[3 * (H + 1):].reshape(H, 3)
+
+    def total_cost(self, objective: InfoObjective, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> float:
+        """J = J_scout + J_samp + J_reg of a plan (x: (H+1, 3), u: (H, 3))."""
+        return objective.value(x[1:]) + float(self.j_reg(self.pack(x, u), p))
+
+    def solve(self, objective: InfoObjective, p: np.ndarray, x_guess: np.ndarray, u_guess: np.ndarray) -> NlpSolution:
+        self.info.objective = objective
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        lbx[0:3] = ubx[0:3] = p[0:3]
+        x_guess = x_guess.copy()
+        x_guess[:, :2] = np.clip(x_guess[:, :2], self.lbx[0:2], self.ubx[0:2])
+        x_guess[0] = p[0:3]
+        t0 = time.perf_counter()
+        res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        elapsed = time.perf_counter() - t0
+        stats = self.solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        x, u = self.unpack(np.asarray(res["x"]))
+        return NlpSolution(u=u, x=x, status=status,
+                           success=status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
+                           iterations=int(stats.get("iter_count", 0)), solve_time=elapsed)
+
+
+def rollout(x0: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """States x_0..x_H of controls u (H, 3) from x0, with the vehicle's own step function."""
+    from himos_sim.vehicle import step
+
+    xs = [np.asarray(x0, dtype=float)]
+    for uk in u:
+        xs.append(step(xs[-1], uk, dt))
+    return np.asarray(xs)
+
+
+def clip_plan(u: np.ndarray, v_max: float, omega_max: float) -> np.ndarray:
+    """Project every control of a plan onto the admissible set (removes solver round-off)."""
+    u = np.array(u, dtype=float)
+    speed = np.hypot(u[:, 0], u[:, 1])
+    scale = np.where(speed > v_max, v_max / np.maximum(speed, 1e-12), 1.0)
+    u[:, :2] *= scale[:, None]
+    u[:, 2] = np.clip(u[:, 2], -omega_max, omega_max)
+    return u
+
+
+def straight_line(x0: np.ndarray, target: np.ndarray | None, horizon: int, v_max: float, omega_max: float,
+                  dt: float) -> np.ndarray:
+    """Fallback controls: head for ``target`` at v_max (landing on it), turning at <= omega_max.
+
+    Without a target the vehicle keeps its heading at v_max.
+    """
+    u = np.zeros((horizon, 3))
+    x = np.asarray(x0, dtype=float).copy()
+    from himos_sim.vehicle import step, wrap
+
+    for k in range(horizon):
+        if target is None:
+            u[k] = [v_max, 0.0, 0.0]
+        else:
+            delta = np.asarray(target) - x[:2]
+            dist = math.hypot(delta[0], delta[1])
+            if dist < 1e-6:
+                u[k] = 0.0
+            else:
+                speed = min(v_max, dist / dt)
+                err = wrap(math.atan2(delta[1], delta[0]) - x[2])
+                c, s = math.cos(x[2]), math.sin(x[2])
+                vx, vy = speed * delta[0] / dist, speed * delta[1] / dist
+                u[k] = [c * vx + s * vy, -s * vx + c * vy, max(-omega_max, min(omega_max, err / dt))]
+        x = step(x, u[k], dt)
+    return u

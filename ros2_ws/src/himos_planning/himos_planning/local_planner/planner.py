@@ -1,0 +1,141 @@
+"""The receding-horizon local planner (HIMoS Sec. V): one plan per cycle, N_exec steps executed.
+
+:meth:`LocalPlanner.plan` snapshots the belief, builds the information objective over the
+reachable active map, warm-starts IPOPT from the better of the shifted previous plan and a
+straight line towards v_next, and returns the best of {optimised, shifted, straight} in J, so
+the executed plan is never worse than the candidates it started from.  IPOPT failures, wall-time
+caps and non-finite results fall back to the best feasible candidate and are counted.  Every
+returned control is inside the limits of Tab. I.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from himos_planning.belief import Belief
+from himos_planning.local_planner.belief_dynamics import snapshot
+from himos_planning.local_planner.nlp import N_P, LocalNlp, clip_plan, rollout, straight_line
+from himos_planning.local_planner.objective import InfoObjective
+from himos_sim.params import Params
+from himos_sim.world.grid import GridSpec
+
+SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE = 0, 1, 2, 3  # = himos_msgs/LocalPlan STATUS_*
+
+
+@dataclass
+class LocalPlan:
+    """One cycle's result: the plan to execute and how it was obtained."""
+
+    u: np.ndarray             # (H, 3) controls, inside the limits
+    x: np.ndarray             # (H+1, 3) predicted states
+    status: int               # SOLVED / ACCEPTABLE / FALLBACK_*
+    solver_status: str        # IPOPT's return status
+    solve_time: float         # wall time of the whole cycle [s]
+    iterations: int
+    cost: float               # J of the chosen plan
+    candidate_costs: dict     # J of every candidate considered
+    horizon: int
+
+
+@dataclass
+class LocalStats:
+    solves: int = 0
+    failures: int = 0             # IPOPT did not succeed (incl. wall-time cap)
+    fallbacks: int = 0            # a candidate other than the optimised plan was executed
+    solve_times: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+
+
+class LocalPlanner:
+    """Sec. V for one vehicle on one grid; keeps the previous plan for warm starts."""
+
+    def __init__(self, grid: GridSpec, params: Params):
+        self.grid = grid
+        self.params = params
+        self._nlps: dict[int, LocalNlp] = {}
+        self._prev: LocalPlan | None = None
+        self.stats = LocalStats()
+
+    def nlp(self, horizon: int) -> LocalNlp:
+        """The NLP for a horizon length, built on first use and cached (one per shape)."""
+        if horizon not in self._nlps:
+            self._nlps[horizon] = LocalNlp(horizon, self.params, self.grid.extent)
+        return self._nlps[horizon]
+
+    def horizon_for(self, t_local_remaining: float) -> int:
+        """H = floor(T_local / dt), clamped to [h_min, h_max] (parameter file)."""
+        lp = self.params.local_planner
+        h = int(math.floor(max(t_local_remaining, 0.0) / self.params.vehicle.dt + 1e-9))
+        return min(max(h, lp.h_min), lp.h_max)
+
+    def reset(self) -> None:
+        self._prev = None
+
+    def _shifted(self, x0: np.ndarray, horizon: int, fill: np.ndarray) -> np.ndarray | None:
+        """The previous plan without its executed steps, padded with ``fill`` to ``horizon``."""
+        if self._prev is None:
+            return None
+        rest = self._prev.u[self.params.local_planner.n_exec:]
+        if len(rest) >= horizon:
+            return rest[:horizon].copy()
+        return np.vstack([rest, fill[len(rest):horizon]])
+
+    def plan(self, pose: np.ndarray, belief: Belief, v_next: np.ndarray | None, t_local_remaining: float,
+             reach_radius: float = 0.0, u_prev: np.ndarray | None = None) -> LocalPlan:
+        """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget."""
+        t_start = time.perf_counter()
+        params, lp, veh = self.params, self.params.local_planner, self.params.vehicle
+        x0 = np.asarray(pose, dtype=float)
+        if x0.shape != (3,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"local planner: pose must be 3 finite numbers, got {pose!r}")
+        H = self.horizon_for(t_local_remaining)
+        nlp = self.nlp(H)
+        reach = veh.v_max * H * veh.dt + params.sensors.fls.range + lp.cull_sigmas / lp.gamma_d \
+            + self.grid.resolution * lp.pool_factor
+        snap = snapshot(belief, lp.delta, lp.pool_factor, centre=x0, radius=reach)
+        objective = InfoObjective(snap, x0, H, params)
+        u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
+        r_allow = veh.v_max * max(0.0, t_local_remaining - H * veh.dt) + reach_radius
+        p = np.zeros(N_P)
+        p[0:3] = x0
+        if v_next is not None:
+            p[3:5] = v_next
+            p[9] = 1.0
+        p[5:8] = u_prev
+        p[8] = r_allow
+
+        straight = straight_line(x0, v_next, H, veh.v_max, veh.omega_max, veh.dt)
+        candidates = {"straight": straight}
+        shifted = self._shifted(x0, H, straight)
+        if shifted is not None:
+            candidates["shifted"] = clip_plan(shifted, veh.v_max, veh.omega_max)
+        costs = {}
+        for name, u in candidates.items():
+            costs[name] = nlp.total_cost(objective, rollout(x0, u, veh.dt), u, p)
+        start_name = min(costs, key=costs.get)
+        u_guess = candidates[start_name]
+        sol = nlp.solve(objective, p, rollout(x0, u_guess, veh.dt), u_guess)
+        self.stats.solves += 1
+        self.stats.iterations.append(sol.iterations)
+        if not sol.success:
+            self.stats.failures += 1
+        if np.all(np.isfinite(sol.u)):
+            u_opt = clip_plan(sol.u, veh.v_max, veh.omega_max)
+            candidates["optimised"] = u_opt
+            costs["optimised"] = nlp.total_cost(objective, rollout(x0, u_opt, veh.dt), u_opt, p)
+        chosen = min(costs, key=lambda k: (costs[k], k != "optimised"))
+        if chosen == "optimised":
+            status = SOLVED if sol.status == "Solve_Succeeded" else ACCEPTABLE
+        else:
+            self.stats.fallbacks += 1
+            status = FALLBACK_SHIFTED if chosen == "shifted" else FALLBACK_STRAIGHT
+        u = candidates[chosen]
+        result = LocalPlan(u=u, x=rollout(x0, u, veh.dt), status=status, solver_status=sol.status,
+                           solve_time=time.perf_counter() - t_start, iterations=sol.iterations,
+                           cost=costs[chosen], candidate_costs=costs, horizon=H)
+        self.stats.solve_times.append(result.solve_time)
+        self._prev = result
+        return result

@@ -1,0 +1,166 @@
+"""Differentiable sensor field proxies (HIMoS Sec. V-C) with exact first and second derivatives.
+
+For a pose ``x = [p_x, p_y, theta]`` and a cell centre ``p_i`` the soft visibility alpha_i(x) in
+[0, 1] replaces the hard FOV indicator:
+
+* sector sensors (FLS, FLC):
+  ``alpha = sigma(gamma_d (R - ||dp||)) * sigma(gamma_a (cos phi - cos beta))``,
+* the DLC square footprint of side L (Eq. 10), with ``[d_lon, d_lat] = R(theta)^T dp``:
+  ``alpha = sigma((L/2 - |d_lon|) / eps) * sigma((L/2 - |d_lat|) / eps)``.
+
+The local planner multiplies alpha by the evidence magnitude eta(d) (Eq. 6) and sums over the
+horizon (Eq. 7).  IPOPT needs the gradient and Hessian of that sum with respect to every pose,
+so every function here returns a :class:`Jet`: value, gradient (3) and Hessian (6 unique
+entries) per (pose, cell) pair, computed with the chain and product rules on numpy arrays.
+This is ~20x faster than evaluating the same expressions through CasADi's SX virtual machine
+(measured: 27 ms vs 1.3 ms for 16 000 pairs with derivatives), and needs no code generation.
+
+Two smoothings, both documented in the parameter file: ``||dp||`` is ``sqrt(dx^2 + dy^2 + d0^2)``
+(the bearing is undefined at the sensor origin, and eta diverges there), and ``|d|`` in Eq. (10)
+is ``sqrt(d^2 + s^2)`` with s = eps / 4 (Eq. 10 has a kink at d = 0, where the Hessian would jump).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Order of the 6 unique Hessian entries of a symmetric 3x3 matrix over (p_x, p_y, theta).
+HESS_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+@dataclass
+class Jet:
+    """Per-pair value (P,), gradient (3, P) and Hessian (6, P) with respect to the pose.
+
+    ``grad`` and ``hess`` are None for a value-only jet (IPOPT's line search needs only J), so
+    the same expressions serve both without computing derivatives nobody reads.
+    """
+
+    val: np.ndarray
+    grad: np.ndarray | None = None
+    hess: np.ndarray | None = None
+
+    def __mul__(self, other: "Jet") -> "Jet":
+        a, b = self, other
+        if a.grad is None:
+            return Jet(a.val * b.val)
+        g1, g2 = a.grad, b.grad
+        hess = a.hess * b.val + b.hess * a.val
+        for e, (i, j) in enumerate(HESS_INDEX):
+            hess[e] += g1[i] * g2[j] + g1[j] * g2[i]
+        return Jet(a.val * b.val, a.grad * b.val + b.grad * a.val, hess)
+
+    def scale(self, s: float) -> "Jet":
+        if self.grad is None:
+            return Jet(self.val * s)
+        return Jet(self.val * s, self.grad * s, self.hess * s)
+
+
+def compose(f: np.ndarray, df, d2f, inner: Jet) -> Jet:
+    """Chain rule for a scalar function f applied to ``inner``: given f, f', f'' at inner.val.
+
+    ``df`` and ``d2f`` are callables, evaluated only when derivatives are wanted.
+    """
+    if inner.grad is None:
+        return Jet(f)
+    g = inner.grad
+    d1, d2 = df(), d2f()
+    hess = inner.hess * d1
+    for e, (i, j) in enumerate(HESS_INDEX):
+        hess[e] += g[i] * g[j] * d2
+    return Jet(f, g * d1, hess)
+
+
+def sigmoid_of(inner: Jet, gain: float, offset: float) -> Jet:
+    """sigma(gain * (inner - offset)) with its derivatives."""
+    s = 0.5 * (1.0 + np.tanh(0.5 * gain * (inner.val - offset)))
+    ds = lambda: gain * s * (1.0 - s)  # noqa: E731
+    return compose(s, ds, lambda: gain * gain * s * (1.0 - s) * (1.0 - 2.0 * s), inner)
+
+
+@dataclass
+class Geometry:
+    """Shared relative geometry of each (pose, cell) pair: distance, forward/lateral offsets."""
+
+    dist: Jet        # sqrt(dx^2 + dy^2 + d0^2)
+    lon: Jet         # forward (longitudinal) component of dp in the body frame
+    lat: Jet         # sideways (lateral) component
+    cos_bearing: Jet  # lon / dist
+
+
+def geometry(poses: np.ndarray, cells: np.ndarray, d0: float, derivatives: bool = True) -> Geometry:
+    """Geometry of pairs: ``poses`` (P, 3) and ``cells`` (P, 2) row-aligned."""
+    dx = cells[:, 0] - poses[:, 0]
+    dy = cells[:, 1] - poses[:, 1]
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    d = np.sqrt(dx * dx + dy * dy + d0 * d0)
+    lon_v = dx * c + dy * s
+    lat_v = -dx * s + dy * c
+    if not derivatives:
+        dist, lon, lat = Jet(d), Jet(lon_v), Jet(lat_v)
+        return Geometry(dist=dist, lon=lon, lat=lat, cos_bearing=Jet(lon_v / d))
+    n = dx.size
+    inv_d = 1.0 / d
+    inv_d3 = inv_d * inv_d * inv_d
+    # d(dx)/d(p_x) = -1, d(dy)/d(p_y) = -1, theta does not move the cell.
+    g = np.zeros((3, n))
+    g[0], g[1] = -dx * inv_d, -dy * inv_d
+    h = np.zeros((6, n))
+    h[0], h[1], h[3] = (dy * dy + d0 * d0) * inv_d3, -dx * dy * inv_d3, (dx * dx + d0 * d0) * inv_d3
+    dist = Jet(d, g, h)
+    g = np.empty((3, n))
+    g[0], g[1], g[2] = -c, -s, lat_v
+    h = np.zeros((6, n))
+    h[2], h[4], h[5] = s, -c, -lon_v
+    lon = Jet(lon_v, g, h)
+    g = np.empty((3, n))
+    g[0], g[1], g[2] = s, -c, -lon_v
+    h = np.zeros((6, n))
+    h[2], h[4], h[5] = c, s, -lat_v
+    lat = Jet(lat_v, g, h)
+    inv = compose(inv_d, lambda: -inv_d * inv_d, lambda: 2.0 * inv_d3, dist)
+    return Geometry(dist=dist, lon=lon, lat=lat, cos_bearing=lon * inv)
+
+
+def sector_alpha(geo: Geometry, range_m: float, half_fov: float, gamma_d: float, gamma_a: float) -> Jet:
+    """Soft sector FOV: sigma(gamma_d (R - d)) * sigma(gamma_a (cos phi - cos beta))."""
+    in_range = sigmoid_of(geo.dist, -gamma_d, range_m)
+    in_angle = sigmoid_of(geo.cos_bearing, gamma_a, float(np.cos(half_fov)))
+    return in_range * in_angle
+
+
+def soft_clamp_range(dist: Jet, range_m: float, gain: float) -> Jet:
+    """R - softplus(R - d): equals d well inside the range, saturates smoothly at R beyond it."""
+    z = gain * (range_m - dist.val)
+    sig = 0.5 * (1.0 + np.tanh(0.5 * z))
+    val = range_m - np.logaddexp(0.0, z) / gain
+    return compose(val, lambda: sig, lambda: -gain * sig * (1.0 - sig), dist)
+
+
+def linear_eta(dist: Jet, range_m: float, error_slope: float, gain: float) -> Jet:
+    """Eq. (6) for the linear profiles of Tab. I, as a function of the (smoothed) distance.
+
+    With P_FP = a d/R and P_TP = 1 - a d/R both log terms of Eq. (6) equal
+    log((1 - q) / q), q = a d / R < 1/2, so eta(d) = log((1 - q) / q) = log(1 - q) - log(q).
+    The profiles are defined up to R only (beyond, q would reach 1/2 and eta 0, then the log of a
+    negative number); alpha is ~0 there, so d is clamped softly at R (:func:`soft_clamp_range`).
+    """
+    dist = soft_clamp_range(dist, range_m, gain)
+    q = error_slope * dist.val / range_m
+    k = error_slope / range_m
+    f = np.log1p(-q) - np.log(q)
+    # d/dd: -k/(1-q) - k/q ;  d2/dd2: -k^2/(1-q)^2 + k^2/q^2
+    return compose(f, lambda: -k / (1.0 - q) - k / q, lambda: -(k * k) / (1.0 - q) ** 2 + (k * k) / (q * q), dist)
+
+
+def dlc_alpha(geo: Geometry, side: float, eps: float) -> Jet:
+    """Eq. (10): product of sigmoids of the smoothed |d_lon| and |d_lat| against L/2."""
+    half = side / 2.0
+    s2 = (eps / 4.0) ** 2
+
+    def soft_abs(j: Jet) -> Jet:
+        r = np.sqrt(j.val * j.val + s2)
+        return compose(r, lambda: j.val / r, lambda: s2 / (r * r * r), j)
+
+    return sigmoid_of(soft_abs(geo.lon), -1.0 / eps, half) * sigmoid_of(soft_abs(geo.lat), -1.0 / eps, half)
