@@ -3,7 +3,8 @@
 uint8 STATUS_SOLVED = 0             # IPOPT converged
 uint8 STATUS_FALLBACK_SHIFTED = 1   # IPOPT failed or timed out: shifted previous plan used
 uint8 STATUS_FALLBACK_STRAIGHT = 2  # IPOPT failed or timed out: straight line towards v_next used
-uint8 STATUS_ACCEPTABLE = 3         # IPOPT stopped at an acceptable (not optimal) point
+uint8 STATUS_ACCEPTABLE = 3         # IPOPT stopped early (acceptable level, iteration or time cap), plan kept
+uint8 STATUS_FALLBACK_TOUR = 4      # IPOPT failed or timed out: greedy candidate-tour warm start used
 
 std_msgs/Header header          # stamp: time of the planning cycle; frame_id: map frame
 float64 dt                      # step of the plan [s] (0.5)

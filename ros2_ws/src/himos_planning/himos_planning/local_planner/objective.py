@@ -42,6 +42,9 @@ from himos_planning.local_planner.soft_fov import (
 from himos_sim.params import Params
 
 
+DERIV_THRESHOLD = 1e-10
+
+
 @dataclass(frozen=True)
 class _Pairs:
     k: np.ndarray     # step index 0..H-1 into the future poses x_1..x_H
@@ -98,14 +101,18 @@ class InfoObjective:
         return self.pairs_fls.k.size + self.pairs_flc.k.size + self.pairs_dlc.k.size
 
     # -- per-sensor pieces ---------------------------------------------------------------------
-    def _scout_jet(self, poses: np.ndarray, pairs: _Pairs, sensor, derivatives: bool) -> Jet:
-        geo = geometry(poses[pairs.k], self.snap.act_xy[pairs.i], self.p.d_floor, derivatives)
-        alpha = sector_alpha(geo, sensor.range, sensor.half_fov, self.p.gamma_d, self.p.gamma_a)
-        return alpha * linear_eta(geo.dist, sensor.range, sensor.error_slope, self.p.gamma_d)
+    def _jet(self, which: str, poses: np.ndarray, pairs: _Pairs, derivatives: bool) -> Jet:
+        if which == "dlc":
+            return self._dlc_jet(poses, pairs, derivatives)
+        return self._scout_jet(poses, pairs, self.fls if which == "fls" else self.flc, derivatives)
 
-    def _dlc_jet(self, poses: np.ndarray, derivatives: bool) -> Jet:
-        pairs = self.pairs_dlc
-        geo = geometry(poses[pairs.k], self.snap.cand_xy[pairs.i], self.p.d_floor, derivatives)
+    def _scout_jet(self, poses: np.ndarray, pairs: _Pairs, sensor, derivatives: bool) -> Jet:
+        geo = geometry(poses[pairs.k], self.snap.act_xy[pairs.i], derivatives=derivatives)
+        alpha = sector_alpha(geo, sensor.range, sensor.half_fov, self.p.gamma_d, self.p.gamma_a)
+        return alpha * linear_eta(geo.dist, sensor.range, sensor.error_slope, self.p.gamma_d, self.p.d_floor)
+
+    def _dlc_jet(self, poses: np.ndarray, pairs: _Pairs, derivatives: bool) -> Jet:
+        geo = geometry(poses[pairs.k], self.snap.cand_xy[pairs.i], derivatives=derivatives)
         return dlc_alpha(geo, self.side, self.p.epsilon).scale(self.p.eta_down)
 
     def _phi(self, which: str, lam: np.ndarray):
@@ -120,18 +127,26 @@ class InfoObjective:
         return w * (h - h0), w * d1, w * d2
 
     def _pieces(self, poses: np.ndarray, derivatives: bool):
+        """Per sensor: J term, the pair jets (with derivatives if asked), phi', phi'', pairs.
+
+        Derivatives are computed only for pairs whose value g = alpha eta exceeds
+        DERIV_THRESHOLD: a sigmoid tail's first and second derivatives are at most gamma g and
+        gamma^2 g, so the dropped pairs change the gradient and Hessian by < 1e-7 while the
+        value (and so J) stays exact over every pair.
+        """
         for which, pairs in (("fls", self.pairs_fls), ("flc", self.pairs_flc), ("dlc", self.pairs_dlc)):
             if pairs.k.size == 0:
                 yield which, 0.0, None, None, pairs
                 continue
-            if which == "dlc":
-                jet = self._dlc_jet(poses, derivatives)
-                lam0 = np.zeros(pairs.n_cells)
-            else:
-                jet = self._scout_jet(poses, pairs, self.fls if which == "fls" else self.flc, derivatives)
-                lam0 = self.snap.lam0_fls if which == "fls" else self.snap.lam0_flc
+            jet = self._jet(which, poses, pairs, derivatives=False)
+            lam0 = np.zeros(pairs.n_cells) if which == "dlc" else (
+                self.snap.lam0_fls if which == "fls" else self.snap.lam0_flc)
             lam = lam0 + np.bincount(pairs.i, weights=jet.val, minlength=pairs.n_cells)
             phi, d1, d2 = self._phi(which, lam)
+            if derivatives:
+                keep = jet.val > DERIV_THRESHOLD
+                pairs = _Pairs(pairs.k[keep], pairs.i[keep], pairs.n_cells)
+                jet = self._jet(which, poses, pairs, derivatives=True) if pairs.k.size else None
             yield which, float(phi.sum()), jet, (d1, d2), pairs
 
     # -- public ----------------------------------------------------------------------------

@@ -1,9 +1,10 @@
 """The receding-horizon local planner (HIMoS Sec. V): one plan per cycle, N_exec steps executed.
 
 :meth:`LocalPlanner.plan` snapshots the belief, builds the information objective over the
-reachable active map, warm-starts IPOPT from the better of the shifted previous plan and a
-straight line towards v_next, and returns the best of {optimised, shifted, straight} in J, so
-the executed plan is never worse than the candidates it started from.  IPOPT failures, wall-time
+reachable active map, warm-starts IPOPT from the best in J of three feasible candidates - the
+shifted previous plan, a straight line towards v_next, and a greedy tour over the nearby
+sampling candidates - and returns the best of {optimised, candidates} in J, so the executed
+plan is never worse than the candidates it started from.  IPOPT failures, wall-time
 caps and non-finite results fall back to the best feasible candidate and are counted.  Every
 returned control is inside the limits of Tab. I.
 """
@@ -17,12 +18,12 @@ import numpy as np
 
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import snapshot
-from himos_planning.local_planner.nlp import N_P, LocalNlp, clip_plan, rollout, straight_line
+from himos_planning.local_planner.nlp import N_P, LocalNlp, candidate_tour, clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 from himos_sim.world.grid import GridSpec
 
-SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE = 0, 1, 2, 3  # = himos_msgs/LocalPlan STATUS_*
+SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE, FALLBACK_TOUR = 0, 1, 2, 3, 4  # = himos_msgs/LocalPlan STATUS_*
 
 
 @dataclass
@@ -58,6 +59,9 @@ class LocalPlanner:
         self._nlps: dict[int, LocalNlp] = {}
         self._prev: LocalPlan | None = None
         self.stats = LocalStats()
+        # When a list, every cycle's problem is appended (snapshot, pose, parameters, warm starts)
+        # so that solver settings can be compared offline on real planning problems.
+        self.recorded: list | None = None
 
     def nlp(self, horizon: int) -> LocalNlp:
         """The NLP for a horizon length, built on first use and cached (one per shape)."""
@@ -98,7 +102,8 @@ class LocalPlanner:
         snap = snapshot(belief, lp.delta, lp.pool_factor, centre=x0, radius=reach)
         objective = InfoObjective(snap, x0, H, params)
         u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
-        r_allow = veh.v_max * max(0.0, t_local_remaining - H * veh.dt) + reach_radius
+        # Aim at half the reach radius: the hinge is zero on its boundary, HasReached needs inside.
+        r_allow = veh.v_max * max(0.0, t_local_remaining - H * veh.dt) + 0.5 * reach_radius
         p = np.zeros(N_P)
         p[0:3] = x0
         if v_next is not None:
@@ -112,11 +117,20 @@ class LocalPlanner:
         shifted = self._shifted(x0, H, straight)
         if shifted is not None:
             candidates["shifted"] = clip_plan(shifted, veh.v_max, veh.omega_max)
-        costs = {}
-        for name, u in candidates.items():
-            costs[name] = nlp.total_cost(objective, rollout(x0, u, veh.dt), u, p)
+        tour = candidate_tour(x0, snap.cand_xy, v_next, H, veh.v_max, veh.omega_max, veh.dt,
+                              params.sensors.dlc.side / 2.0)
+        if tour is not None:
+            candidates["tour"] = tour
+        def cost(u: np.ndarray) -> float:
+            j = nlp.total_cost(objective, rollout(x0, u, veh.dt), u, p)
+            return j if math.isfinite(j) else math.inf  # a poisoned belief must not win a comparison
+
+        costs = {name: cost(u) for name, u in candidates.items()}
         start_name = min(costs, key=costs.get)
         u_guess = candidates[start_name]
+        if self.recorded is not None:
+            self.recorded.append({"snapshot": snap, "x0": x0, "horizon": H, "p": p.copy(),
+                                  "candidates": {k: v.copy() for k, v in candidates.items()}})
         sol = nlp.solve(objective, p, rollout(x0, u_guess, veh.dt), u_guess)
         self.stats.solves += 1
         self.stats.iterations.append(sol.iterations)
@@ -125,13 +139,16 @@ class LocalPlanner:
         if np.all(np.isfinite(sol.u)):
             u_opt = clip_plan(sol.u, veh.v_max, veh.omega_max)
             candidates["optimised"] = u_opt
-            costs["optimised"] = nlp.total_cost(objective, rollout(x0, u_opt, veh.dt), u_opt, p)
-        chosen = min(costs, key=lambda k: (costs[k], k != "optimised"))
+            costs["optimised"] = cost(u_opt)
+        # Ties go to the optimised plan if IPOPT succeeded, else to the straight line (so an
+        # all-infinite comparison, i.e. a poisoned belief, executes the straight line).
+        rank = {"optimised": 0 if sol.success else 4, "straight": 1, "shifted": 2, "tour": 3}
+        chosen = min(costs, key=lambda k: (costs[k], rank[k]))
         if chosen == "optimised":
             status = SOLVED if sol.status == "Solve_Succeeded" else ACCEPTABLE
         else:
             self.stats.fallbacks += 1
-            status = FALLBACK_SHIFTED if chosen == "shifted" else FALLBACK_STRAIGHT
+            status = {"straight": FALLBACK_STRAIGHT, "shifted": FALLBACK_SHIFTED, "tour": FALLBACK_TOUR}[chosen]
         u = candidates[chosen]
         result = LocalPlan(u=u, x=rollout(x0, u, veh.dt), status=status, solver_status=sol.status,
                            solve_time=time.perf_counter() - t_start, iterations=sol.iterations,

@@ -15,15 +15,19 @@ entries) per (pose, cell) pair, computed with the chain and product rules on num
 This is ~20x faster than evaluating the same expressions through CasADi's SX virtual machine
 (measured: 27 ms vs 1.3 ms for 16 000 pairs with derivatives), and needs no code generation.
 
-Two smoothings, both documented in the parameter file: ``||dp||`` is ``sqrt(dx^2 + dy^2 + d0^2)``
-(the bearing is undefined at the sensor origin, and eta diverges there), and ``|d|`` in Eq. (10)
-is ``sqrt(d^2 + s^2)`` with s = eps / 4 (Eq. 10 has a kink at d = 0, where the Hessian would jump).
+Three smoothings: ``||dp||`` is ``sqrt(dx^2 + dy^2 + d0^2)`` with d0 = BEARING_FLOOR = 5 cm (the
+bearing is undefined at the sensor origin); eta(d) is evaluated at ``sqrt(d^2 + d_floor^2)``
+(Eq. 6 diverges at d = 0, where P_FP = 0; d_floor is in the parameter file); and ``|d|`` in
+Eq. (10) is ``sqrt(d^2 + s^2)`` with s = eps / 4 (Eq. 10 has a kink at d = 0, where the Hessian
+would jump).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+BEARING_FLOOR = 0.05  # [m], see the module docstring
 
 # Order of the 6 unique Hessian entries of a symmetric 3x3 matrix over (p_x, p_y, theta).
 HESS_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -89,7 +93,7 @@ class Geometry:
     cos_bearing: Jet  # lon / dist
 
 
-def geometry(poses: np.ndarray, cells: np.ndarray, d0: float, derivatives: bool = True) -> Geometry:
+def geometry(poses: np.ndarray, cells: np.ndarray, d0: float = BEARING_FLOOR, derivatives: bool = True) -> Geometry:
     """Geometry of pairs: ``poses`` (P, 3) and ``cells`` (P, 2) row-aligned."""
     dx = cells[:, 0] - poses[:, 0]
     dy = cells[:, 1] - poses[:, 1]
@@ -138,7 +142,13 @@ def soft_clamp_range(dist: Jet, range_m: float, gain: float) -> Jet:
     return compose(val, lambda: sig, lambda: -gain * sig * (1.0 - sig), dist)
 
 
-def linear_eta(dist: Jet, range_m: float, error_slope: float, gain: float) -> Jet:
+def soft_floor(dist: Jet, floor: float) -> Jet:
+    """sqrt(d^2 + floor^2): keeps eta(d) finite at the sensor origin."""
+    r = np.sqrt(dist.val * dist.val + floor * floor)
+    return compose(r, lambda: dist.val / r, lambda: floor * floor / (r * r * r), dist)
+
+
+def linear_eta(dist: Jet, range_m: float, error_slope: float, gain: float, floor: float = 0.0) -> Jet:
     """Eq. (6) for the linear profiles of Tab. I, as a function of the (smoothed) distance.
 
     With P_FP = a d/R and P_TP = 1 - a d/R both log terms of Eq. (6) equal
@@ -146,6 +156,8 @@ def linear_eta(dist: Jet, range_m: float, error_slope: float, gain: float) -> Je
     The profiles are defined up to R only (beyond, q would reach 1/2 and eta 0, then the log of a
     negative number); alpha is ~0 there, so d is clamped softly at R (:func:`soft_clamp_range`).
     """
+    if floor > 0.0:
+        dist = soft_floor(dist, floor)
     dist = soft_clamp_range(dist, range_m, gain)
     q = error_slope * dist.val / range_m
     k = error_slope / range_m

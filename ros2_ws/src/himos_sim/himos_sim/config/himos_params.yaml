@@ -29,6 +29,28 @@ belief:
   l_min: -6.9
   l_max: 6.9
 
+global_planner:
+  macro_size: 4.0           # Tab. I: macro region side; regions tile the map from the origin, edge ones partial
+  micro_size: 2.0           # Tab. I: micro region side; a split macro region becomes 2 x 2 micro regions
+  split_threshold: 0.10     # chosen: IsBlockObserved = mean Bernoulli variance B^S(1-B^S) over the region < 0.10 (0.4 x prior 0.25), i.e. ~3/4 of its cells had one reliable FLS look
+  gp_length_scale: 4.0      # chosen: SE kernel length scale = macro size; empirical correlation length of 2 m substrate density on the reef maps is 2-8 m
+  gp_signal_variance: 0.25  # chosen: variance of the prior B^S = 0.5 (Bernoulli), the largest a density in [0, 1] can have
+  gp_prior_mean: 0.5        # chosen: the belief prior P(s=1); unexplored regions revert to it, not to 0 (sand)
+  gp_jitter: 1.0e-8         # chosen: diagonal jitter on K + R for a safe Cholesky when nu^2 ~ 0; O(1e-8) effect on mu, sigma
+  beta: 0.6                 # Tab. I: UCB exploration weight in r_i = (mu_i + beta sigma_i) lambda_i I(not visited)
+  c: 6.0                    # Tab. I: time-allocation factor, D_rem = T_rem / c, T_local = c ||e_next||
+  t_local_min: 12.0         # chosen: floor on T_local = c x micro size, for a v_next (almost) under the vehicle
+  reach_radius_factor: 1.0  # chosen: HasReached when ||p - v_next|| <= 1.0 x half-size (disc inscribed in the region)
+  reach_min_radius: 0.5     # chosen: reach radius floor = half the DLC footprint, keeps thin edge regions reachable
+  grasp_starts: 2           # chosen: randomised greedy constructions (first pure greedy); more rarely improves after ILS
+  grasp_rcl_size: 3         # chosen: restricted candidate list = the 3 best reward/insertion-cost ratios
+  ils_max_iterations: 200   # chosen: ILS rounds cap; small instances (<= 15 nodes) converge well within it
+  ils_patience: 50          # chosen: stop after 50 rounds without improvement (exact on the brute-force test set)
+  perturb_max: 4            # chosen: a perturbation drops 1..4 route nodes (segment or scattered), cycling, reset on improvement
+  ils_work_budget: 15.0     # chosen: million cost-matrix entries per solve (deterministic CPU proxy, ~50-100 ms on 700 nodes)
+  ils_time_cap: 0.3         # chosen: wall-clock safety stop [s] = the p95 solve-time target; results repeat unless it binds
+  seed: 0                   # chosen: ILS seed when the planner is built without one; each plan() call reseeds with it
+
 local_planner:              # Sec. V; the receding-horizon NLP
   w_sub: 1.0                # weight of substrate (FLS) entropy reduction in J_scout (Tab. I)
   w_search: 10.0            # weight of target (FLC) entropy reduction in J_scout (Tab. I)
@@ -44,33 +66,38 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # chosen: on cos(bearing); at the FLS half-angle (45 deg) a 10 deg step outside gives
   # alpha ~ 0.06, i.e. a transition band of about one pooled cell at mid range.
   gamma_a: 20.0
-  # chosen: DLC edge softness [m]; gradients reach ~0.5 m beyond the footprint (Fig. 4a)
+  # chosen: DLC edge softness [m]: alpha > 0.5 everywhere 0.1 m inside the square (a product of two
+  # sigmoids is 0.25 at a corner), and gradients reach ~0.5 m beyond the footprint (Fig. 4a)
   # without crediting passes that miss a candidate by more than a cell.
-  epsilon: 0.15
+  epsilon: 0.1
   # chosen: eta_down = lambda = 1 gives P_samp = 0.63 for one step with the cell fully inside
   # the footprint and 0.98 after the ~4 steps of one pass at v_max, so a second pass earns
   # almost nothing (the diminishing return of Eq. 9).
   eta_down: 1.0
   lambda_samp: 1.0
-  # chosen: distance floor [m] in eta(d) (Eq. 6 diverges at d = 0 where P_FP = 0); one fine cell.
+  # chosen: distance floor [m] in eta(d), as sqrt(d^2 + d_floor^2) (Eq. 6 diverges at d = 0 where
+  # P_FP = 0); one fine cell.
   d_floor: 0.25
   # chosen: horizon cap 24 steps (12 s, 6 m at v_max): T_local = c ||e_next|| reaches 100 s, and a
   # longer horizon only adds cells the receding horizon replans anyway; floor = 2 x n_exec.
   h_max: 24
   h_min: 8
   # chosen: regulariser weights. Energy and jerk are small against J_scout/J_samp (order 1-10
-  # per step) so they only smooth; the terminal weight [1/m^2] applies to the distance that
-  # cannot be covered any more in the remaining T_local (see nlp.py), plus a weak tie-breaker.
+  # per step) so they only smooth: a 90 deg turn at v_max costs ~1 in jerk at w_jerk = 0.1, less
+  # than one sampled candidate (w_samp = 5); the terminal weight [1/m^2] applies only to the distance that
+  # cannot be covered any more in the remaining T_local (see nlp.py), so it is large: it acts as
+  # a soft constraint "still able to reach v_next in time"; plus a weak tie-breaker pull.
   w_energy: 0.1
-  w_jerk: 1.0
-  w_terminal: 2.0
+  w_jerk: 0.1
+  w_terminal: 50.0
   w_terminal_tie: 0.01
   # chosen: culling margin in units of the sigmoid width: cells and candidates farther than
   # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-10) = 5e-5;
   # measured on a mission snapshot: J changes by 3e-8 relative (limit 1e-6, test_local_planner).
   cull_sigmas: 10.0
-  # chosen: IPOPT wall-time cap [s], below the 2.0 s execution horizon so a late plan never
-  # stalls the vehicle; iteration cap and tolerances for a receding-horizon solve.
-  max_wall_time: 1.0
-  max_iter: 60
+  # chosen: IPOPT wall-time cap [s], well below the 2.0 s execution horizon so a late plan never
+  # stalls the vehicle, and the p95 target of 0.5 s holds by construction; a truncated solve still
+  # competes with its warm-start candidates on J (planner.py).  Iteration cap and tolerance.
+  max_wall_time: 0.45
+  max_iter: 100
   tol: 1.0e-4

@@ -1,0 +1,329 @@
+"""Local planner (Sec. V): proxies, belief dynamics, derivatives, NLP feasibility, toy behaviours."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from himos_planning.belief import Belief
+from himos_planning.local_planner.belief_dynamics import Snapshot, h_proxy, p_samp, pool_mean, snapshot
+from himos_planning.local_planner.nlp import clip_plan, rollout, straight_line
+from himos_planning.local_planner.objective import InfoObjective
+from himos_planning.local_planner.planner import FALLBACK_STRAIGHT, LocalPlanner
+from himos_planning.local_planner.soft_fov import Jet, dlc_alpha, geometry, linear_eta, sector_alpha
+from himos_sim.params import load_params
+from himos_sim.sensors import SectorFov, SquareFootprint, flc_model, fls_model
+from himos_sim.world.grid import GridSpec
+
+P = load_params()
+LP = P.local_planner
+
+
+# -- soft sensor fields (Sec. V-C) ---------------------------------------------------------------
+def _pairs(pose, cells):
+    cells = np.atleast_2d(np.asarray(cells, dtype=float))
+    return np.repeat(np.atleast_2d(pose), len(cells), axis=0), cells
+
+
+@pytest.mark.parametrize("sensor", ["fls", "flc"])
+@pytest.mark.parametrize("heading", [0.0, 1.1, -2.5])
+def test_sector_proxy_matches_the_hard_fov(sensor, heading):
+    s = getattr(P.sensors, sensor)
+    grid = GridSpec(120, 120, 0.25)
+    pose = np.array([15.0, 15.0, heading])
+    fov = SectorFov(grid, s.range, s.half_fov)
+    inside, _ = fov.cells(pose)
+    rows, cols = np.mgrid[0:120, 0:120]
+    cx, cy = grid.centre_of(rows.ravel(), cols.ravel())
+    cells = np.stack([cx, cy], axis=1)
+    poses, cells = _pairs(pose, cells)
+    alpha = sector_alpha(geometry(poses, cells, derivatives=False), s.range, s.half_fov,
+                         LP.gamma_d, LP.gamma_a).val
+    hard = np.zeros(grid.size, dtype=bool)
+    hard[inside] = True
+    d = np.hypot(cells[:, 0] - 15.0, cells[:, 1] - 15.0)
+    bearing = np.abs((np.arctan2(cells[:, 1] - 15.0, cells[:, 0] - 15.0) - heading + np.pi) % (2 * np.pi) - np.pi)
+    # Away from the boundary band (0.5 m in range, 8 deg in bearing) the proxy agrees with the hard FOV.
+    clear = (np.abs(d - s.range) > 0.5) & (np.abs(bearing - s.half_fov) > math.radians(8)) & (d > 0.5)
+    assert np.all(alpha[clear & hard] > 0.5)
+    assert np.all(alpha[clear & ~hard] < 0.5)
+
+
+def test_proxies_have_gradient_in_the_boundary_band():
+    pose = np.array([0.0, 0.0, 0.0])
+    s = P.sensors.fls
+    cells = np.array([[s.range + 0.1, 0.0], [s.range - 0.1, 0.0],
+                      [3.0 * math.cos(s.half_fov + 0.05), 3.0 * math.sin(s.half_fov + 0.05)]])
+    geo = geometry(*_pairs(pose, cells))
+    a = sector_alpha(geo, s.range, s.half_fov, LP.gamma_d, LP.gamma_a)
+    assert np.all(np.linalg.norm(a.grad, axis=0) > 0.1)
+    # DLC: a cell just outside the footprint pulls the footprint towards it.
+    geo = geometry(*_pairs(pose, [[0.6, 0.0], [0.0, -0.6]]))
+    a = dlc_alpha(geo, P.sensors.dlc.side, LP.epsilon)
+    assert np.all(a.val < 0.5) and np.all(a.val > 0.1)
+    assert a.grad[0, 0] > 0.5 and a.grad[1, 1] < -0.5  # moving +x / -y increases alpha
+
+
+def test_dlc_proxy_is_the_square_footprint_and_rotates():
+    grid = GridSpec(40, 40, 0.25)
+    for heading in (0.0, math.pi / 5, 2.0):
+        pose = np.array([5.0, 5.0, heading])
+        hard = SquareFootprint(grid, P.sensors.dlc.side).cells(pose)
+        rows, cols = np.mgrid[0:40, 0:40]
+        cx, cy = grid.centre_of(rows.ravel(), cols.ravel())
+        cells = np.stack([cx, cy], axis=1)
+        geo = geometry(*_pairs(pose, cells), derivatives=False)
+        alpha = dlc_alpha(geo, P.sensors.dlc.side, LP.epsilon).val
+        lon, lat = geo.lon.val, geo.lat.val
+        inner = (np.abs(lon) < 0.5 - 0.1) & (np.abs(lat) < 0.5 - 0.1)
+        outer = (np.abs(lon) > 0.5 + 0.1) | (np.abs(lat) > 0.5 + 0.1)
+        assert np.all(alpha[inner] > 0.5) and np.all(alpha[outer] < 0.5)
+        assert set(np.flatnonzero(inner)) <= set(hard.tolist())
+
+
+def test_jets_equal_finite_differences():
+    rng = np.random.default_rng(3)
+    poses = np.column_stack([rng.uniform(0, 4, 50), rng.uniform(0, 4, 50), rng.uniform(-3, 3, 50)])
+    cells = rng.uniform(-2, 6, size=(50, 2))
+    s = P.sensors.flc
+
+    def f(ps, derivatives=True):
+        geo = geometry(ps, cells, derivatives=derivatives)
+        sec = sector_alpha(geo, s.range, s.half_fov, LP.gamma_d, LP.gamma_a) * linear_eta(
+            geo.dist, s.range, s.error_slope, LP.gamma_d, LP.d_floor)
+        return sec * dlc_alpha(geo, 1.0, LP.epsilon) if derivatives else sec
+
+    jet = f(poses)
+    eps = 1e-6
+    for c in range(3):
+        e = np.zeros(3)
+        e[c] = eps
+        up, dn = f(poses + e), f(poses - e)
+        assert np.allclose((up.val - dn.val) / (2 * eps), jet.grad[c], atol=1e-6, rtol=1e-5)
+        full = np.zeros((3, 50))
+        full[:, :] = (up.grad - dn.grad) / (2 * eps)
+        idx = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (1, 1): 3, (1, 2): 4, (2, 2): 5}
+        for r in range(3):
+            key = (min(r, c), max(r, c))
+            assert np.allclose(full[r], jet.hess[idx[key]], atol=1e-5, rtol=1e-4)
+
+
+# -- belief dynamics (Sec. V-B) ----------------------------------------------------------------
+def test_eta_against_hand_computed_values():
+    s = P.sensors.fls
+    d = np.array([3.0, 6.0, 1.5])
+    geo = geometry(*_pairs(np.zeros(3), np.column_stack([d, np.zeros(3)])), 0.0, derivatives=False)
+    eta = linear_eta(geo.dist, s.range, s.error_slope, LP.gamma_d).val
+    # Eq. (6) at d = 3 m: P_TP = 0.95, P_FP = 0.05: 0.5 (|log 19| + |log 19|) = log 19.
+    # (d = 6 m sits on the soft clamp: within 1/gamma_d * log 2 of eta(R).)
+    for dist, value in zip(d, eta):
+        tp, fp = 1 - 0.1 * dist / 6, 0.1 * dist / 6
+        exact = 0.5 * (abs(math.log(tp / fp)) + abs(math.log((1 - fp) / (1 - tp))))
+        tol = 0.05 if dist == 6.0 else 1e-3
+        assert value == pytest.approx(exact, rel=tol)
+    assert eta[0] == pytest.approx(math.log(19), rel=1e-3)
+
+
+def test_h_proxy_values_monotone_and_curvature():
+    h, d1, d2 = h_proxy(np.array([0.0, 1.0, 3.0]))
+    assert h[0] == pytest.approx(math.log(2))
+    s1 = 1 / (1 + math.exp(-1))
+    assert h[1] == pytest.approx(math.log(1 + math.e) - s1)
+    lam = np.linspace(0, 15, 3001)
+    h, d1, d2 = h_proxy(lam)
+    assert np.all(np.diff(h) < 0) and np.all(d1[1:] < 0)
+    # Convex where the paper uses it for confident cells (Lambda > 1.543); concave near 0
+    # (the maximum of the binary entropy): the paper's "convex" holds only on that range.
+    assert np.all(d2[lam > 1.55] > 0) and np.all(d2[lam < 1.53] < 0)
+    num = np.gradient(h, lam)
+    assert np.allclose(num[5:-5], d1[5:-5], atol=1e-4)
+
+
+def test_p_samp_saturates():
+    ps, d1, _ = p_samp(np.array([0.0, 1.0, 4.0]), LP.lambda_samp)
+    assert ps[0] == 0.0 and ps[1] == pytest.approx(1 - math.exp(-1)) and ps[2] > 0.98
+    assert d1[0] > d1[1] > d1[2] > 0
+
+
+def test_pool_mean_handles_partial_blocks():
+    a = np.arange(30, dtype=float).reshape(5, 6)
+    m = pool_mean(a.ravel(), (5, 6), 4)
+    assert m.shape == (2, 2)
+    assert m[0, 0] == pytest.approx(a[:4, :4].mean()) and m[1, 1] == pytest.approx(a[4:, 4:].mean())
+
+
+# -- objective and culling ---------------------------------------------------------------------
+def _mission_snapshot(seed=0):
+    from himos_sim.simulator import Simulator
+    from himos_sim.world.reef_generator import generate_reef
+
+    world = generate_reef(seed=seed, difficulty="medium", size_m=50.0)
+    sim = Simulator(world, np.array([20.0, 20.0, 0.4]), P, seed)
+    belief = Belief(world.grid, P.belief, fls_model(P), flc_model(P))
+    for k in range(60):
+        belief.update(sim.sense())
+        sim.step(np.array([0.5, 0.0, 0.1 * math.sin(k / 6)]))
+    return world, belief, sim.pose
+
+
+def test_culling_changes_j_by_less_than_1e6_relative():
+    world, belief, x0 = _mission_snapshot()
+    snap = snapshot(belief, LP.delta, LP.pool_factor)
+    H = LP.h_max
+    culled = InfoObjective(snap, x0, H, P)
+    full = InfoObjective(snap, x0, H, P, cull=False)
+    assert culled.n_pairs < 0.6 * full.n_pairs
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        u = clip_plan(rng.uniform([-0.5, -0.5, -1], [0.5, 0.5, 1], (H, 3)), 0.5, 1.0)
+        xs = rollout(x0, u, 0.5)[1:]
+        j_full, j_cull = full.value(xs), culled.value(xs)
+        assert abs(j_full - j_cull) <= 1e-6 * abs(j_full)
+
+
+def test_objective_derivatives_equal_finite_differences():
+    world, belief, x0 = _mission_snapshot(seed=1)
+    snap = snapshot(belief, 0.5, LP.pool_factor, centre=x0, radius=15.0)  # low delta: some candidates
+    assert len(snap.cand_xy) > 0
+    H = 6
+    obj = InfoObjective(snap, x0, H, P)
+    xs = rollout(x0, straight_line(x0, x0[:2] + [3.0, 1.0], H, 0.5, 1.0, 0.5), 0.5)[1:]
+    j, g, hess = obj.derivatives(xs)
+    assert j == pytest.approx(obj.value(xs))
+    eps = 1e-6
+    flat = xs.ravel()
+    for idx in range(0, 3 * H, 2):
+        e = np.zeros(3 * H)
+        e[idx] = eps
+        num = (obj.value((flat + e).reshape(H, 3)) - obj.value((flat - e).reshape(H, 3))) / (2 * eps)
+        assert num == pytest.approx(g.ravel()[idx], abs=1e-4, rel=1e-4)
+        gnum = (obj.derivatives((flat + e).reshape(H, 3))[1] - obj.derivatives((flat - e).reshape(H, 3))[1]) / (2 * eps)
+        assert np.allclose(gnum.ravel(), hess[:, idx], atol=1e-3, rtol=1e-3)
+    assert np.allclose(hess, hess.T)
+
+
+# -- the NLP and the planner -------------------------------------------------------------------
+def _toy_belief(size_m=20.0):
+    n = int(size_m / 0.25)
+    grid = GridSpec(n, n, 0.25)
+    return Belief(grid, P.belief, fls_model(P), flc_model(P))
+
+
+def _known(belief: Belief):
+    belief.l_s[:] = P.belief.l_min
+    belief.l_c[:] = P.belief.l_min
+    return belief
+
+
+def _check_feasible(plan, x0):
+    v = np.hypot(plan.u[:, 0], plan.u[:, 1])
+    assert np.all(v <= P.vehicle.v_max + 1e-9) and np.all(np.abs(plan.u[:, 2]) <= P.vehicle.omega_max + 1e-9)
+    assert np.all(np.isfinite(plan.u))
+    assert np.allclose(rollout(x0, plan.u, P.vehicle.dt), plan.x, atol=1e-6)
+
+
+def test_known_map_no_candidates_goes_to_v_next():
+    belief = _known(_toy_belief())
+    planner = LocalPlanner(belief.grid, P)
+    x0 = np.array([5.0, 5.0, 0.0])
+    v_next = np.array([8.0, 9.0])
+    plan = planner.plan(x0, belief, v_next, t_local_remaining=12.0, reach_radius=0.0)
+    _check_feasible(plan, x0)
+    assert np.hypot(*(plan.x[-1, :2] - v_next)) < 0.5
+    assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+
+
+def test_confident_candidate_beside_the_vehicle_is_flown_over():
+    belief = _known(_toy_belief())
+    g = belief.grid
+    r, c = g.cell_of(10.0 + 0.1, 11.6 + 0.1)  # 1.6 m to the left of a vehicle at (10, 10) heading east
+    flat = int(r * g.width + c)
+    belief.l_c[flat] = P.belief.l_max
+    belief.l_s[flat] = P.belief.l_max
+    assert belief.target_prob()[flat] > LP.delta
+    planner = LocalPlanner(g, P)
+    x0 = np.array([10.0, 10.0, 0.0])
+    plan = planner.plan(x0, belief, np.array([16.0, 10.0]), t_local_remaining=40.0, reach_radius=1.0)
+    _check_feasible(plan, x0)
+    target = np.array(g.centre_of(r, c))
+    fp = SquareFootprint(g, P.sensors.dlc.side)
+    covered = any(flat in set(fp.cells(x).tolist()) for x in plan.x[1:])
+    assert covered, "the DLC footprint never passes over the candidate"
+    assert np.min(np.hypot(plan.x[:, 0] - target[0], plan.x[:, 1] - target[1])) < 0.5
+
+
+def test_unexplored_region_ahead_is_swept_by_the_sectors():
+    belief = _known(_toy_belief())
+    g = belief.grid
+    rows, cols = np.mgrid[0:g.height, 0:g.width]
+    cx, cy = g.centre_of(rows, cols)
+    unknown = ((cx > 12) & (cx < 16) & (cy > 6) & (cy < 14)).ravel()
+    belief.l_s[unknown] = 0.0
+    belief.l_c[unknown] = 0.0
+    planner = LocalPlanner(g, P)
+    x0 = np.array([10.0, 10.0, math.pi / 2])  # heading north, the region lies east
+    plan = planner.plan(x0, belief, None, t_local_remaining=12.0)
+    _check_feasible(plan, x0)
+    fov = SectorFov(g, P.sensors.flc.range, P.sensors.flc.half_fov)
+    seen = set()
+    for x in plan.x[1:]:
+        seen |= set(fov.cells(x)[0].tolist())
+    frac = len(seen & set(np.flatnonzero(unknown).tolist())) / unknown.sum()
+    idle = set()
+    for x in rollout(x0, np.zeros((plan.horizon, 3)), 0.5)[1:]:
+        idle |= set(fov.cells(x)[0].tolist())
+    assert frac > 0.3 and frac > 2 * len(idle & set(np.flatnonzero(unknown).tolist())) / unknown.sum()
+
+
+def test_mission_plans_are_feasible_and_never_worse_than_their_candidates():
+    world, belief, x0 = _mission_snapshot(seed=2)
+    planner = LocalPlanner(world.grid, P)
+    planner.recorded = []
+    from himos_sim.simulator import Simulator
+
+    sim = Simulator(world, x0, P, 5)
+    u_prev = np.zeros(3)
+    for cycle in range(6):
+        plan = planner.plan(sim.pose, belief, np.array([30.0, 35.0]), t_local_remaining=60.0 - 2 * cycle,
+                            reach_radius=1.0, u_prev=u_prev)
+        _check_feasible(plan, sim.pose)
+        assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+        assert set(plan.candidate_costs) >= {"straight"} and (cycle == 0 or "shifted" in plan.candidate_costs)
+        for u in plan.u[:LP.n_exec]:
+            sim.step(u)
+            belief.update(sim.sense())
+            u_prev = u
+    assert len(planner.recorded) == 6 and planner.stats.solves == 6
+
+
+def test_solver_failure_falls_back_to_a_feasible_candidate():
+    world, belief, x0 = _mission_snapshot(seed=3)
+    tight = dataclasses.replace(P, local_planner=dataclasses.replace(LP, max_iter=1))
+    planner = LocalPlanner(world.grid, tight)
+    plan = planner.plan(x0, belief, np.array([40.0, 40.0]), t_local_remaining=30.0)
+    _check_feasible(plan, x0)
+    assert planner.stats.failures == 1
+    assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+    # A poisoned objective (NaN everywhere) cannot reach the vehicle: the straight line is used.
+    belief.l_s[:] = np.nan
+    with np.errstate(invalid="ignore"):
+        plan = planner.plan(x0, belief, np.array([40.0, 40.0]), t_local_remaining=30.0)
+    assert plan.status == FALLBACK_STRAIGHT
+    assert np.all(np.isfinite(plan.u)) and np.all(np.isfinite(plan.x))
+    assert planner.stats.fallbacks >= 1
+
+
+def test_bad_pose_is_rejected():
+    belief = _toy_belief()
+    with pytest.raises(ValueError, match="pose must be 3 finite numbers"):
+        LocalPlanner(belief.grid, P).plan(np.array([np.nan, 0, 0]), belief, None, 10.0)
+
+
+def test_jet_product_rule():
+    a = Jet(np.array([2.0]), np.array([[1.0], [0.0], [0.0]]), np.zeros((6, 1)))
+    b = Jet(np.array([3.0]), np.array([[0.0], [1.0], [0.0]]), np.zeros((6, 1)))
+    ab = a * b
+    assert ab.val[0] == 6.0 and ab.grad[:, 0].tolist() == [3.0, 2.0, 0.0]
+    assert ab.hess[1, 0] == 1.0 and ab.hess[0, 0] == 0.0
