@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from himos_planning.ros_env import apply_discovery_defaults
+from himos_sim.ros_env import apply_discovery_defaults
 
 apply_discovery_defaults()
 # A domain of its own, so two test runs on one machine (or a running demo) never cross-talk.

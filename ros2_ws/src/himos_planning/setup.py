@@ -19,6 +19,10 @@ setup(
     entry_points={
         "console_scripts": [
             "himos = himos_planning.cli:main",
+            "belief_mapper = himos_planning.nodes.belief_mapper_node:main",
+            "global_planner = himos_planning.nodes.global_planner_node:main",
+            "local_planner = himos_planning.nodes.local_planner_node:main",
+            "himos_recorder = himos_planning.nodes.recorder_node:main",
         ],
     },
 )

@@ -20,6 +20,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "himos_sim_node = himos_sim.nodes.sim_node:main",
         ],
     },
 )

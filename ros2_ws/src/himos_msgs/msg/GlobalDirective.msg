@@ -9,6 +9,8 @@ geometry_msgs/Point v_next          # centroid of the next target region, map fr
 int32 v_next_id                     # id of that region in the planner's graph
 uint8 v_next_level                  # LEVEL_MACRO or LEVEL_MICRO
 float64 v_next_half_size            # half the side of that region [m]
+float64 reach_radius                # HasReached: within this distance of v_next [m]
+bool over_budget                    # v_next lies beyond D_rem (the nearest rewarding region)
 float64 t_local                     # local time budget T_local = c * ||e_next|| [s]
 geometry_msgs/Point[] route         # remaining OP route after v_next (for display), map frame [m]
 int32[] route_ids                   # region ids of route

@@ -10,6 +10,13 @@ vehicle; this case is counted in ``local_timeouts``).  When the global planner r
 reward is left anywhere, the local planner continues without a terminal target, purely on
 information, and the global planner is asked again every ``EXHAUSTED_RETRY_S``.
 
+The global planner is reached through a *backend* with one call,
+``plan(pose, belief, t_remaining, visits) -> Directive``, where ``visits`` is the whole list of
+(node id, reach position) the vehicle has reached so far: :class:`InProcessGlobal` in batch mode,
+a service client of ``/himos/plan_global`` in the node graph.  Both end in :func:`serve_plan`,
+so a batch run and a node-graph run make identical global decisions, and a restarted global
+planner node rebuilds its visited set from the next request.
+
 The same class serves the With Prior baseline, with a global planner that follows a fixed route.
 """
 from __future__ import annotations
@@ -26,21 +33,50 @@ from himos_planning.runner.mission import MissionContext, PlannerTimings
 EXHAUSTED_RETRY_S = 20.0
 
 
+def serve_plan(global_planner, pose: np.ndarray, belief, t_remaining: float, visits) -> "Directive":
+    """One global-planner call: merge the reached regions (idempotent), then Alg. 1."""
+    for node_id, xy in visits:
+        global_planner.mark_visited(int(node_id), np.asarray(xy, dtype=float))
+    return global_planner.plan(pose, belief, t_remaining)
+
+
+def has_reached(pose: np.ndarray, directive) -> bool:
+    """HasReached: the vehicle is within the directive's reach radius of v_next."""
+    if directive.exhausted:
+        return False
+    return bool(np.hypot(pose[0] - directive.v_next[0], pose[1] - directive.v_next[1])
+                <= directive.reach_radius + 1e-9)
+
+
+class InProcessGlobal:
+    """Batch-mode backend: the global planner object itself."""
+
+    def __init__(self, global_planner):
+        self.global_planner = global_planner
+
+    def plan(self, pose: np.ndarray, belief, t_remaining: float, visits):
+        return serve_plan(self.global_planner, pose, belief, t_remaining, visits)
+
+
 class HimosPlanner:
     name = "himos"
     needs_ground_truth = False
 
-    def __init__(self) -> None:
+    def __init__(self, backend_factory=None) -> None:
+        """``backend_factory(ctx)`` returns the global backend (default: in-process planner)."""
         self.timings = PlannerTimings()
         self.local_timeouts = 0
         self.directives = []
+        self._backend_factory = backend_factory
 
     def make_global(self, ctx: MissionContext):
         return GlobalPlanner(ctx.grid, ctx.params, seed=ctx.seed)
 
     def reset(self, ctx: MissionContext) -> None:
         self.ctx = ctx
-        self.global_planner = self.make_global(ctx)
+        self.backend = (self._backend_factory(ctx) if self._backend_factory is not None
+                        else InProcessGlobal(self.make_global(ctx)))
+        self.visits: list[tuple[int, np.ndarray]] = []
         self.local = LocalPlanner(ctx.grid, ctx.params)
         self.timings = PlannerTimings()
         self.local_timeouts = 0
@@ -55,7 +91,7 @@ class HimosPlanner:
     # -- global layer ----------------------------------------------------------------------
     def _ask_global(self, t: float, pose: np.ndarray, belief) -> None:
         t0 = time.perf_counter()
-        self.directive = self.global_planner.plan(pose, belief, max(self.ctx.budget - t, 0.0))
+        self.directive = self.backend.plan(pose, belief, max(self.ctx.budget - t, 0.0), self.visits)
         self.timings.global_solve_s.append(time.perf_counter() - t0)
         self.t_directive = t
         self.t_next_global = t + EXHAUSTED_RETRY_S if self.directive.exhausted else np.inf
@@ -68,12 +104,12 @@ class HimosPlanner:
             return True
         if d.exhausted:
             return False
-        if self.global_planner.has_reached(pose, d):
-            self.global_planner.mark_visited(d.v_next_id)
+        if has_reached(pose, d):
+            self.visits.append((int(d.v_next_id), np.array(pose[:2], dtype=float)))
             return True
         if t - self.t_directive >= d.t_local:
             self.local_timeouts += 1
-            self.global_planner.mark_visited(d.v_next_id)
+            self.visits.append((int(d.v_next_id), np.array(pose[:2], dtype=float)))
             return True
         return False
 

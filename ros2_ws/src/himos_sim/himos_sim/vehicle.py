@@ -29,6 +29,25 @@ def wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def yaw_to_quaternion_zw(yaw: float) -> tuple[float, float]:
+    """(q_z, q_w) of a rotation by ``yaw`` about +z, as carried by geometry_msgs/Pose."""
+    return math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+def quaternion_zw_to_yaw(qz: float, qw: float) -> float:
+    return 2.0 * math.atan2(qz, qw)
+
+
+def wire_pose(pose: np.ndarray) -> np.ndarray:
+    """The pose as a planner receives it through a ROS message (yaw via a quaternion).
+
+    The batch runner hands planners this same round-tripped pose, so the node graph and the batch
+    runner feed identical numbers to the planners (the round trip changes yaw by ~1e-16 rad).
+    """
+    qz, qw = yaw_to_quaternion_zw(float(pose[2]))
+    return np.array([float(pose[0]), float(pose[1]), quaternion_zw_to_yaw(qz, qw)])
+
+
 def clip_control(u: np.ndarray, limits: VehicleParams) -> tuple[np.ndarray, bool]:
     """Project ``u`` onto the admissible set: planar speed <= v_max, |omega| <= omega_max.
 

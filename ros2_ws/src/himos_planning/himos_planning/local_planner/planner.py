@@ -62,6 +62,7 @@ class LocalPlanner:
         # When a list, every cycle's problem is appended (snapshot, pose, parameters, warm starts)
         # so that solver settings can be compared offline on real planning problems.
         self.recorded: list | None = None
+        self.last_snapshot = None
 
     def nlp(self, horizon: int) -> LocalNlp:
         """The NLP for a horizon length, built on first use and cached (one per shape)."""
@@ -100,6 +101,7 @@ class LocalPlanner:
         reach = veh.v_max * H * veh.dt + params.sensors.fls.range + lp.cull_sigmas / lp.gamma_d \
             + self.grid.resolution * lp.pool_factor
         snap = snapshot(belief, lp.delta, lp.pool_factor, centre=x0, radius=reach)
+        self.last_snapshot = snap
         objective = InfoObjective(snap, x0, H, params)
         u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
         # Aim at half the reach radius: the hinge is zero on its boundary, HasReached needs inside.

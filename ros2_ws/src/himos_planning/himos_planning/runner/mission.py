@@ -25,6 +25,7 @@ from himos_planning.belief import Belief
 from himos_sim.params import Params
 from himos_sim.sensors import flc_model, fls_model
 from himos_sim.simulator import Simulator
+from himos_sim.vehicle import wire_pose
 from himos_sim.world.grid import GridSpec, SeabedWorld
 
 
@@ -127,7 +128,7 @@ def run_mission(
     sense_and_record()
     report_every = max(1, n_steps // 20)
     for k in range(n_steps):
-        u = planner.control(sim.t, sim.pose, belief)
+        u = planner.control(sim.t, wire_pose(sim.pose), belief)
         sim.step(u)
         sense_and_record()
         if progress is not None and (k + 1) % report_every == 0:

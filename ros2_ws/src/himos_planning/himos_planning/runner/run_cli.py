@@ -30,15 +30,9 @@ def parse_pose(text: str) -> np.ndarray:
 
 def resolve_map(text: str) -> Path:
     """A map file path, or the name of a map of the shipped benchmark suite."""
-    path = Path(text)
-    if path.suffix in (".yaml", ".yml") or path.exists():
-        return path
-    from himos_sim.world import suite
+    from himos_sim.world.suite import resolve_map_path
 
-    candidate = suite.suite_dir() / text / f"{text}.yaml"
-    if candidate.is_file():
-        return candidate
-    raise MapError(f"{text}: no such map file, and not a suite map name (see `himos maps list`)")
+    return resolve_map_path(text)
 
 
 def default_start(world) -> np.ndarray:

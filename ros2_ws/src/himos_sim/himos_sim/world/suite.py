@@ -22,7 +22,7 @@ import numpy as np
 from scipy import ndimage
 
 from himos_sim.world.grid import GridSpec, SeabedWorld
-from himos_sim.world.map_io import save_map
+from himos_sim.world.map_io import MapError, save_map
 from himos_sim.world.reef_generator import generate_reef
 
 __all__ = [
@@ -183,3 +183,14 @@ def suite_start_poses(name: str) -> list[tuple[float, float, float]]:
     suite_entry(name)
     n = int(round(SUITE_SIZE_M / 0.25))
     return start_poses(GridSpec(width=n, height=n, resolution=0.25))
+
+
+def resolve_map_path(text: str) -> Path:
+    """A map file path, or the name of a map of the shipped benchmark suite."""
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return path
+    candidate = suite_dir() / text / f"{text}.yaml"
+    if candidate.is_file():
+        return candidate
+    raise MapError(f"{text}: no such map file, and not a suite map name (see `himos maps list`)")

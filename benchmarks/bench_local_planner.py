@@ -1,0 +1,100 @@
+"""Speed of the local planner (issue 5) over every solve of a whole HIMoS mission.
+
+Targets on this 2-core machine, over all solves of a 2000 s mission on a hard benchmark map:
+median <= 0.2 s, p95 <= 0.5 s, and no solve beyond the IPOPT wall-time cap.  One-time costs
+(building an NLP for a horizon length, ~0.05 s each, cached per shape) are reported separately.
+
+    .venv/bin/python benchmarks/bench_local_planner.py [--map hard_01] [--budget 2000]
+
+Prints the distribution and writes benchmarks/results/local_planner.json (median, p95, max,
+iterations, statuses, fallbacks, and the global planner's calls of the same mission).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import save, summary  # noqa: E402
+
+from himos_planning.hierarchy import HimosPlanner  # noqa: E402
+from himos_planning.local_planner import nlp as nlp_module  # noqa: E402
+from himos_planning.runner.mission import run_mission  # noqa: E402
+from himos_sim.params import load_params  # noqa: E402
+from himos_sim.world.map_io import load_map  # noqa: E402
+from himos_sim.world.suite import suite_dir, suite_start_poses  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map", default="hard_01")
+    ap.add_argument("--start", type=int, default=0, help="index of the suite start pose")
+    ap.add_argument("--budget", type=float, default=2000.0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    params = load_params()
+    world = load_map(suite_dir() / args.map / f"{args.map}.yaml")
+    start = np.array(suite_start_poses(args.map)[args.start])
+
+    builds: list[float] = []
+    original_init = nlp_module.LocalNlp.__init__
+
+    def timed_init(self, *a, **k):
+        t0 = time.perf_counter()
+        original_init(self, *a, **k)
+        builds.append(time.perf_counter() - t0)
+
+    nlp_module.LocalNlp.__init__ = timed_init
+    planner = HimosPlanner()
+    last = [time.perf_counter()]
+
+    def progress(t, sampled):
+        print(f"  t = {t:6.0f} s  sampled {sampled}/{world.total_targets}  "
+              f"({time.perf_counter() - last[0]:.0f} s wall)", file=sys.stderr, flush=True)
+        last[0] = time.perf_counter()
+
+    result = run_mission(world, planner, start, args.budget, args.seed, params, progress=progress)
+    nlp_module.LocalNlp.__init__ = original_init
+
+    plans = [p for _, p in planner.plans]
+    cap = params.local_planner.max_wall_time
+    solve = summary([p.solve_time for p in plans])
+    its = np.array([p.iterations for p in plans])
+    ipopt_status = Counter(p.solver_status for p in plans)
+    executed = Counter({0: "solved", 1: "fallback_shifted", 2: "fallback_straight", 3: "acceptable",
+                        4: "fallback_tour"}[p.status] for p in plans)
+    over_cap = sum(p.solve_time > cap + 0.05 for p in plans)  # 50 ms allowance for snapshot + candidates
+    record = {
+        "map": args.map, "start": start.tolist(), "budget_s": args.budget, "seed": args.seed,
+        "ratio": result.ratio, "sampled": result.sampled, "total_targets": result.total_targets,
+        "mission_wall_s": result.wall_s,
+        "local": {**solve, "cap_s": cap, "solves_over_cap": int(over_cap),
+                  "iterations_median": float(np.median(its)), "iterations_p95": float(np.percentile(its, 95)),
+                  "iterations_max": int(its.max()), "ipopt_status": dict(ipopt_status),
+                  "executed": dict(executed), "failures": planner.local.stats.failures,
+                  "fallbacks": planner.local.stats.fallbacks},
+        "nlp_builds": {"count": len(builds), "total_s": float(np.sum(builds)), **summary(builds)},
+        "global": summary(result.global_solve_s),
+        "local_timeouts": planner.local_timeouts,
+        "directives": len(planner.directives),
+    }
+    path = save("local_planner", record)
+    loc = record["local"]
+    print(f"local planner on {args.map}, {args.budget:.0f} s: {loc['n']} solves; median {loc['median_s']:.3f} s, "
+          f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s (cap {cap} s, {over_cap} over); "
+          f"iterations median {loc['iterations_median']:.0f}, p95 {loc['iterations_p95']:.0f}")
+    print(f"IPOPT: {dict(ipopt_status)}; executed: {dict(executed)}")
+    print(f"one-time NLP builds: {len(builds)} shapes, {np.sum(builds):.2f} s in all")
+    print(f"global planner: {record['global']['n']} calls, median {record['global']['median_s']:.3f} s; "
+          f"local timeouts {planner.local_timeouts}; ratio {result.ratio:.3f}")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

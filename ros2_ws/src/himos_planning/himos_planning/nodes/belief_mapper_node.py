@@ -1,0 +1,120 @@
+"""``belief_mapper``: fuses the scouting observations and DLC samples into the belief (Sec. II-B).
+
+Subscribes: /himos/observations/fls, /himos/observations/flc (ScoutingObservation), /himos/dlc.
+Publishes:
+    /himos/belief/state      himos_msgs/BeliefState: the full-precision log-odds and history mask,
+                             one per 0.5 s update, for the planner nodes (transient local, so a
+                             late or restarted planner gets the latest).  This message, not a
+                             shared object, is the planners' input in every deployment.
+    /himos/belief/substrate  nav_msgs/OccupancyGrid of B^S, values 0..100 (transient local)
+    /himos/belief/coral      nav_msgs/OccupancyGrid of P(c=1 | z)
+    /himos/belief/entropy    nav_msgs/OccupancyGrid of the target entropy, 100 = 1 bit
+The grids are row-major from the origin cell with the map's resolution and origin, published every
+``grid_period`` seconds of mission time (default 5 s: at 2 Hz three 40 000-cell grids would be
+240 MB per recorded 2000 s mission).
+
+The three sensors of one update are fused in the batch runner's order (FLS, FLC, DLC) once all
+three with the same stamp have arrived.  A malformed message (length mismatch, cell outside the
+map, non-finite distance, ...) is dropped with a logged reason; the belief is never touched by it.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from nav_msgs.msg import OccupancyGrid
+from rclpy.node import Node
+
+from himos_msgs.msg import BeliefState, DlcSample, ScoutingObservation
+from himos_planning.belief import Belief, occupancy_values
+from himos_planning.nodes.convert import belief_to_msg
+from himos_sim.nodes.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
+from himos_sim.nodes.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_sim.params import load_params
+from himos_sim.sensors import flc_model, fls_model
+from himos_sim.world.map_io import load_map
+
+
+class BeliefMapperNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("belief_mapper", **kwargs)
+        self.declare_parameter("map", "easy_01")
+        self.declare_parameter("params_file", "")
+        self.declare_parameter("grid_period", 5.0)
+        self.params = load_params(self.get_parameter("params_file").value or None)
+        # Only the map's geometry is used: the mapper never sees the ground truth.
+        self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
+        self.grid_period = float(self.get_parameter("grid_period").value)
+        if not self.grid_period > 0:
+            raise ParameterError(f"parameter 'grid_period' must be positive, got {self.grid_period}")
+        self.belief = Belief(self.grid, self.params.belief, fls_model(self.params), flc_model(self.params))
+        self._pending: dict[float, dict] = {}
+        self._next_grid_t = 0.0
+        self.rejected = 0
+        self.updates = 0
+
+        self.pub_state = self.create_publisher(BeliefState, "/himos/belief/state", LATEST)
+        self.pub_sub = self.create_publisher(OccupancyGrid, "/himos/belief/substrate", LATEST)
+        self.pub_coral = self.create_publisher(OccupancyGrid, "/himos/belief/coral", LATEST)
+        self.pub_entropy = self.create_publisher(OccupancyGrid, "/himos/belief/entropy", LATEST)
+        self.create_subscription(ScoutingObservation, "/himos/observations/fls", self.on_scout, RELIABLE)
+        self.create_subscription(ScoutingObservation, "/himos/observations/flc", self.on_scout, RELIABLE)
+        self.create_subscription(DlcSample, "/himos/dlc", self.on_dlc, RELIABLE)
+        self.publish_grids(0.0)
+
+    def _reject(self, what: str, exc: Exception) -> None:
+        self.rejected += 1
+        self.get_logger().warning(f"rejected {what}: {exc}")
+
+    def on_scout(self, msg: ScoutingObservation) -> None:
+        try:
+            obs = observation_from_msg(msg, self.grid)
+        except MessageError as exc:
+            return self._reject("scouting observation", exc)
+        self._pending.setdefault(obs.t, {})[obs.sensor] = obs
+        self._try_fuse(obs.t)
+
+    def on_dlc(self, msg: DlcSample) -> None:
+        try:
+            obs = dlc_from_msg(msg, self.grid)
+        except MessageError as exc:
+            return self._reject("DLC sample", exc)
+        self._pending.setdefault(obs.t, {})["dlc"] = obs
+        self._try_fuse(obs.t)
+
+    def _try_fuse(self, t: float) -> None:
+        parts = self._pending.get(t, {})
+        if not {"fls", "flc", "dlc"} <= set(parts):
+            return
+        del self._pending[t]
+        for stale in [s for s in self._pending if s < t]:  # an incomplete older update is lost
+            self.get_logger().warning(f"dropping incomplete update at t = {stale:.1f} s")
+            del self._pending[stale]
+        b = self.belief
+        b.update_fls(parts["fls"].cells, parts["fls"].outcomes, parts["fls"].distances)
+        b.update_flc(parts["flc"].cells, parts["flc"].outcomes, parts["flc"].distances)
+        b.update_dlc(parts["dlc"].cells, parts["dlc"].targets)
+        b.t = t
+        self.updates += 1
+        self.pub_state.publish(belief_to_msg(b))
+        if t >= self._next_grid_t:
+            self.publish_grids(t)
+
+    def publish_grids(self, t: float) -> None:
+        stamp = to_time(t)
+        b = self.belief
+        p_c = b.target_prob()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bits = -(p_c * np.log2(np.where(p_c > 0, p_c, 1)) + (1 - p_c) * np.log2(np.where(p_c < 1, 1 - p_c, 1)))
+        self.pub_sub.publish(occupancy_grid(self.grid, occupancy_values(b.substrate_prob()), stamp))
+        self.pub_coral.publish(occupancy_grid(self.grid, occupancy_values(p_c), stamp))
+        self.pub_entropy.publish(occupancy_grid(self.grid, occupancy_values(bits), stamp))
+        self._next_grid_t = t + self.grid_period
+
+
+def main(args=None) -> int:
+    return run_node(BeliefMapperNode, "belief_mapper", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

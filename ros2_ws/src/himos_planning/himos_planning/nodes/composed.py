@@ -1,0 +1,58 @@
+"""The whole node graph in one process (one rclpy context, a multi-threaded executor).
+
+Used by the integration tests and by ``himos mission --in-process``; the nodes are the same
+classes the entry points start as separate processes.
+"""
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+
+from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
+from himos_planning.nodes.global_planner_node import GlobalPlannerNode
+from himos_planning.nodes.local_planner_node import LocalPlannerNode
+from himos_sim.nodes.sim_node import SimNode
+
+
+def _params(**values) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def run_composed(map_name: str, start, budget: float, seed: int, planner: str = "himos", params_file: str = "",
+                 timeout: float = 600.0, extra_nodes=()) -> dict:
+    """Fly one mission through the node graph; returns the simulator's timeline and trajectory."""
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    nodes = []
+    try:
+        common = dict(map=map_name, params_file=params_file)
+        sim = SimNode(context=context, parameter_overrides=_params(
+            start=[float(v) for v in start], budget=float(budget), seed=int(seed), **common))
+        nodes.append(sim)
+        nodes.append(BeliefMapperNode(context=context, parameter_overrides=_params(**common)))
+        if planner == "himos":
+            nodes.append(GlobalPlannerNode(context=context, parameter_overrides=_params(seed=int(seed), **common)))
+        local = LocalPlannerNode(context=context, parameter_overrides=_params(
+            planner=planner, budget=float(budget), seed=int(seed), **common))
+        nodes.append(local)
+        for factory in extra_nodes:
+            nodes.append(factory(context))
+        executor = MultiThreadedExecutor(num_threads=4, context=context)
+        for n in nodes:
+            executor.add_node(n)
+        deadline = time.monotonic() + timeout
+        while not sim.finished:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"mission did not finish within {timeout:.0f} s wall "
+                                   f"(sim time {sim.sim.t:.1f} s)")
+            executor.spin_once(timeout_sec=0.1)
+        return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
+                "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
+                "local_planner": local}
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)

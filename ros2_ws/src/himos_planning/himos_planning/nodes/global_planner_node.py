@@ -1,0 +1,113 @@
+"""``global_planner``: the event-triggered global planner (Alg. 1) as the service /himos/plan_global.
+
+Request: vehicle pose, remaining time T_rem, the regions reached so far (ids and positions) and
+the stamp of the belief update to plan on; response: the directive (v_next, T_local, route,
+statistics), a success flag and a message.  The belief arrives on /himos/belief/state; the node
+keeps the last few updates and waits up to ``belief_wait`` seconds for the requested one, so the
+directive is computed on exactly the belief the caller saw (lockstep runs equal batch runs).
+
+The node's state is the multi-resolution graph and the visited set.  Both are rebuilt after a
+restart: the graph from the belief (a region splits once its uncertainty is low, so a new node
+splits the same regions), the visited set from the request, which always carries the full list.
+
+A request with a non-finite pose, a negative or non-finite T_rem, or ids/positions of different
+lengths is answered with success = false and the reason; the planner state is not touched.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+from collections import OrderedDict
+
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+
+from himos_msgs.msg import BeliefState
+from himos_msgs.srv import PlanGlobal
+from himos_planning.global_planner import GlobalPlanner
+from himos_planning.hierarchy import serve_plan
+from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
+from himos_sim.nodes.common import LATEST, resolve_map_path, run_node
+from himos_sim.nodes.convert import MessageError, from_pose, from_time
+from himos_sim.params import load_params
+from himos_sim.world.map_io import load_map
+
+KEEP = 8
+
+
+class GlobalPlannerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("global_planner", **kwargs)
+        self.declare_parameter("map", "easy_01")
+        self.declare_parameter("params_file", "")
+        self.declare_parameter("seed", 0)
+        self.declare_parameter("belief_wait", 10.0)
+        self.params = load_params(self.get_parameter("params_file").value or None)
+        self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
+        self.planner = GlobalPlanner(self.grid, self.params, seed=int(self.get_parameter("seed").value))
+        self.belief_wait = float(self.get_parameter("belief_wait").value)
+        self._beliefs: OrderedDict[float, BeliefState] = OrderedDict()
+        self._arrived = threading.Condition()
+        self.calls = 0
+        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST,
+                                 callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.get_logger().info("ready: /himos/plan_global")
+
+    def on_belief(self, msg: BeliefState) -> None:
+        with self._arrived:
+            self._beliefs[from_time(msg.header.stamp)] = msg
+            while len(self._beliefs) > KEEP:
+                self._beliefs.popitem(last=False)
+            self._arrived.notify_all()
+
+    def _belief_for(self, stamp) -> BeliefState | None:
+        wanted = from_time(stamp)
+        with self._arrived:
+            self._arrived.wait_for(lambda: wanted in self._beliefs, timeout=self.belief_wait)
+            return self._beliefs.get(wanted)
+
+    def on_request(self, request: PlanGlobal.Request, response: PlanGlobal.Response):
+        try:
+            pose = from_pose(request.pose)
+            t_rem = request.t_remaining
+            if not (math.isfinite(t_rem) and t_rem >= 0):
+                raise MessageError(f"t_remaining must be a finite number >= 0, got {t_rem}")
+            if len(request.visited_ids) != len(request.visited_positions):
+                raise MessageError(f"{len(request.visited_ids)} visited ids but "
+                                   f"{len(request.visited_positions)} positions")
+            visits = [(int(i), np.array([p.x, p.y])) for i, p in zip(request.visited_ids, request.visited_positions)]
+            for _, xy in visits:
+                if not np.all(np.isfinite(xy)):
+                    raise MessageError("a visited position is not finite")
+            belief_msg = self._belief_for(request.belief_stamp)
+            if belief_msg is None:
+                raise MessageError(f"no belief for t = {from_time(request.belief_stamp):.1f} s "
+                                   f"within {self.belief_wait:.0f} s")
+            belief = belief_from_msg(belief_msg, self.params, self.grid)
+            directive = serve_plan(self.planner, pose, belief, t_rem, visits)
+        except (MessageError, ValueError) as exc:
+            self.get_logger().warning(f"rejected request: {exc}")
+            response.success = False
+            response.message = str(exc)
+            return response
+        self.calls += 1
+        response.success = True
+        response.directive = directive_to_msg(directive, belief.t)
+        response.message = ("exhausted: no reward left" if directive.exhausted else
+                            f"v_next {directive.v_next_id} ({directive.v_next_level}), "
+                            f"T_local {directive.t_local:.1f} s, {directive.stats.n_nodes} nodes")
+        return response
+
+
+def main(args=None) -> int:
+    return run_node(GlobalPlannerNode, "global_planner", args,
+                    executor_factory=lambda: MultiThreadedExecutor(num_threads=2))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,255 @@
+"""``local_planner``: the 2 Hz planner node - HIMoS's receding-horizon local planner, or a baseline.
+
+On every update (a /himos/belief/state and a /himos/odom with the same stamp) it asks the planner
+for the command of the step and publishes it on /himos/cmd_vel (geometry_msgs/Twist, body frame).
+With ``planner: himos`` (default) that is :class:`himos_planning.hierarchy.HimosPlanner`: a new
+local plan every N_exec steps, and a call of the /himos/plan_global service when v_next is
+reached (or its T_local has run out), carrying every region reached so far.  ``boustrophedon``,
+``mcts``, ``mcts_cheap`` and ``with_prior`` run the baselines through the same topics (With
+Prior reads the ground truth from the map file, as its definition requires).
+
+Publishes, besides the command:
+    /himos/local/plan        himos_msgs/LocalPlan: trajectory, controls, solver status, time, iterations
+    /himos/local/path        nav_msgs/Path of the same plan
+    /himos/global/directive  himos_msgs/GlobalDirective, the directive being followed
+    /himos/markers           visualization_msgs/MarkerArray: FLS and FLC sectors, DLC footprint,
+                             global route and v_next, sampling candidates (Foxglove / RViz)
+
+If the global planner does not answer within ``global_timeout`` seconds (e.g. it is being
+restarted), the local planner continues on information alone and asks again 20 s later.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+from geometry_msgs.msg import Point, Twist
+from nav_msgs.msg import Odometry, Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan
+from himos_msgs.srv import PlanGlobal
+from himos_planning.global_planner import Directive, PlanStats
+from himos_planning.hierarchy import HimosPlanner
+from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
+from himos_planning.planners import PLANNERS, make_planner
+from himos_planning.runner.mission import MissionContext
+from himos_sim.nodes.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_sim.params import load_params
+from himos_sim.world.map_io import load_map
+
+
+def unavailable_directive(pose: np.ndarray) -> Directive:
+    """Stands in when the global planner cannot be reached: behaves like 'exhausted'."""
+    stats = PlanStats(0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0)
+    return Directive(exhausted=True, v_next=np.array(pose[:2], dtype=float), v_next_id=-1, v_next_level="none",
+                     v_next_half_size=0.0, t_local=0.0, route=np.zeros((0, 2)), route_ids=np.zeros(0, dtype=int),
+                     stats=stats)
+
+
+class ServiceGlobal:
+    """Global backend of HimosPlanner that calls /himos/plan_global and waits for the answer."""
+
+    def __init__(self, node: "LocalPlannerNode", timeout: float):
+        self.node = node
+        self.timeout = timeout
+        self.failures = 0
+
+    def plan(self, pose: np.ndarray, belief, t_remaining: float, visits) -> Directive:
+        req = PlanGlobal.Request()
+        req.pose = to_pose(pose)
+        req.t_remaining = float(t_remaining)
+        req.belief_stamp = to_time(belief.t)
+        req.visited_ids = [int(i) for i, _ in visits]
+        req.visited_positions = [Point(x=float(xy[0]), y=float(xy[1])) for _, xy in visits]
+        client = self.node.client
+        if not client.wait_for_service(timeout_sec=self.timeout):
+            return self._fail(pose, "service /himos/plan_global not available")
+        done = threading.Event()
+        future = client.call_async(req)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(self.timeout):
+            client.remove_pending_request(future)
+            return self._fail(pose, f"no answer within {self.timeout:.0f} s")
+        reply = future.result()
+        if reply is None or not reply.success:
+            return self._fail(pose, reply.message if reply is not None else "no reply")
+        try:
+            return directive_from_msg(reply.directive)
+        except MessageError as exc:
+            return self._fail(pose, str(exc))
+
+    def _fail(self, pose, why: str) -> Directive:
+        self.failures += 1
+        self.node.get_logger().error(f"global planner: {why}; continuing on information, retry in 20 s")
+        return unavailable_directive(pose)
+
+
+def _color(r, g, b, a=1.0) -> ColorRGBA:
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+class LocalPlannerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("local_planner", **kwargs)
+        self.declare_parameter("planner", "himos")
+        self.declare_parameter("map", "easy_01")
+        self.declare_parameter("budget", 2000.0)
+        self.declare_parameter("seed", 0)
+        self.declare_parameter("params_file", "")
+        self.declare_parameter("global_timeout", 15.0)
+        name = self.get_parameter("planner").value
+        if name not in PLANNERS:
+            raise ParameterError(f"parameter 'planner' must be one of {sorted(PLANNERS)}, got {name!r}")
+        self.budget = float(self.get_parameter("budget").value)
+        if not (math.isfinite(self.budget) and self.budget > 0):
+            raise ParameterError(f"parameter 'budget' must be a positive number of seconds, got {self.budget}")
+        self.params = load_params(self.get_parameter("params_file").value or None)
+        self.world = load_map(resolve_map_path(self.get_parameter("map").value))
+        self.seed = int(self.get_parameter("seed").value)
+        timeout = float(self.get_parameter("global_timeout").value)
+        if name == "himos":
+            self.backend = ServiceGlobal(self, timeout)
+            self.planner = HimosPlanner(backend_factory=lambda ctx: self.backend)
+        else:
+            self.planner = make_planner(name)
+        self.planner_name = name
+        self._belief: BeliefState | None = None
+        self._odom: Odometry | None = None
+        self._last_t = -1.0
+        self._started = False
+        self._n_plans = 0
+        self._n_directives = 0
+        self.steps = 0
+        self.rejected = 0
+
+        control = MutuallyExclusiveCallbackGroup()
+        self.client = self.create_client(PlanGlobal, "/himos/plan_global",
+                                         callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST, callback_group=control)
+        self.create_subscription(Odometry, "/himos/odom", self.on_odom, LATEST, callback_group=control)
+        self.pub_cmd = self.create_publisher(Twist, "/himos/cmd_vel", RELIABLE)
+        self.pub_plan = self.create_publisher(LocalPlan, "/himos/local/plan", RELIABLE)
+        self.pub_path = self.create_publisher(Path, "/himos/local/path", RELIABLE)
+        self.pub_directive = self.create_publisher(GlobalDirective, "/himos/global/directive", LATEST)
+        self.pub_markers = self.create_publisher(MarkerArray, "/himos/markers", RELIABLE)
+        self.get_logger().info(f"planner {name} on {self.world.name}, budget {self.budget:.0f} s")
+
+    # -- inputs ------------------------------------------------------------------------------
+    def on_belief(self, msg: BeliefState) -> None:
+        self._belief = msg
+        self._try_step()
+
+    def on_odom(self, msg: Odometry) -> None:
+        self._odom = msg
+        self._try_step()
+
+    def _try_step(self) -> None:
+        if self._belief is None or self._odom is None:
+            return
+        t = from_time(self._belief.header.stamp)
+        if from_time(self._odom.header.stamp) != t or t <= self._last_t:
+            return
+        self._last_t = t
+        if t >= self.budget - 1e-9:
+            return  # the final update of the mission needs no command
+        try:
+            pose = from_pose(self._odom.pose.pose)
+            belief = belief_from_msg(self._belief, self.params, self.world.grid)
+        except MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected update at t = {t:.1f} s: {exc}; holding still")
+            self.pub_cmd.publish(Twist())
+            return
+        if not self._started:
+            truth = self.world if getattr(self.planner, "needs_ground_truth", False) else None
+            self.planner.reset(MissionContext(self.world.grid, self.params, pose, self.budget, self.seed, truth=truth))
+            self._started = True
+        u = np.asarray(self.planner.control(t, pose, belief), dtype=float)
+        cmd = Twist()
+        cmd.linear.x, cmd.linear.y, cmd.angular.z = float(u[0]), float(u[1]), float(u[2])
+        self.pub_cmd.publish(cmd)
+        self.steps += 1
+        self._publish_planner_state(t, pose)
+
+    # -- outputs -----------------------------------------------------------------------------
+    def _publish_planner_state(self, t: float, pose: np.ndarray) -> None:
+        plans = getattr(self.planner, "plans", None)
+        directives = getattr(self.planner, "directives", None)
+        if directives is not None and len(directives) > self._n_directives:
+            self._n_directives = len(directives)
+            self.pub_directive.publish(directive_to_msg(directives[-1][1], t))
+        if plans is not None and len(plans) > self._n_plans:
+            self._n_plans = len(plans)
+            plan = plans[-1][1]
+            msg, path = local_plan_to_msgs(plan, t, self.params.local_planner.n_exec, self.params.vehicle.dt)
+            self.pub_plan.publish(msg)
+            self.pub_path.publish(path)
+            self.pub_markers.publish(self._markers(t, pose))
+
+    def _markers(self, t: float, pose: np.ndarray) -> MarkerArray:
+        stamp = to_time(t)
+        out = MarkerArray()
+
+        def marker(mid: int, ns: str, kind: int, color: ColorRGBA, width: float = 0.05) -> Marker:
+            m = Marker()
+            m.header.stamp = stamp
+            m.header.frame_id = FRAME
+            m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = width
+            m.color = color
+            return m
+
+        s = self.params.sensors
+        for mid, (ns, sensor, col) in enumerate([("fls_sector", s.fls, _color(0.2, 0.6, 1.0, 0.8)),
+                                                 ("flc_sector", s.flc, _color(1.0, 0.85, 0.1, 0.9))]):
+            m = marker(mid, ns, Marker.LINE_STRIP, col)
+            angles = np.linspace(-sensor.half_fov, sensor.half_fov, 16) + pose[2]
+            pts = [(pose[0], pose[1])] + [(pose[0] + sensor.range * math.cos(a), pose[1] + sensor.range * math.sin(a))
+                                          for a in angles] + [(pose[0], pose[1])]
+            m.points = [Point(x=float(x), y=float(y)) for x, y in pts]
+            out.markers.append(m)
+        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0))
+        h = s.dlc.side / 2
+        c, sn = math.cos(pose[2]), math.sin(pose[2])
+        corners = [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]
+        m.points = [Point(x=pose[0] + c * a - sn * b, y=pose[1] + sn * a + c * b) for a, b in corners]
+        out.markers.append(m)
+        directives = getattr(self.planner, "directives", None)
+        if directives:
+            d = directives[-1][1]
+            route = marker(3, "global_route", Marker.LINE_STRIP, _color(0.9, 0.1, 0.1, 0.8), 0.08)
+            pts = [pose[:2]] + ([] if d.exhausted else [d.v_next]) + list(np.asarray(d.route).reshape(-1, 2))
+            route.points = [Point(x=float(p[0]), y=float(p[1])) for p in pts]
+            out.markers.append(route)
+            if not d.exhausted:
+                star = marker(4, "v_next", Marker.SPHERE, _color(1.0, 0.0, 0.0), 0.6)
+                star.pose.position.x, star.pose.position.y = float(d.v_next[0]), float(d.v_next[1])
+                out.markers.append(star)
+        local = getattr(self.planner, "local", None)
+        snap = getattr(local, "last_snapshot", None)
+        if snap is not None:
+            cand = marker(5, "candidates", Marker.POINTS, _color(0.0, 1.0, 1.0), 0.2)
+            cand.points = [Point(x=float(x), y=float(y)) for x, y in snap.cand_xy]
+            out.markers.append(cand)
+        return out
+
+
+def main(args=None) -> int:
+    # Two threads: the control callback waits for the global planner's answer, which the other
+    # thread receives.
+    return run_node(LocalPlannerNode, "local_planner", args,
+                    executor_factory=lambda: MultiThreadedExecutor(num_threads=2))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
+
+Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
+Messages are taken serialised (raw CDR) from DDS and written untouched.  Log times are the
+mission time on a wall-clock epoch (the recorder's start), so ``ros2 bag play`` and
+``himos replay`` reproduce the mission's own timeline, at any rate.  The full-precision
+/himos/belief/state (360 kB per update) is not recorded by default: it is a pure function of the
+recorded observations, and ``himos evaluate`` recomputes it.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from himos_planning.recording.bag import BagWriter
+from himos_sim.nodes.common import ParameterError, run_node
+
+RECORDED = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/himos/odom": "nav_msgs/msg/Odometry",
+    "/himos/cmd_vel": "geometry_msgs/msg/Twist",
+    "/himos/observations/fls": "himos_msgs/msg/ScoutingObservation",
+    "/himos/observations/flc": "himos_msgs/msg/ScoutingObservation",
+    "/himos/dlc": "himos_msgs/msg/DlcSample",
+    "/himos/mission/status": "himos_msgs/msg/MissionStatus",
+    "/himos/truth/substrate": "nav_msgs/msg/OccupancyGrid",
+    "/himos/truth/coral": "nav_msgs/msg/OccupancyGrid",
+    "/himos/belief/substrate": "nav_msgs/msg/OccupancyGrid",
+    "/himos/belief/coral": "nav_msgs/msg/OccupancyGrid",
+    "/himos/belief/entropy": "nav_msgs/msg/OccupancyGrid",
+    "/himos/global/directive": "himos_msgs/msg/GlobalDirective",
+    "/himos/local/plan": "himos_msgs/msg/LocalPlan",
+    "/himos/local/path": "nav_msgs/msg/Path",
+    "/himos/markers": "visualization_msgs/msg/MarkerArray",
+}
+OPTIONAL = {"/himos/belief/state": "himos_msgs/msg/BeliefState"}
+_STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "geometry_msgs/msg/Twist", "visualization_msgs/msg/MarkerArray"}
+
+
+def _import(msgtype: str):
+    pkg, _, name = msgtype.split("/")
+    return getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("himos_recorder", **kwargs)
+        self.declare_parameter("bag", "")
+        self.declare_parameter("topics", [""])
+        bag = self.get_parameter("bag").value
+        if not bag:
+            raise ParameterError("parameter 'bag' (output folder) is required")
+        wanted = [t for t in self.get_parameter("topics").value if t] or list(RECORDED)
+        known = {**RECORDED, **OPTIONAL}
+        unknown = [t for t in wanted if t not in known]
+        if unknown:
+            raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
+        self.writer = BagWriter(bag)
+        self.epoch_ns = time.time_ns()
+        self.mission_ns = 0
+        for topic in wanted:
+            msgtype = known[topic]
+            self.writer.add_topic(topic, msgtype)
+            # Transient-local to also catch the latched layers published before we joined.
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
+        self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
+
+    def _callback(self, topic: str, msgtype: str):
+        stamped = msgtype not in _STAMPED_TYPES
+
+        has_time = stamped or msgtype == "rosgraph_msgs/msg/Clock"
+
+        def write(data: bytes) -> None:
+            stamp_ns = self.mission_ns
+            if has_time:
+                # header.stamp (or Clock.clock) is the first field after the 4-byte CDR
+                # encapsulation header (little-endian on every platform ROS 2 targets here).
+                sec = int.from_bytes(data[4:8], "little", signed=True)
+                nsec = int.from_bytes(data[8:12], "little")
+                stamp_ns = sec * 1_000_000_000 + nsec
+                self.mission_ns = max(self.mission_ns, stamp_ns)
+            self.writer.write(topic, self.epoch_ns + stamp_ns, data)
+
+        return write
+
+    def destroy_node(self):
+        self.writer.close()
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(RecorderNode, "himos_recorder", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

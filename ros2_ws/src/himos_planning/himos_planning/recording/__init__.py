@@ -1,0 +1,1 @@
+"""Mission recordings: rosbag2-compatible MCAP bags, written crash-safe and read back offline."""

@@ -1,0 +1,62 @@
+"""What every HIMoS node shares: QoS profiles, parameter checks, map lookup and the main() loop."""
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from himos_sim.params import ParamError
+from himos_sim.world.suite import resolve_map_path  # noqa: F401  (re-exported for the nodes)
+from himos_sim.world.map_io import MapError
+
+# Data topics are reliable with a deep queue: in lockstep nothing may be dropped.
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# Published once (ground truth for display).
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# State topics (odometry, belief): a late joiner gets the latest messages, so startup order is free.
+LATEST = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ParameterError(ValueError):
+    """A node parameter is invalid (one line)."""
+
+
+def finite_floats(node, name: str, count: int) -> list[float]:
+    value = node.get_parameter(name).value
+    try:
+        values = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise ParameterError(f"parameter '{name}' must be {count} numbers, got {value!r}") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise ParameterError(f"parameter '{name}' must be {count} finite numbers, got {value!r}")
+    return values
+
+
+def run_node(factory, name: str, args=None, executor_factory=None) -> int:
+    """main() of a node: init, build (one error line on bad parameters), spin, clean shutdown."""
+    from himos_sim.ros_env import apply_discovery_defaults
+
+    apply_discovery_defaults()
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except (ParameterError, ParamError, MapError, ValueError) as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        if executor_factory is not None:
+            executor = executor_factory()
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
