@@ -23,11 +23,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--calls", type=int, default=20, help="number of service round trips to time")
     p.set_defaults(func=_doctor)
 
+    from himos_planning import launcher
+    from himos_planning.recording import evaluate, replay
     from himos_planning.runner import run_cli
     from himos_sim.world import suite_cli
 
     run_cli.add_subcommand(sub)
     suite_cli.add_subcommand(sub)
+    launcher.add_subcommand(sub)
+    evaluate.add_subcommand(sub)
+    replay.add_subcommand(sub)
     return parser
 
 

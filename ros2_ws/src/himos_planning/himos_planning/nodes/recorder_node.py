@@ -37,6 +37,10 @@ RECORDED = {
     "/himos/markers": "visualization_msgs/msg/MarkerArray",
 }
 OPTIONAL = {"/himos/belief/state": "himos_msgs/msg/BeliefState"}
+# Topics published transient-local (state and display layers); the rest is volatile, and a
+# subscription must not ask for more durability than the publisher offers.
+_LATCHED_TOPICS = {"/himos/odom", "/himos/truth/substrate", "/himos/truth/coral", "/himos/belief/substrate",
+                   "/himos/belief/coral", "/himos/belief/entropy", "/himos/global/directive", "/himos/belief/state"}
 _STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "geometry_msgs/msg/Twist", "visualization_msgs/msg/MarkerArray"}
 
 
@@ -64,9 +68,10 @@ class RecorderNode(Node):
         for topic in wanted:
             msgtype = known[topic]
             self.writer.add_topic(topic, msgtype)
-            # Transient-local to also catch the latched layers published before we joined.
-            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            # Transient-local where the publisher is, to also catch what was latched before we joined.
+            durability = (DurabilityPolicy.TRANSIENT_LOCAL if topic in _LATCHED_TOPICS
+                          else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
             self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
         self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
 

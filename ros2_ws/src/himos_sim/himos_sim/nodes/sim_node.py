@@ -48,6 +48,9 @@ class SimNode(Node):
         self.declare_parameter("seed", 0)
         self.declare_parameter("params_file", "")
         self.declare_parameter("mode", "lockstep")
+        # Listeners of /himos/mission/status to wait for before the first update (the launcher
+        # and a recorder), so that nothing of the mission is published before they listen.
+        self.declare_parameter("wait_for_status_listeners", 0)
 
         self.mode = self.get_parameter("mode").value
         if self.mode not in ("lockstep", "realtime"):
@@ -94,6 +97,8 @@ class SimNode(Node):
 
     def _first_update(self) -> None:
         if self.count_subscribers("/himos/observations/fls") < 1 or self.count_publishers("/himos/cmd_vel") < 1:
+            return
+        if self.count_subscribers("/himos/mission/status") < int(self.get_parameter("wait_for_status_listeners").value):
             return
         self._start_timer.cancel()
         self.get_logger().info("mapper and planner present: mission starts")
