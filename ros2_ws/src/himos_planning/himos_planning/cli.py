@@ -30,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run_cli.add_subcommand(sub)
     suite_cli.add_subcommand(sub)
+    from himos_planning.experiments import add_subcommands as add_experiment_subcommands
+    add_experiment_subcommands(sub)
     launcher.add_subcommand(sub)
     evaluate.add_subcommand(sub)
     replay.add_subcommand(sub)

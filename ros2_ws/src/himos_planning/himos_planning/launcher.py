@@ -4,8 +4,11 @@ Starts (each through its console entry point, like ``ros2 run`` would): the reco
 ``--bag``), ``himos_sim_node``, ``belief_mapper``, ``global_planner`` (HIMoS only) and
 ``local_planner``; follows /himos/mission/status; when the mission has finished it stops the
 planners, then the simulator, then the recorder (so the bag holds the final messages), prints
-the final ratio and the bag path, and exits 0.  If any node exits early, it says which, publishes
-a FAILED mission status, stops the rest and exits 1.  No child outlives the launcher: every
+the final ratio and the bag path, and exits 0.  The global planner is restarted when it dies (its
+state is rebuilt from the belief and from the visited list every request carries; the local
+planner continues on information alone meanwhile), at most ``MAX_RESTARTS`` times.  If any other
+node exits early, the launcher says which, publishes a FAILED mission status, stops the rest and
+exits 1.  No child outlives the launcher: every
 child is signalled (SIGINT, then SIGKILL after a grace period) on every way out, Ctrl-C included.
 
 Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID`` derived from the launcher's pid,
@@ -25,6 +28,8 @@ from pathlib import Path
 
 from himos_sim.ros_env import apply_discovery_defaults
 
+RESTARTABLE = {"global_planner"}
+MAX_RESTARTS = 3
 STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_recorder")
 
 
@@ -58,6 +63,8 @@ class Mission:
     def __init__(self, args: argparse.Namespace):
         self.args = args
         self.children: dict[str, subprocess.Popen] = {}
+        self.params: dict[str, dict] = {}
+        self.restarts: dict[str, int] = {}
         self.log_dir = Path(args.log_dir or (str(args.bag) + ".logs" if args.bag else "out/mission_logs"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = apply_discovery_defaults(dict(os.environ))
@@ -65,7 +72,8 @@ class Mission:
         self.env.setdefault("PYTHONUNBUFFERED", "1")
 
     def start(self, name: str, params: dict) -> None:
-        log = open(self.log_dir / f"{name}.log", "w")
+        self.params[name] = params
+        log = open(self.log_dir / f"{name}.log", "a")
         self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params), stdout=log,
                                                stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
 
@@ -190,6 +198,13 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
                 return {"ok": True, "sampled": st.sampled, "total": st.total_targets,
                         "ratio": st.confirmation_ratio, "wall": time.monotonic() - t0}
             dead = mission.dead()
+            for name, code in list(dead):
+                if name in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:
+                    mission.restarts[name] = mission.restarts.get(name, 0) + 1
+                    print(f"himos mission: node {name} exited with code {code}; restarting it "
+                          f"({mission.restarts[name]}/{MAX_RESTARTS})", file=sys.stderr, flush=True)
+                    mission.start(name, mission.params[name])
+                    dead.remove((name, code))
             if dead:
                 name, code = dead[0]
                 reason = f"node {name} exited with code {code}"

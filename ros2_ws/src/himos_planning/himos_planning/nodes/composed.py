@@ -49,6 +49,9 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
                 raise TimeoutError(f"mission did not finish within {timeout:.0f} s wall "
                                    f"(sim time {sim.sim.t:.1f} s)")
             executor.spin_once(timeout_sec=0.1)
+        drain = time.monotonic() + 1.0  # deliver the final messages to every subscriber
+        while time.monotonic() < drain:
+            executor.spin_once(timeout_sec=0.05)
         return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
                 "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
                 "local_planner": local}

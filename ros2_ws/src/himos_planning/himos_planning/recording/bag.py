@@ -165,7 +165,7 @@ def read_messages(bag: str | Path, topics: set[str] | None = None) -> Iterator[t
         with open(file, "rb") as fh:
             reader = NonSeekingReader(fh, validate_crcs=False)
             try:
-                for schema, channel, message in reader.iter_messages():
+                for schema, channel, message in reader.iter_messages(log_time_order=False):
                     if topics is None or channel.topic in topics:
                         yield channel.topic, schema.name, message.log_time, message.data
             except Exception as exc:  # a torn final record after a crash ends the stream

@@ -1,0 +1,307 @@
+"""``himos report RESULTS_DIR``: ``report.md`` and the Sec. VI figures from a bench results folder.
+
+Writes next to the run files:
+
+* ``performance_curves.png`` - fig:performance_curves: (a-c) confirmation ratio vs mission time
+  per difficulty class at the protocol budget (mean line, +-1 std band, every planner); (d) final
+  ratio vs budget on the two hardest maps.
+* ``trajectory_snapshots.png`` - fig:trajectory_analysis (left): HIMoS and MCTS at 500/1500/2500 s
+  on a hard map, over the ground truth (from budget >= 2500 s runs if there are any, else the
+  longest; the caption says which).
+* ``computation_cost.png`` - fig:computation_cost: local-planner solve-time histogram, global-planner
+  solve-time distribution, and global solve time against active nodes and remaining budget.
+* ``report.md`` - the figures, the planner x difficulty table of the final ratio (mean +- std, n),
+  the budget-sweep table, compute-cost numbers, ablations (only if ablation runs exist) and the
+  failed runs.
+
+Missing planners or runs never stop the report: the figures and tables say what is missing.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Sequence
+
+from himos_planning.experiments import figures as F
+from himos_planning.experiments.bench import PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, hardest_maps, load_records
+
+ABLATION_PREFIXES = ("himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
+MCTS_NAMES = ("mcts", "mcts_cheap")
+REPORT_NAME = "report.md"
+PNG_NAMES = ("performance_curves.png", "trajectory_snapshots.png", "computation_cost.png")
+
+
+def _fmt(values: Sequence[float]) -> str:
+    if not values:
+        return "-"
+    m, s = F.mean_std(values)
+    return f"{m:.3f} ± {s:.3f} ({len(values)})"
+
+
+def protocol_budget(ok: Sequence[dict], requested: float | None = None) -> float | None:
+    """The budget of figure (a-c) and the table: ``requested``, else 2000 s if there are such runs,
+    else the budget with the most runs."""
+    if requested is not None:
+        return float(requested)
+    counts = Counter(float(r["budget_s"]) for r in ok)
+    if not counts:
+        return None
+    if PROTOCOL_BUDGET_S in counts:
+        return PROTOCOL_BUDGET_S
+    return max(counts, key=lambda b: (counts[b], b))
+
+
+def final_ratio_table(runs: Sequence[dict], planners: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+    """Markdown rows: planner x class (and 'all'): mean ± std of the final ratio (number of runs)."""
+    classes = list(F.CLASS_ORDER) + sorted({r["difficulty"] for r in runs} - set(F.CLASS_ORDER))
+    header = ["planner"] + classes + ["all"]
+    rows = []
+    for p in planners:
+        rs = [r for r in runs if r["planner"] == p]
+        cells = [_fmt([r["ratio"] for r in rs if r["difficulty"] == c]) for c in classes]
+        rows.append([F.planner_label(p) + (f" (`{p}`)" if F.planner_label(p) != p else "")]
+                    + cells + [_fmt([r["ratio"] for r in rs])])
+    return header, rows
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + [":---:"] * (len(header) - 1)) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return out
+
+
+def _pair_key(r: dict) -> tuple:
+    return (r["map"], r["start_index"], float(r["budget_s"]), r["seed"])
+
+
+def pick_trajectory_runs(ok: Sequence[dict]) -> dict | None:
+    """The map/start/seed/budget for the snapshots: HIMoS and MCTS both present if possible, a hard
+    map (the most fragmented first), budget 2500 s (else the smallest above, else the longest)."""
+    try:
+        hard_rank = {m: i for i, m in enumerate(hardest_maps(4))}
+    except Exception:                                   # maps not shipped: rank by class only
+        hard_rank = {}
+    mcts_name = next((n for n in MCTS_NAMES if any(r["planner"] == n for r in ok)), "mcts")
+    wanted = ("himos", mcts_name)
+    groups: dict[tuple, dict] = defaultdict(dict)
+    for r in ok:
+        if r["planner"] in wanted:
+            groups[_pair_key(r)][r["planner"]] = r
+    if not groups:
+        return None
+
+    def score(item):
+        (m, start, budget, seed), got = item
+        is_hard = any(r["difficulty"] == "hard" for r in got.values())
+        long_enough = budget >= 2500.0 - 1e-9
+        return (len(got), is_hard, long_enough, -budget if long_enough else budget,
+                -hard_rank.get(m, 99), -start, -seed)
+
+    (m, start, budget, seed), got = max(groups.items(), key=score)
+    return {"map": m, "start_index": start, "budget_s": budget, "seed": seed,
+            "rows": [(p, got.get(p)) for p in wanted], "map_ref": next(iter(got.values()))["map_ref"],
+            "difficulty": next(iter(got.values()))["difficulty"]}
+
+
+def _ablation_lines(ok: Sequence[dict]) -> list[str]:
+    abl = sorted({r["planner"] for r in ok if r["planner"].startswith(ABLATION_PREFIXES)})
+    if not abl:
+        return []
+    himos = {_pair_key(r): r for r in ok if r["planner"] == "himos"}
+    lines = ["## Ablations", "",
+             "Each ablation against full HIMoS on the same map, start, budget and seed (paired runs):", ""]
+    for a in abl:
+        pairs = [(r, himos[_pair_key(r)]) for r in ok if r["planner"] == a and _pair_key(r) in himos]
+        if not pairs:
+            lines.append(f"- `{a}`: no paired HIMoS runs, so it cannot be compared.")
+            continue
+        d = [x["ratio"] - h["ratio"] for x, h in pairs]
+        ma, mh = F.mean_std([x["ratio"] for x, _ in pairs])[0], F.mean_std([h["ratio"] for _, h in pairs])[0]
+        worse, better = sum(v < 0 for v in d), sum(v > 0 for v in d)
+        verdict = ("**loses** to full HIMoS" if ma < mh else
+                   "does **not** lose to full HIMoS" + (" (ties)" if ma == mh else ""))
+        lines.append(f"- `{a}` {verdict}: mean final ratio {ma:.3f} vs {mh:.3f} "
+                     f"(difference {ma - mh:+.3f}) over {len(pairs)} paired runs; worse in {worse}, "
+                     f"better in {better}, equal in {len(d) - worse - better}.")
+    return lines + [""]
+
+
+def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path:
+    """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path."""
+    from himos_sim.params import load_params
+
+    root = Path(results_dir)
+    recs = load_records(root)
+    ok = [r for r in recs if not r.get("error")]
+    failed = [r for r in recs if r.get("error")]
+    budget = protocol_budget(ok, budget_s)
+    planners = F.ordered_planners({r["planner"] for r in recs})
+    expected = [p for p in PROTOCOL_PLANNERS if p not in ("mcts",)] + (
+        [] if any(r["planner"] in MCTS_NAMES for r in recs) else ["mcts"])
+    try:
+        sweep_maps = hardest_maps(2)
+    except Exception:
+        sweep_maps = []
+    md: list[str] = ["# HIMoS benchmark report", ""]
+    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    md.append(f"Results folder `{root}`: {len(recs)} run files, {len(ok)} finished, {len(failed)} failed "
+              f"(report written {now}).")
+    if ok:
+        budgets = sorted({float(r['budget_s']) for r in ok})
+        maps = sorted({r["map"] for r in ok})
+        md.append(f"Planners: {', '.join(f'`{p}`' for p in planners)}. Maps: {len(maps)} ({', '.join(maps)}). "
+                  f"Budgets: {', '.join(f'{b:g}' for b in budgets)} s.")
+        machines = Counter((r.get("machine") or {}).get("host", "?") for r in ok)
+        cpu = {(r.get("machine") or {}).get("processor", "?") for r in ok}
+        md.append(f"Machines: {', '.join(f'{h} ({n} runs)' for h, n in machines.most_common())}; "
+                  f"processor {', '.join(sorted(map(str, cpu)))}. Total wall time of the runs "
+                  f"{sum(r.get('run_wall_s') or 0 for r in ok) / 3600:.2f} h.")
+    missing = [p for p in expected if p not in planners]
+    if missing:
+        md.append(f"Protocol planners with no runs here: {', '.join(f'`{p}`' for p in missing)}.")
+    md.append("")
+
+    # 1-2: performance curves
+    main = [r for r in ok if budget is not None and float(r["budget_s"]) == budget]
+    sweep = [r for r in ok if r["map"] in sweep_maps]
+    png1, notes1 = F.performance_curves(main, sweep, budget or PROTOCOL_BUDGET_S, sweep_maps,
+                                        root / PNG_NAMES[0], expected_planners=expected)
+    md += ["## Confirmation ratio against mission time and budget (fig:performance_curves)", "",
+           f"![performance curves]({png1.name})", "",
+           f"(a-c) Confirmation ratio (sampled / total targets) against mission time under a fixed "
+           f"{(budget or PROTOCOL_BUDGET_S):g} s budget per difficulty class: mean over the runs (line), "
+           f"±1 std (band); n = runs (maps x start poses x seeds). (d) Mean final ratio (±1 std) against "
+           f"the time budget on the two hardest maps ({', '.join(sweep_maps)}: the hard maps with the "
+           f"highest hard-substrate fragmentation), over their start poses." + (" " + " ".join(notes1) if notes1 else ""),
+           ""]
+
+    # table
+    md += [f"### Final confirmation ratio at {(budget or PROTOCOL_BUDGET_S):g} s: mean ± std (number of runs)", ""]
+    if main:
+        header, rows = final_ratio_table(main, F.ordered_planners({r["planner"] for r in ok} | set(expected)))
+        md += _md_table(header, rows) + [""]
+    else:
+        md += [f"No finished runs at {(budget or PROTOCOL_BUDGET_S):g} s.", ""]
+    if sweep:
+        bs = sorted({float(r["budget_s"]) for r in sweep})
+        header = ["planner"] + [f"{b:g} s" for b in bs]
+        rows = [[F.planner_label(p)] + [_fmt([r["ratio"] for r in sweep if r["planner"] == p
+                                              and float(r["budget_s"]) == b]) for b in bs]
+                for p in F.ordered_planners({r["planner"] for r in sweep})]
+        md += [f"### Final ratio against budget on {', '.join(sweep_maps)}: mean ± std (number of runs)", ""]
+        md += _md_table(header, rows) + [""]
+
+    # 3: trajectory snapshots
+    md += ["## Trajectory evolution (fig:trajectory_analysis, left)", ""]
+    pick = pick_trajectory_runs(ok)
+    png3 = root / PNG_NAMES[1]
+    if pick is None:
+        from himos_sim.world.grid import GridSpec, SeabedWorld
+        import numpy as np
+
+        g = GridSpec(200, 200, 0.25)
+        blank = SeabedWorld(g, np.zeros(g.shape, bool), np.zeros(g.shape, bool), name="none")
+        F.trajectory_snapshots(blank, [("himos", None), ("mcts", None)], png3, [500.0, 1500.0, 2500.0],
+                               "no HIMoS or MCTS runs in this folder")
+        md += [f"![trajectory snapshots]({png3.name})", "",
+               "No HIMoS or MCTS runs in this folder, so there are no trajectories to show.", ""]
+    else:
+        from himos_sim.world.map_io import load_map
+        from himos_sim.world.suite import resolve_map_path
+
+        times, scaled = F.snapshot_times(pick["budget_s"])
+        world = load_map(resolve_map_path(pick["map_ref"]))
+        title = (f"{pick['map']} ({pick['difficulty']}), start {pick['start_index']}, seed {pick['seed']}, "
+                 f"budget {pick['budget_s']:g} s")
+        _, notes3 = F.trajectory_snapshots(world, pick["rows"], png3, times, title)
+        rows_text = []
+        for p, r in pick["rows"]:
+            if r is not None:
+                rows_text.append(f"{F.planner_label(p)} " + ", ".join(
+                    f"{F.sampled_at(r, t)} sampled at {t:g} s" for t in times) + f" (final ratio {r['ratio']:.2f})")
+        caption = (f"Trajectory evolution of HIMoS and MCTS on {pick['map']} ({pick['difficulty']} map), start pose "
+                   f"{pick['start_index']}, over the ground truth (sand, hard substrate, coral regions; dots = "
+                   f"targets, red crosses = targets sampled by then; trajectory coloured by mission time). "
+                   + "; ".join(rows_text) + ".")
+        if scaled:
+            caption += (f" No runs of 2500 s or longer were found, so the longest available runs "
+                        f"({pick['budget_s']:g} s) are shown at 20/60/100 % of their budget instead of "
+                        f"500/1500/2500 s.")
+        if pick["difficulty"] != "hard":
+            caption += " No HIMoS/MCTS runs on a hard map were found, so a map of another class is shown."
+        if notes3:
+            caption += " " + " ".join(notes3)
+        md += [f"![trajectory snapshots]({png3.name})", "", caption + " The sampled marks are recomputed "
+               "from the recorded trajectory (every 2.5 s, interpolated), the counts in the titles are the "
+               "simulator's.", ""]
+
+    # 4: computation cost
+    gp = "himos" if any(r["planner"] == "himos" for r in ok) else next(
+        (p for p in planners if p.startswith("himos")), "himos")
+    try:
+        p = load_params()
+        horizon = p.local_planner.n_exec * p.vehicle.dt
+    except Exception:
+        horizon = None
+    png4, notes4, cost = F.computation_cost(ok, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
+    md += ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
+           "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
+           "N_exec steps; MCTS: one tree search per step), all runs in the folder. (b) Wall time of every "
+           f"global-planner call of {F.planner_label(gp)}; (c) the same against the number of active nodes "
+           "|V_opt| and the remaining distance budget D_rem of the call." + (" " + " ".join(notes4) if notes4 else ""),
+           ""]
+    for pl, s in cost["local"].items():
+        md.append(f"- {F.planner_label(pl)} local solve: mean {s['mean']:.3f} s, 95th percentile "
+                  f"{s['p95']:.3f} s over {s['n']} solves.")
+    if cost["global"]:
+        g = cost["global"]
+        md.append(f"- {F.planner_label(gp)} global planner: {g['n']} calls in {g['runs']} runs, mean "
+                  f"{g['mean']:.3f} s, 95th percentile {g['p95']:.3f} s, max {g['max']:.3f} s; "
+                  f"{100 * g['frac_le_1_5']:.1f} % of the calls finish within 1.5 s (paper: 95 %).")
+    md.append("")
+
+    md += _ablation_lines(ok)
+
+    if failed:
+        md += [f"## Failed runs ({len(failed)})", "",
+               "Rerun them with `himos bench ... --retry-failed` (same selection options).", ""]
+        for r in failed[:50]:
+            md.append(f"- `{r['key']}`: {r['error']}")
+        if len(failed) > 50:
+            md.append(f"- ... and {len(failed) - 50} more")
+        md.append("")
+    out = root / REPORT_NAME
+    out.write_text("\n".join(md))
+    return out
+
+
+def add_subcommand(sub) -> None:
+    p = sub.add_parser("report", help="write report.md and the Sec. VI figures from a bench results folder",
+                       description="Read the run files of `himos bench` in RESULTS_DIR and write "
+                                   "RESULTS_DIR/report.md with performance_curves.png, "
+                                   "trajectory_snapshots.png and computation_cost.png next to it.")
+    p.add_argument("results_dir", metavar="RESULTS_DIR", help="folder of the run files (himos bench --out)")
+    p.add_argument("--budget", type=float, default=None,
+                   help="budget [s] of the ratio-vs-time panels and the table (default: 2000 if there "
+                        "are such runs, else the budget with the most runs)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    root = Path(args.results_dir)
+    if not root.is_dir():
+        print(f"himos report: {root}: no such folder", file=sys.stderr)
+        return 2
+    try:
+        out = write_report(root, args.budget)
+    except OSError as exc:
+        print(f"himos report: cannot write into {root} ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    n = len(load_records(root))
+    if n == 0:
+        print(f"himos report: warning: no run files in {root}", file=sys.stderr)
+    print(f"wrote {out} and {', '.join(PNG_NAMES)} ({n} run files)")
+    return 0

@@ -1,0 +1,246 @@
+"""`himos bench` and `himos report`: run files, resume, failures, Dask, figures and the table.
+
+Everything runs the Boustrophedon baseline on 60-120 s missions (~0.1 s each); the HIMoS/MCTS
+records the report needs are synthesised from them, so the whole file stays well under a minute.
+"""
+from __future__ import annotations
+
+import copy
+import io
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from himos_planning.cli import main as himos
+from himos_planning.experiments import bench, report
+from himos_planning.planners import PLANNERS
+
+MAPS = "easy_01,hard_04"
+
+
+def _files(d: Path) -> dict[str, tuple[int, bytes]]:
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(d.glob("*.json"))}
+
+
+def _bench(out: Path, *extra: str) -> int:
+    return himos(["bench", "--planners", "boustrophedon", "--maps", MAPS, "--budgets", "60",
+                  "--no-sweep", "--out", str(out), *extra])
+
+
+@pytest.fixture(scope="module")
+def bench_dir(tmp_path_factory) -> Path:
+    """2 maps x 2 starts x 60 s with boustrophedon on 2 worker processes, written in two steps."""
+    out = tmp_path_factory.mktemp("bench")
+    assert _bench(out, "--starts", "0", "--workers", "2") == 0
+    first = _files(out)
+    assert len(first) == 2
+    assert _bench(out, "--starts", "0,1", "--workers", "2") == 0
+    after = _files(out)
+    assert len(after) == 4
+    for name, (mtime, content) in first.items():        # resumed: the first runs were not redone
+        assert after[name] == (mtime, content)
+    return out
+
+
+def test_bench_writes_one_complete_record_per_run(bench_dir):
+    recs = bench.load_records(bench_dir)
+    assert sorted((r["map"], r["start_index"]) for r in recs) == [
+        ("easy_01", 0), ("easy_01", 1), ("hard_04", 0), ("hard_04", 1)]
+    assert not list(bench_dir.glob(".*.tmp"))
+    for r in recs:
+        assert r["error"] is None
+        assert r["key"] == bench.run_key("boustrophedon", r["map"], r["start_index"], 60.0, r["seed"])
+        assert (bench_dir / f"{r['key']}.json").is_file()
+        assert r["seed"] == bench.derive_seed(r["map"], r["start_index"])
+        assert r["difficulty"] == r["map"].split("_")[0]
+        assert [t for t, _ in r["timeline"]] == [0, 10, 20, 30, 40, 50, 60]
+        assert len(r["trajectory"]) == 25 and r["trajectory"][1][0] == 2.5
+        assert 0 <= r["ratio"] <= 1 and r["sampled"] == r["timeline"][-1][1]
+        assert r["global_calls"] is None                 # boustrophedon has no global planner
+        assert r["machine"]["cpu_count"] >= 1 and r["run_wall_s"] > 0
+        assert r["start"] == list(bench.map_info(r["map"]).starts[r["start_index"]])
+    # The same seed for every planner/budget of a map and start (paired comparison).
+    assert bench.derive_seed("hard_04", 1) == recs[3]["seed"]
+
+
+def test_the_default_protocol_and_quick_selection():
+    from himos_planning.cli import build_parser
+
+    def parser_args(*a):
+        return build_parser().parse_args(["bench", *a])
+
+    assert bench.hardest_maps(2) == ["hard_04", "hard_03"]
+    err = io.StringIO()
+    specs = bench.specs_from_args(parser_args("--planners", "himos,mcts,boustrophedon,with_prior"), err)
+    main = [s for s in specs if s.budget_s == 2000.0]
+    assert len(main) == 4 * 12 * 4
+    sweep = [s for s in specs if s.budget_s != 2000.0]
+    assert {s.map_label for s in sweep} == {"hard_04", "hard_03"}
+    assert sorted({s.budget_s for s in sweep}) == [1000.0, 1500.0, 2500.0, 3000.0]
+    assert len(specs) == 192 + 4 * 2 * 4 * 4 and len({s.key for s in specs}) == len(specs)
+    assert {s.budget_s for s in bench.specs_from_args(parser_args("--sweep-only", "--planners", "himos"), err)} \
+        == set(bench.SWEEP_BUDGETS_S)
+    q = bench.quick_selection(PLANNERS)
+    assert q["maps"] == ["easy_01", "medium_01", "hard_04", "hard_03"] and q["starts"] == [0]
+    assert q["budgets"] == [600.0]
+    assert ("mcts_cheap" in q["planners"]) == ("mcts_cheap" in PLANNERS)
+    quick = bench.specs_from_args(parser_args("--quick"), err)
+    assert len(quick) == 4 * len(q["planners"]) and all(s.overrides for s in quick)
+
+
+def test_a_failing_run_is_recorded_and_the_others_finish(tmp_path, capsys):
+    rc = himos(["bench", "--planners", "boustrophedon,no_such_planner", "--maps", "easy_01",
+                "--starts", "0,1", "--budgets", "60", "--no-sweep", "--workers", "2", "--out", str(tmp_path)])
+    assert rc == 1
+    recs = {r["key"]: r for r in bench.load_records(tmp_path)}
+    assert len(recs) == 4
+    bad = [r for r in recs.values() if r["error"]]
+    assert len(bad) == 2 and all(r["planner"] == "no_such_planner" for r in bad)
+    assert "unknown planner 'no_such_planner'" in bad[0]["error"] and "Traceback" in bad[0]["traceback"]
+    assert all(r["ratio"] > 0 for r in recs.values() if not r["error"])
+    assert "recorded as failed" in capsys.readouterr().err
+
+
+def test_retry_failed_reruns_only_the_failed_runs(tmp_path, monkeypatch):
+    from himos_planning.baselines.boustrophedon import Boustrophedon
+
+    class Boom(Boustrophedon):
+        name = "boom"
+
+        def control(self, t, pose, belief):
+            if t >= 20.0:
+                raise RuntimeError("planner exploded")
+            return super().control(t, pose, belief)
+
+    monkeypatch.setitem(PLANNERS, "boom", Boom)
+    args = ["bench", "--planners", "boustrophedon,boom", "--maps", "easy_01", "--starts", "0",
+            "--budgets", "60", "--no-sweep", "--workers", "1", "--out", str(tmp_path)]
+    assert himos(args) == 1
+    boom_key = bench.run_key("boom", "easy_01", 0, 60.0, bench.derive_seed("easy_01", 0))
+    rec = json.loads((tmp_path / f"{boom_key}.json").read_text())
+    assert rec["error"] == "RuntimeError: planner exploded" and "control" in rec["traceback"]
+    before = _files(tmp_path)
+    assert himos(args) == 0                    # failed runs are skipped, not retried, by default
+    assert _files(tmp_path) == before
+    monkeypatch.setitem(PLANNERS, "boom", Boustrophedon)
+    assert himos(args + ["--retry-failed"]) == 0
+    after = _files(tmp_path)
+    good = [n for n in before if n.startswith("boustrophedon")]
+    assert all(after[n] == before[n] for n in good)
+    assert json.loads((tmp_path / f"{boom_key}.json").read_text())["error"] is None
+
+
+def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, monkeypatch):
+    specs = bench.plan_runs(["boustrophedon"], ["easy_01"], [0, 1, 2], [60.0])
+    real = bench.execute_run
+    calls = []
+
+    def interrupted(spec):
+        calls.append(spec.key)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(spec)
+
+    monkeypatch.setattr(bench, "execute_run", interrupted)
+    (tmp_path / f".{specs[2].key}.json.999.tmp").write_text("{half a fi")   # a killed writer's leftover
+    s = bench.run_bench(specs, tmp_path, workers=1, stream=io.StringIO())
+    assert s.interrupted and s.ran == 1
+    assert [p.name for p in tmp_path.glob("*.json")] == [f"{specs[0].key}.json"]
+    done = _files(tmp_path)
+    monkeypatch.setattr(bench, "execute_run", real)
+    (tmp_path / f"{specs[2].key}.json").write_text("not json")     # not a run record: redone
+    log = io.StringIO()
+    s = bench.run_bench(specs, tmp_path, workers=1, stream=log)
+    assert not s.interrupted and s.ran == 2 and s.existing == 1
+    assert "not a readable run record" in log.getvalue()
+    assert _files(tmp_path)[f"{specs[0].key}.json"] == done[f"{specs[0].key}.json"]
+    assert len(bench.load_records(tmp_path)) == 3
+
+
+def test_bench_on_a_dask_cluster_writes_the_same_records(tmp_path, bench_dir):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        rc = _bench(tmp_path, "--starts", "0,1", "--dask", cluster.scheduler_address)
+    assert rc == 0
+    local = {r["key"]: r for r in bench.load_records(bench_dir)}
+    remote = {r["key"]: r for r in bench.load_records(tmp_path)}
+    assert remote.keys() == local.keys()
+    for k, r in remote.items():                 # deterministic: same key, same mission
+        assert r["timeline"] == local[k]["timeline"] and r["trajectory"] == local[k]["trajectory"]
+
+
+def test_progress_redraws_on_a_terminal_and_prints_deciles_otherwise():
+    specs = bench.plan_runs(["boustrophedon"], ["easy_01"], [0], [10.0 * (k + 1) for k in range(20)])
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, log = Tty(), io.StringIO()
+    for stream in (tty, log):
+        p = bench.Progress(22, 2, specs, stream)
+        for k, s in enumerate(specs):
+            p.update(s, failed=(k == 3))
+        p.close()
+    assert tty.getvalue().count("\r") == 21 and tty.getvalue().endswith("\n")
+    lines = log.getvalue().splitlines()
+    assert 10 <= len(lines) <= 12
+    assert lines[-1].startswith("bench: 22/22 runs done (2 earlier), 1 failed")
+    assert "ETA --" in lines[0] and re.search(r"ETA \d+:\d\d:\d\d", lines[1])
+
+
+def _synthesise(bench_dir: Path, out: Path) -> None:
+    """The boustrophedon runs, plus 'himos', 'mcts' and an ablation built from them."""
+    out.mkdir()
+    for r in bench.load_records(bench_dir):
+        bench.write_record(out, r)
+        for name, scale in (("himos", 1.0), ("mcts", 0.8), ("himos_no_scout", 0.5)):
+            x = copy.deepcopy(r)
+            x["planner"] = name
+            x["key"] = bench.run_key(name, r["map"], r["start_index"], r["budget_s"], r["seed"])
+            x["timeline"] = [[t, int(s * scale)] for t, s in r["timeline"]]
+            x["sampled"] = x["timeline"][-1][1]
+            x["ratio"] = x["sampled"] / x["total_targets"]
+            x["local_solve_s"] = [0.1 + 0.01 * k for k in range(30)]
+            if name == "himos":
+                x["global_calls"] = [[10.0 * k, 100 + 5 * k, 300.0 - 10 * k, 0.05 * (k + 1)] for k in range(12)]
+            bench.write_record(out, x)
+
+
+def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
+    res = tmp_path / "res"
+    _synthesise(bench_dir, res)
+    assert himos(["report", str(res)]) == 0
+    md = (res / "report.md").read_text()
+    for png in report.PNG_NAMES:
+        assert (res / png).stat().st_size > 10_000
+        assert f"]({png})" in md
+    # The table: one run per map and start on one easy and one hard map.
+    row = next(line for line in md.splitlines() if line.startswith("| Boustrophedon"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1].endswith("(2)") and cells[2] == "-" and cells[3].endswith("(2)") and cells[4].endswith("(4)")
+    assert "| With Prior" in md                  # a protocol planner without runs: '-' cells
+    assert "No runs at all of With Prior" in md
+    assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
+    assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md
+    assert "48 calls in 4 runs" in md
+
+
+def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert himos(["report", str(empty)]) == 0
+    md = (empty / "report.md").read_text()
+    assert "0 run files" in md and "## Ablations" not in md
+    assert all((empty / p).stat().st_size > 0 for p in report.PNG_NAMES)
+    assert himos(["report", str(tmp_path / "nope")]) == 2
+    assert himos(["bench", "--maps", "no_such_map", "--out", str(tmp_path / "b")]) == 2
+    assert himos(["bench", "--planners", "boustrophedon", "--maps", "easy_01", "--starts", "7",
+                  "--out", str(tmp_path / "b")]) == 2
+    assert "out of range" in capsys.readouterr().err
+    assert himos(["bench", "--quick", "--dry-run", "--out", str(tmp_path / "q")]) == 0
+    err = capsys.readouterr().err
+    assert "--quick: planners" in err and "600 s" in err and not (tmp_path / "q").exists()

@@ -1,0 +1,307 @@
+"""The ROS 2 node graph: in-process equality with batch mode, message conventions, robustness,
+and a separate-process mission with a bag read back by rosbags and mcap."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
+
+from himos_planning.nodes.composed import run_composed  # noqa: E402
+from himos_planning.planners import make_planner  # noqa: E402
+from himos_planning.runner.mission import run_mission  # noqa: E402
+from himos_sim.params import load_params  # noqa: E402
+from himos_sim.world.map_io import load_map  # noqa: E402
+from himos_sim.world.suite import resolve_map_path  # noqa: E402
+
+START = [3.0, 3.0, 0.7853981633974483]
+HIMOS = Path(sys.executable).parent / "himos"
+
+
+@pytest.fixture(scope="module")
+def deterministic_params(tmp_path_factory) -> str:
+    """Wall-clock caps that never bind, so timing cannot change a decision (see the nodes' docs)."""
+    path = tmp_path_factory.mktemp("params") / "deterministic.yaml"
+    path.write_text(yaml.safe_dump({"local_planner": {"max_wall_time": 60.0},
+                                    "global_planner": {"ils_time_cap": 60.0}}))
+    return str(path)
+
+
+def _batch(planner: str, budget: float, params_file: str):
+    world = load_map(resolve_map_path("easy_01"))
+    return run_mission(world, make_planner(planner), np.array(START), budget, 0, load_params(params_file))
+
+
+@pytest.mark.timeout(300)
+def test_himos_through_the_graph_equals_batch_mode(deterministic_params):
+    graph = run_composed("easy_01", START, 30.0, 0, planner="himos", params_file=deterministic_params, timeout=240)
+    batch = _batch("himos", 30.0, deterministic_params)
+    assert graph["trajectory"] == batch.trajectory          # bit for bit
+    assert graph["timeline"] == batch.timeline
+    assert graph["sampled"] == batch.sampled
+    assert len(graph["trajectory"]) == 61
+
+
+class _Probe:
+    """Records what the graph publishes (an extra node in the composed process)."""
+
+    def __init__(self, context):
+        from nav_msgs.msg import OccupancyGrid
+        from rclpy.node import Node
+
+        from himos_msgs.msg import GlobalDirective, LocalPlan, MissionStatus
+        from himos_sim.nodes.common import LATEST, RELIABLE
+
+        self.node = Node("probe", context=context)
+        self.grids, self.status, self.directives, self.plans = {}, [], [], []
+        for topic in ("/himos/belief/substrate", "/himos/belief/coral", "/himos/belief/entropy"):
+            self.node.create_subscription(OccupancyGrid, topic, lambda m, t=topic: self.grids.setdefault(t, []).append(m),
+                                          LATEST)
+        self.node.create_subscription(MissionStatus, "/himos/mission/status", self.status.append, RELIABLE)
+        self.node.create_subscription(GlobalDirective, "/himos/global/directive", self.directives.append, LATEST)
+        self.node.create_subscription(LocalPlan, "/himos/local/plan", self.plans.append, RELIABLE)
+
+
+@pytest.mark.timeout(300)
+def test_topics_grid_conventions_service_and_status(deterministic_params):
+    probes = []
+
+    def factory(context):
+        probes.append(_Probe(context))
+        return probes[-1].node
+
+    out = run_composed("easy_01", START, 20.0, 0, planner="himos", params_file=deterministic_params,
+                       timeout=240, extra_nodes=[factory])
+    probe = probes[0]
+    world = load_map(resolve_map_path("easy_01"))
+    for topic, msgs in probe.grids.items():
+        g = msgs[-1]
+        assert (g.info.width, g.info.height) == (world.grid.width, world.grid.height), topic
+        assert g.info.resolution == pytest.approx(0.25)
+        assert (g.info.origin.position.x, g.info.origin.position.y) == (0.0, 0.0)
+        data = np.asarray(g.data, dtype=np.int16)
+        assert data.size == world.grid.size and data.min() >= 0 and data.max() <= 100, topic
+    assert len(probe.grids) == 3
+    # Substrate belief grows towards 100 where the FLS looked at hard substrate (row-major from
+    # the origin cell: index = row * width + col).
+    sub = np.asarray(probe.grids["/himos/belief/substrate"][-1].data, dtype=np.int16)
+    belief = out["local_planner"]  # the graph's own belief reached the planner
+    assert belief.steps == 40
+    assert sub.max() > 90 and sub.min() < 10
+    st = probe.status[-1]
+    assert st.state == st.STATE_FINISHED and st.elapsed == 20.0 and st.total_targets == world.total_targets
+    assert st.sampled == out["sampled"] and st.confirmation_ratio == pytest.approx(out["sampled"] / world.total_targets)
+    assert probe.directives and not probe.directives[0].exhausted      # the service answered
+    assert probe.directives[0].t_local > 0 and probe.directives[0].reach_radius > 0
+    assert len(probe.plans) >= 5 and all(p.solve_time > 0 for p in probe.plans)
+    assert all(len(p.x) == len(p.v_x) + 1 for p in probe.plans)
+
+
+@pytest.mark.timeout(120)
+def test_malformed_messages_are_rejected_without_crashing():
+    from geometry_msgs.msg import Twist
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from himos_msgs.msg import ScoutingObservation
+    from himos_msgs.srv import PlanGlobal
+    from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
+    from himos_planning.nodes.global_planner_node import GlobalPlannerNode
+    from himos_sim.nodes.common import RELIABLE
+    from himos_sim.nodes.sim_node import SimNode
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    nodes = []
+    try:
+        sim = SimNode(context=context, parameter_overrides=[Parameter("map", value="easy_01")])
+        mapper = BeliefMapperNode(context=context, parameter_overrides=[Parameter("map", value="easy_01")])
+        gp = GlobalPlannerNode(context=context, parameter_overrides=[Parameter("map", value="easy_01"),
+                                                                     Parameter("belief_wait", value=0.5)])
+        client_node = Node("tester", context=context)
+        nodes = [sim, mapper, gp, client_node]
+        ex = SingleThreadedExecutor(context=context)
+        for n in nodes:
+            ex.add_node(n)
+        cmd = client_node.create_publisher(Twist, "/himos/cmd_vel", RELIABLE)
+        obs = client_node.create_publisher(ScoutingObservation, "/himos/observations/fls", RELIABLE)
+        cli = client_node.create_client(PlanGlobal, "/himos/plan_global")
+        deadline = time.monotonic() + 20
+        while (sim.sim.steps == 0 and not sim.timeline) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        assert sim.timeline, "the simulator never started"
+        bad = Twist()
+        bad.linear.x = float("nan")
+        cmd.publish(bad)
+        broken = ScoutingObservation(cells=[1, 2, 3], outcomes=[1], distances=[1.0, 1.0, 1.0])
+        obs.publish(broken)
+        far = ScoutingObservation(cells=[10 ** 7], outcomes=[1], distances=[1.0])
+        obs.publish(far)
+        assert cli.wait_for_service(timeout_sec=10)
+        req = PlanGlobal.Request(t_remaining=-5.0)
+        req.pose.orientation.w = 1.0
+        future = cli.call_async(req)
+        t_end = time.monotonic() + 10
+        while (not future.done() or sim.rejected < 1 or mapper.rejected < 2) and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.1)
+        assert sim.rejected == 1 and sim.sim.steps == 0         # the NaN command did not move the vehicle
+        assert mapper.rejected == 2 and mapper.updates <= 1      # the belief never saw them
+        reply = future.result()
+        assert reply is not None and not reply.success and "t_remaining" in reply.message
+        assert gp.calls == 0
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _mission(tmp_path, *extra, planner="boustrophedon", budget="120", timeout=300):
+    bag = tmp_path / "bag"
+    cmd = [str(HIMOS), "mission", "--planner", planner, "--map", "easy_01", "--start", ",".join(map(str, START)),
+           "--budget", budget, "--seed", "0", "--bag", str(bag), *extra]
+    return bag, subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def _recorded(bag: Path, topic: str) -> int:
+    """Messages of ``topic`` in the bag so far (metadata.yaml is rewritten every 2 s)."""
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return 0
+    return sum(t["message_count"] for t in meta["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
+
+
+def _no_leftovers(log_dir: Path) -> None:
+    out = subprocess.run(["pgrep", "-f", str(log_dir.parent)], capture_output=True, text=True).stdout.split()
+    assert [p for p in out if int(p) != os.getpid()] == []
+
+
+@pytest.mark.timeout(400)
+def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
+    bag, proc = _mission(tmp_path, "--plot", str(tmp_path / "m.png"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert f"bag: {bag}" in proc.stdout and "ratio" in proc.stdout
+    batch = _batch("boustrophedon", 120.0, None)
+    assert f"sampled {batch.sampled} / {batch.total_targets}" in proc.stdout   # same as batch mode
+
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts["/himos/dlc"] == 241 and counts["/himos/odom"] == 241 and counts["/himos/cmd_vel"] == 240
+    assert counts["/himos/observations/fls"] == 241 and counts["/himos/truth/substrate"] == 1
+    assert counts["/himos/belief/substrate"] >= 20
+
+    from mcap.reader import make_reader
+
+    with open(next(bag.glob("*.mcap")), "rb") as fh:
+        summary = make_reader(fh).get_summary()
+        topics = {ch.topic for ch in summary.channels.values()}
+        schemas = {s.name for s in summary.schemas.values()}
+    assert {"/himos/dlc", "/himos/mission/status", "/himos/observations/flc"} <= topics
+    assert "himos_msgs/msg/ScoutingObservation" in schemas
+    assert (tmp_path / "m.png").stat().st_size > 10_000
+
+    ev = subprocess.run([str(HIMOS), "evaluate", str(bag), "--json", str(tmp_path / "ev.json")],
+                        capture_output=True, text=True, timeout=120)
+    assert ev.returncode == 0, ev.stderr
+    assert "(match)" in ev.stdout and "bag complete" in ev.stdout
+    doc = json.loads((tmp_path / "ev.json").read_text())
+    assert doc["sampled"] == batch.sampled and doc["timeline"] == batch.timeline
+    _no_leftovers(bag.parent / "bag.logs")
+
+
+@pytest.mark.timeout(300)
+def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
+    bag = tmp_path / "bag"
+    cmd = [str(HIMOS), "mission", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "2000",
+           "--bag", str(bag), "--mode", "realtime"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        pid = None
+        while pid is None and time.monotonic() < deadline:
+            time.sleep(1.0)
+            found = subprocess.run(["pgrep", "-f", "bin/belief_mapper"], capture_output=True, text=True).stdout.split()
+            pid = int(found[0]) if found else None
+        assert pid is not None, "belief_mapper never started"
+        while _recorded(bag, "/himos/dlc") < 6 and time.monotonic() < deadline:  # let the mission run a little
+            time.sleep(0.5)
+        os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1
+    assert "node belief_mapper exited" in err
+    # The bag written so far stays readable, and says the mission failed.
+    from himos_planning.recording.evaluate import evaluate_bag
+
+    s = evaluate_bag(bag)
+    assert s["sampled"] >= 0 and s["final_time_s"] > 0
+    _no_leftovers(bag.parent / "bag.logs")
+
+
+@pytest.mark.timeout(300)
+def test_killed_recorder_leaves_a_readable_bag(tmp_path):
+    from himos_planning.recording.bag import read_messages
+
+    bag = tmp_path / "bag"
+    cmd = [str(HIMOS), "mission", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "2000",
+           "--bag", str(bag), "--mode", "realtime"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while _recorded(bag, "/himos/dlc") < 20 and time.monotonic() < deadline:
+            time.sleep(0.5)
+        found = subprocess.run(["pgrep", "-f", "bin/himos_recorder"], capture_output=True, text=True).stdout.split()
+        assert found, "recorder not running"
+        os.kill(int(found[0]), signal.SIGKILL)   # no chance to write its summary
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"]["complete"] == "false"
+    msgs = list(read_messages(bag))
+    assert len(msgs) > 20 and {"/himos/dlc", "/himos/odom"} <= {m[0] for m in msgs}
+    _no_leftovers(bag.parent / "bag.logs")
+
+
+@pytest.mark.timeout(600)
+def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
+    bag = tmp_path / "bag"
+    cmd = [str(HIMOS), "mission", "--planner", "himos", "--map", "easy_01", "--budget", "80", "--bag", str(bag)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while _recorded(bag, "/himos/global/directive") < 1 and time.monotonic() < deadline:
+            time.sleep(0.5)
+        found = subprocess.run(["pgrep", "-f", "bin/global_planner"], capture_output=True, text=True).stdout.split()
+        assert found, "global planner not running"
+        os.kill(int(found[0]), signal.SIGKILL)
+        out, err = proc.communicate(timeout=500)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "node global_planner exited with code -9; restarting it" in err
+    assert proc.returncode == 0, err[-2000:]
+    assert "ratio" in out
+    from himos_planning.recording.evaluate import evaluate_bag
+
+    s = evaluate_bag(bag)
+    assert s["final_time_s"] == 80.0 and s["matches_live_run"]
+    assert s["messages"]["/himos/dlc"] == 161
+    _no_leftovers(bag.parent / "bag.logs")
