@@ -10,10 +10,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 setup:
 	@bash scripts/setup.sh
 
+# A HIMoS mission through the node graph (separate processes over DDS), recorded and drawn.
 demo: setup
 	@$(VENV)/bin/himos doctor
-	@$(VENV)/bin/himos run --planner boustrophedon --map easy_01 --budget 2000 --seed 0 \
-		--out out/demo/result.json --plot out/demo/mission.png --quiet
+	@rm -rf out/demo
+	@$(VENV)/bin/himos mission --planner himos --map hard_02 --budget 600 --seed 0 \
+		--bag out/demo/bag --plot out/demo/mission.png
 
 test: setup
 	@bash scripts/run_tests.sh

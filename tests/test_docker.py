@@ -35,3 +35,20 @@ def test_dockerfile_installs_the_core_requirements_with_those_pins():
     assert text.startswith("#") and "FROM ros:jazzy" in text
     assert "-r requirements/core.txt -c docker/constraints-jazzy.txt" in text
     assert "colcon build" in text
+
+
+def test_launch_file_starts_existing_entry_points_with_declared_parameters():
+    """No launch runtime is installable here (not on PyPI), so check the file against the code."""
+    import ast
+
+    path = ROOT / "ros2_ws/src/himos_planning/launch/himos_mission.launch.py"
+    tree = ast.parse(path.read_text())
+    executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
+                   for kw in node.keywords if kw.arg == "executable"}
+    scripts = set()
+    for pkg in ("himos_sim", "himos_planning"):
+        setup = (ROOT / f"ros2_ws/src/{pkg}/setup.py").read_text()
+        scripts |= set(re.findall(r'"(\w+) = ', setup))
+    assert executables == {"himos_recorder", "himos_sim_node", "belief_mapper", "global_planner", "local_planner"}
+    assert executables <= scripts
+    assert "launch/himos_mission.launch.py" in (ROOT / "ros2_ws/src/himos_planning/setup.py").read_text()

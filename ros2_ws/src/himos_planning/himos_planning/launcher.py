@@ -138,7 +138,8 @@ def main(args: argparse.Namespace) -> int:
     status = None
     try:
         if args.bag:
-            mission.start("himos_recorder", {"bag": str(args.bag)})
+            mission.start("himos_recorder", {"bag": str(args.bag), "planner": args.planner,
+                                             "map": common["map"]})
         mission.start("himos_sim_node", {**common, "start": list(np.asarray(args.start, dtype=float)),
                                          "budget": args.budget, "seed": args.seed, "mode": args.mode,
                                          "wait_for_status_listeners": 2 if args.bag else 1})

@@ -54,6 +54,9 @@ class RecorderNode(Node):
         super().__init__("himos_recorder", **kwargs)
         self.declare_parameter("bag", "")
         self.declare_parameter("topics", [""])
+        # Written into the bag's metadata (custom_data) so offline tools can label the mission.
+        self.declare_parameter("planner", "")
+        self.declare_parameter("map", "")
         bag = self.get_parameter("bag").value
         if not bag:
             raise ParameterError("parameter 'bag' (output folder) is required")
@@ -62,7 +65,8 @@ class RecorderNode(Node):
         unknown = [t for t in wanted if t not in known]
         if unknown:
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
-        self.writer = BagWriter(bag)
+        self.writer = BagWriter(bag, custom_data={"planner": self.get_parameter("planner").value,
+                                                  "map": self.get_parameter("map").value})
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         for topic in wanted:

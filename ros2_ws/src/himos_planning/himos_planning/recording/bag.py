@@ -68,7 +68,8 @@ class _Topic:
 class BagWriter:
     """Write a rosbag2 MCAP bag; ``add_topic`` then ``write`` raw CDR bytes; ``close`` at the end."""
 
-    def __init__(self, path: str | Path, store=None, metadata_period: float = 2.0, chunk_size: int = 256 * 1024):
+    def __init__(self, path: str | Path, store=None, metadata_period: float = 2.0, chunk_size: int = 256 * 1024,
+                 custom_data: dict | None = None):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
@@ -86,6 +87,7 @@ class BagWriter:
         self._last_meta = 0.0
         self.t_min, self.t_max = None, None
         self._closed = False
+        self.custom_data = {k: str(v) for k, v in (custom_data or {}).items() if v}
         self.write_metadata()
 
     def add_topic(self, topic: str, msgtype: str, qos: str = DEFAULT_QOS) -> None:
@@ -134,7 +136,7 @@ class BagWriter:
             "relative_file_paths": [self.file_name],
             "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration}, "message_count": count}],
-            "custom_data": {"writer": "himos", "complete": "true" if self._closed else "false"},
+            "custom_data": {**self.custom_data, "writer": "himos", "complete": "true" if self._closed else "false"},
             "ros_distro": "jazzy",
         }
         tmp = self.path / "metadata.yaml.tmp"

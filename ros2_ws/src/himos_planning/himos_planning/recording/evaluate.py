@@ -63,8 +63,17 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
         total = int((truth["/himos/truth/coral"][1] > 50).sum())
     recomputed = int(sampled[-1])
     reported = int(status.sampled) if status is not None else None
+    custom = {}
+    try:
+        import yaml
+
+        custom = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"].get(
+            "custom_data") or {}
+    except (OSError, KeyError, TypeError):
+        pass
+    map_name = Path(custom.get("map", bag.name)).stem
     result = MissionResult(
-        planner="(from bag)", map=bag.name, seed=-1, budget_s=float(status.budget) if status else timeline[-1][0],
+        planner=custom.get("planner", "(unknown planner)"), map=map_name, seed=-1, budget_s=float(status.budget) if status else timeline[-1][0],
         start=odom[0][1:] if odom else [], total_targets=total or 0, sampled=recomputed,
         ratio=recomputed / total if total else 0.0, timeline=timeline, trajectory=sorted(odom),
         local_solve_s=[], global_solve_s=[], clipped_commands=0, boundary_hits=0, wall_s=0.0)
