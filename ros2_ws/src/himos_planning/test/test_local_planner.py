@@ -19,6 +19,8 @@ from himos_sim.world.grid import GridSpec
 
 P = load_params()
 LP = P.local_planner
+# Behaviour tests must not depend on the machine's speed: the wall-time cap never binds here.
+P_DET = dataclasses.replace(P, local_planner=dataclasses.replace(LP, max_wall_time=60.0))
 
 
 # -- soft sensor fields (Sec. V-C) ---------------------------------------------------------------
@@ -226,7 +228,7 @@ def _check_feasible(plan, x0):
 
 def test_known_map_no_candidates_goes_to_v_next():
     belief = _known(_toy_belief())
-    planner = LocalPlanner(belief.grid, P)
+    planner = LocalPlanner(belief.grid, P_DET)
     x0 = np.array([5.0, 5.0, 0.0])
     v_next = np.array([8.0, 9.0])
     plan = planner.plan(x0, belief, v_next, t_local_remaining=12.0, reach_radius=0.0)
@@ -243,7 +245,7 @@ def test_confident_candidate_beside_the_vehicle_is_flown_over():
     belief.l_c[flat] = P.belief.l_max
     belief.l_s[flat] = P.belief.l_max
     assert belief.target_prob()[flat] > LP.delta
-    planner = LocalPlanner(g, P)
+    planner = LocalPlanner(g, P_DET)
     x0 = np.array([10.0, 10.0, 0.0])
     plan = planner.plan(x0, belief, np.array([16.0, 10.0]), t_local_remaining=40.0, reach_radius=1.0)
     _check_feasible(plan, x0)
@@ -262,7 +264,7 @@ def test_unexplored_region_ahead_is_swept_by_the_sectors():
     unknown = ((cx > 12) & (cx < 16) & (cy > 6) & (cy < 14)).ravel()
     belief.l_s[unknown] = 0.0
     belief.l_c[unknown] = 0.0
-    planner = LocalPlanner(g, P)
+    planner = LocalPlanner(g, P_DET)
     x0 = np.array([10.0, 10.0, math.pi / 2])  # heading north, the region lies east
     plan = planner.plan(x0, belief, None, t_local_remaining=12.0)
     _check_feasible(plan, x0)
@@ -279,7 +281,7 @@ def test_unexplored_region_ahead_is_swept_by_the_sectors():
 
 def test_mission_plans_are_feasible_and_never_worse_than_their_candidates():
     world, belief, x0 = _mission_snapshot(seed=2)
-    planner = LocalPlanner(world.grid, P)
+    planner = LocalPlanner(world.grid, P_DET)
     planner.recorded = []
     from himos_sim.simulator import Simulator
 
