@@ -305,3 +305,64 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     assert s["final_time_s"] == 80.0 and s["matches_live_run"]
     assert s["messages"]["/himos/dlc"] == 161
     _no_leftovers(bag.parent / "bag.logs")
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("exe, args, fragment", [
+    ("himos_sim_node", ["-p", "mode:=fast"], "parameter 'mode' must be 'lockstep' or 'realtime'"),
+    ("himos_sim_node", ["-p", "budget:=-3.0"], "parameter 'budget' must be a positive number"),
+    ("belief_mapper", ["-p", "map:=no_such_map"], "no_such_map: no such map file"),
+    ("local_planner", ["-p", "planner:=astar"], "parameter 'planner' must be one of"),
+])
+def test_invalid_node_parameters_stop_the_node_with_one_line(exe, args, fragment):
+    proc = subprocess.run([str(Path(sys.executable).parent / exe), "--ros-args", *args],
+                          capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and fragment in lines[0], proc.stderr
+
+
+@pytest.mark.timeout(60)
+def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+
+    from himos_msgs.msg import MissionStatus
+    from himos_planning.recording.bag import BagWriter
+    from himos_planning.recording.replay import replay
+    from himos_sim.nodes.common import RELIABLE
+
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag)
+    writer.add_topic("/himos/mission/status", "himos_msgs/msg/MissionStatus")
+    for k in range(5):  # one message per 0.5 s of mission time
+        writer.write("/himos/mission/status", 1_000_000_000 + k * 500_000_000,
+                     serialize_message(MissionStatus(elapsed=0.5 * k, sampled=k)))
+    writer.close()
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        node = Node("replayer", context=context)
+        listener = Node("listener", context=context)
+        got = []
+        listener.create_subscription(MissionStatus, "/himos/mission/status",
+                                     lambda m: got.append((time.monotonic(), m.sampled)), RELIABLE)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(listener)
+        import threading
+
+        spin = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.05) for _ in range(200)])
+        spin.start()
+        time.sleep(1.0)  # discovery
+        t0 = time.monotonic()
+        assert replay(bag, rate=4.0, node=node) == 5
+        took = time.monotonic() - t0
+        spin.join()
+        assert [s for _, s in got] == [0, 1, 2, 3, 4]
+        assert 0.4 < took < 1.5          # 2 s of mission time at 4x = 0.5 s
+        with pytest.raises(ValueError, match="rate must be positive"):
+            replay(bag, rate=0.0, node=node)
+    finally:
+        rclpy.try_shutdown(context=context)
