@@ -29,6 +29,7 @@ def machine() -> dict:
     except OSError:
         commit = ""
     return {"date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": commit, "cpus": os.cpu_count(),
+            "load_average_1_5_15": list(os.getloadavg()),
             "machine": platform.machine(), "python": platform.python_version()}
 
 

@@ -130,3 +130,31 @@ class HimosPlanner:
         u = self._buffer.popleft()
         self._u_prev = u
         return u
+
+
+class HimosAblation(HimosPlanner):
+    """HIMoS with local-planner parameters overridden, for the ablations of the report.
+
+    ``himos_no_scout``: w_sub = w_search = 0 (no J_scout); ``himos_no_samp``: w_samp = 0 (no
+    J_samp); ``himos_fixed_horizon``: H = h_min every cycle instead of T_local / dt.
+    """
+
+    VARIANTS = {
+        "himos_no_scout": {"w_sub": 0.0, "w_search": 0.0},
+        "himos_no_samp": {"w_samp": 0.0},
+        "himos_fixed_horizon": {"h_max": 8, "h_min": 8},
+    }
+
+    def __init__(self, variant: str) -> None:
+        super().__init__()
+        if variant not in self.VARIANTS:
+            raise ValueError(f"unknown ablation {variant!r} (known: {', '.join(self.VARIANTS)})")
+        self.name = variant
+        self._overrides = self.VARIANTS[variant]
+
+    def reset(self, ctx: MissionContext) -> None:
+        import dataclasses
+
+        params = dataclasses.replace(ctx.params, local_planner=dataclasses.replace(
+            ctx.params.local_planner, **self._overrides))
+        super().reset(dataclasses.replace(ctx, params=params))
