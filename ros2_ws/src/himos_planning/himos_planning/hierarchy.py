@@ -33,7 +33,7 @@ from himos_planning.runner.mission import MissionContext, PlannerTimings
 EXHAUSTED_RETRY_S = 20.0
 
 
-def serve_plan(global_planner, pose: np.ndarray, belief, t_remaining: float, visits) -> "Directive":
+def serve_plan(global_planner, pose: np.ndarray, belief, t_remaining: float, visits):
     """One global-planner call: merge the reached regions (idempotent), then Alg. 1."""
     for node_id, xy in visits:
         global_planner.mark_visited(int(node_id), np.asarray(xy, dtype=float))

@@ -1,7 +1,6 @@
 """Log-odds belief (Eq. 3), saturation, DLC, the s/c coupling, and OccupancyGrid values."""
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np

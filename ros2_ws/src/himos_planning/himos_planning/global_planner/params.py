@@ -9,8 +9,7 @@ values the paper gives (Tab. I) are the defaults.
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import Any, Mapping
 
 from himos_sim.params import GlobalPlannerParams, ParamError

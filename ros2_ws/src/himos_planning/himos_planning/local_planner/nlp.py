@@ -143,7 +143,8 @@ class LocalNlp:
         X = ca.MX.sym("X", 3, H + 1)
         U = ca.MX.sym("U", 3, H)
         p = ca.MX.sym("p", N_P)
-        x_init, v_next, u_prev, r_allow, terminal_on = p[0:3], p[3:5], p[5:8], p[8], p[9]
+        # p[0:3] = x_init enters through the bounds on x_0 (cheaper than an equality constraint).
+        v_next, u_prev, r_allow, terminal_on = p[3:5], p[5:8], p[8], p[9]
         w = ca.vertcat(ca.vec(X), ca.vec(U))
         self.n_w = w.shape[0]
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import sys
 import threading
-import time
 
 import numpy as np
 from geometry_msgs.msg import Point, Twist
