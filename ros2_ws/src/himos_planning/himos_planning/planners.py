@@ -18,9 +18,30 @@ def _himos() -> Planner:
     return HimosPlanner()
 
 
+def _mcts() -> Planner:
+    from himos_planning.baselines.mcts import MctsPlanner
+
+    return MctsPlanner("default")       # mcts.sims simulations per decision (what 0.5 s buys)
+
+
+def _mcts_cheap() -> Planner:
+    from himos_planning.baselines.mcts import MctsPlanner
+
+    return MctsPlanner("cheap")         # mcts.sims_cheap simulations per decision (sweeps)
+
+
+def _with_prior() -> Planner:
+    from himos_planning.baselines.with_prior import WithPriorPlanner
+
+    return WithPriorPlanner()
+
+
 PLANNERS: dict[str, Callable[[], Planner]] = {
     "boustrophedon": _boustrophedon,
     "himos": _himos,
+    "mcts": _mcts,
+    "mcts_cheap": _mcts_cheap,
+    "with_prior": _with_prior,
 }
 
 

@@ -244,6 +244,79 @@ def _gp_non_negative(name: str, value: Any) -> None:
 
 
 @dataclass(frozen=True)
+class MctsParams:
+    """The MCTS baseline (Sec. VI, Tab. I action space): UCT over simulated sensing futures.
+
+    ``sims`` simulations per decision (the paper-faithful default: what 0.5 s buys on the
+    reference machine; 0 = stop on the wall clock after ``time_budget_s`` instead), ``sims_cheap``
+    for large sweeps; ``depth`` steps per simulation (tree + rollout), ``discount`` per step,
+    ``c_uct`` the UCB1 constant on min-max normalised values, ``info_weight`` the weight of the
+    FLC information gain [targets per nat] and ``fls_weight`` that of the FLS gain relative to
+    the FLC one; ``rollout_forward`` the probability that the rollout policy surges straight on;
+    ``heading_bins`` the heading quantisation of the precomputed FOV tables.
+    """
+
+    sims: int = 600
+    sims_cheap: int = 120
+    time_budget_s: float = 0.5
+    depth: int = 12
+    discount: float = 0.95
+    c_uct: float = 1.0
+    info_weight: float = 0.1
+    fls_weight: float = 0.1
+    rollout_forward: float = 0.5
+    rollout_greedy: float = 0.0
+    heading_bins: int = 72
+
+    def check(self) -> None:
+        for name, low in (("sims", 0), ("sims_cheap", 1), ("depth", 1), ("heading_bins", 8)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ParamError(f"mcts.{name} must be an integer >= {low}, got {v!r}")
+        for name in ("time_budget_s", "c_uct"):
+            _positive(f"mcts.{name}", getattr(self, name))
+        for name in ("info_weight", "fls_weight"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ParamError(f"mcts.{name} must be a non-negative number, got {v!r}")
+        if not 0.0 < self.discount <= 1.0:
+            raise ParamError(f"mcts.discount must be in (0, 1], got {self.discount}")
+        for name in ("rollout_forward", "rollout_greedy"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
+                raise ParamError(f"mcts.{name} must be in [0, 1], got {v!r}")
+
+
+@dataclass(frozen=True)
+class WithPriorParams:
+    """The With Prior upper bound (Sec. VI): one offline orienteering route on the true density.
+
+    ``time_limit_s``: compute limit of the offline solve (the paper: a generous 100 s).  The
+    project's ILS (GRASP starts ``ils_grasp_starts``, at most ``ils_max_iterations`` rounds,
+    ``ils_patience`` rounds without improvement, ``ils_work_budget`` million cost-matrix
+    entries - deterministic effort limits, far above the online planner's) may use up to
+    ``ils_share`` of the limit; OR-Tools' guided local search, started from its route, the rest.
+    """
+
+    time_limit_s: float = 100.0
+    ils_share: float = 0.5
+    ils_grasp_starts: int = 4
+    ils_max_iterations: int = 10000
+    ils_patience: int = 2000
+    ils_work_budget: float = 10000.0
+
+    def check(self) -> None:
+        _positive("with_prior.time_limit_s", self.time_limit_s)
+        _positive("with_prior.ils_work_budget", self.ils_work_budget)
+        if not 0.0 < self.ils_share < 1.0:
+            raise ParamError(f"with_prior.ils_share must be in (0, 1), got {self.ils_share}")
+        for name, low in (("ils_grasp_starts", 1), ("ils_max_iterations", 0), ("ils_patience", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ParamError(f"with_prior.{name} must be an integer >= {low}, got {v!r}")
+
+
+@dataclass(frozen=True)
 class Params:
     world: WorldParams = WorldParams()
     vehicle: VehicleParams = VehicleParams()
@@ -251,6 +324,8 @@ class Params:
     belief: BeliefParams = BeliefParams()
     global_planner: GlobalPlannerParams = GlobalPlannerParams()
     local_planner: LocalPlannerParams = LocalPlannerParams()
+    mcts: MctsParams = MctsParams()
+    with_prior: WithPriorParams = WithPriorParams()
 
     def check(self) -> None:
         for f in fields(self):

@@ -101,3 +101,35 @@ local_planner:              # Sec. V; the receding-horizon NLP
   max_wall_time: 0.45
   max_iter: 100
   tol: 1.0e-4
+
+mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), baselines/mcts.py
+  # chosen: simulations per decision. 0.5 s buys ~590 simulations on one free core of the
+  # reference machine (sims per CPU-second 1203 / 1169 over 200 decisions of hard_01 / medium_01,
+  # depth 12; the wall-clock median was 214 / 210 while the machine ran three other jobs), so
+  # sims = 600 is the paper-faithful budget, deterministic and machine-independent.  0 = stop on
+  # the wall clock after time_budget_s instead (the paper's literal rule; machine-dependent).
+  sims: 600
+  sims_cheap: 120           # chosen: 1/5 of sims, for large sweeps (planner mcts_cheap)
+  time_budget_s: 0.5        # the paper: 0.5 s per decision (used when sims = 0)
+  # chosen by a sweep at 80 simulations, seed 0, start pose 0, targets sampled at 400 s
+  # (medium_01 / hard_01): this setting 162 / 119; depth 8: 205 / 104; info_weight 0.03: - / 100
+  # (158 on medium_01 at 300 s vs 117); greedy-DLC rollout: 143 / 96 at 1.6x the cost per
+  # simulation.  At 300 s on medium_01: info_weight 0 102, 0.3 115; depth 16 114; c_uct 0.5 147.
+  # Single runs are noisy (+-20%); the base setting was best on the hard map, where the
+  # horizon matters most, and deeper trees did not help.
+  depth: 12                 # steps per simulation, tree + rollout (6 s, 3 m at v)
+  discount: 0.95            # per-step discount of the simulated return
+  c_uct: 1.0                # UCB1 constant on min-max normalised child values
+  info_weight: 0.1          # reward per nat of FLC information gain (expected targets per nat)
+  fls_weight: 0.1           # FLS gain weight relative to FLC = w_sub / w_search of Tab. I
+  rollout_forward: 0.5      # rollout surges straight on with this probability, else uniform random
+  rollout_greedy: 0.0       # probability of a greedy-DLC rollout step (off: see the sweep above)
+  heading_bins: 72          # 5 deg heading bins of the precomputed FLS/FLC tables
+
+with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior.py
+  time_limit_s: 100.0       # the paper: a generous 100 s for the offline OP
+  ils_share: 0.5            # chosen: at most half of it for the ILS, the rest for OR-Tools GLS from its route
+  ils_grasp_starts: 4       # chosen: ILS effort limits (deterministic), far above the online planner's
+  ils_max_iterations: 10000
+  ils_patience: 2000
+  ils_work_budget: 10000.0  # million cost-matrix entries (~20-50 s on a 50 m map)
