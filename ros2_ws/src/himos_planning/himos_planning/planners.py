@@ -36,12 +36,25 @@ def _with_prior() -> Planner:
     return WithPriorPlanner()
 
 
+def _ablation(variant: str) -> Callable[[], Planner]:
+    def make() -> Planner:
+        from himos_planning.hierarchy import HimosAblation
+
+        return HimosAblation(variant)
+
+    return make
+
+
 PLANNERS: dict[str, Callable[[], Planner]] = {
     "boustrophedon": _boustrophedon,
     "himos": _himos,
     "mcts": _mcts,
     "mcts_cheap": _mcts_cheap,
     "with_prior": _with_prior,
+    # Ablations of the report (hierarchy.HimosAblation): no J_scout, no J_samp, fixed short horizon.
+    "himos_no_scout": _ablation("himos_no_scout"),
+    "himos_no_samp": _ablation("himos_no_samp"),
+    "himos_fixed_horizon": _ablation("himos_fixed_horizon"),
 }
 
 
