@@ -120,7 +120,9 @@ class HimosPlanner:
         if not self._buffer:
             d = self.directive
             if d.exhausted:
-                v_next, t_local_rem, reach = None, self.local.params.local_planner.h_max * 1e3, 0.0
+                # No target: the longest horizon, information only (no terminal cost).
+                lp = self.local.params
+                v_next, t_local_rem, reach = None, lp.local_planner.h_max * lp.vehicle.dt, 0.0
             else:
                 v_next, t_local_rem, reach = d.v_next, d.t_local - (t - self.t_directive), d.reach_radius
             plan = self.local.plan(pose, belief, v_next, t_local_rem, reach_radius=reach, u_prev=self._u_prev)
