@@ -160,7 +160,7 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, monkeypatch):
 
 
 def test_bench_on_a_dask_cluster_writes_the_same_records(tmp_path, bench_dir):
-    distributed = pytest.importorskip("distributed")
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed (requirements/core.txt)")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
         rc = _bench(tmp_path, "--starts", "0,1", "--dask", cluster.scheduler_address)
