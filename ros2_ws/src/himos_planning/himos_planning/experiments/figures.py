@@ -204,17 +204,13 @@ def trajectory_snapshots(world, rows: Sequence[tuple[str, dict | None]], png: st
     """One row per planner (``(name, record or None)``), one column per time in ``times``."""
     from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection
-    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.colors import Normalize
 
     from himos_sim.sensors import SquareFootprint
-    from himos_sim.world.preview import COLOURS
+    from himos_sim.world.preview import COLOURS, draw_seabed
 
     notes: list[str] = []
     g = world.grid
-    classes = np.zeros(g.shape, dtype=np.uint8)
-    classes[world.substrate] = 1
-    classes[world.coral_region] = 2
-    cmap_gt = ListedColormap([COLOURS["sand"], COLOURS["hard"], COLOURS["coral"]])
     nrows, ncols = max(len(rows), 1), max(len(times), 1)
     fig = _figure(4.0 * ncols + 1.4, 4.15 * nrows + 0.9)
     fig.suptitle(title, fontsize=11)
@@ -234,8 +230,7 @@ def trajectory_snapshots(world, rows: Sequence[tuple[str, dict | None]], png: st
             first_hit = first[tr * g.width + tc]
         for j, t in enumerate(times):
             ax = fig.add_axes((left + j * cw + 0.01, top - (i + 1) * ch + 0.045, cw - 0.02, ch - 0.075))
-            ax.imshow(classes, cmap=cmap_gt, vmin=0, vmax=2, origin="lower", extent=g.extent,
-                      interpolation="nearest")
+            draw_seabed(ax, world)
             ax.set_xlim(g.extent[0], g.extent[1])
             ax.set_ylim(g.extent[2], g.extent[3])
             ax.set_aspect("equal")

@@ -7,26 +7,21 @@ import numpy as np
 
 from himos_planning.runner.mission import MissionResult
 from himos_sim.world.grid import SeabedWorld
-from himos_sim.world.preview import COLOURS
+from himos_sim.world.preview import COLOURS, draw_seabed
 
 
 def render_mission(world: SeabedWorld, result: MissionResult, png_path: str | Path) -> Path:
     """Left: map, trajectory (colour = time) and which targets were sampled; right: ratio vs time."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
     g = world.grid
-    classes = np.zeros(g.shape, dtype=np.uint8)
-    classes[world.substrate] = 1
-    classes[world.coral_region] = 2
     fig = Figure(figsize=(12.5, 6.0), dpi=100)
     FigureCanvasAgg(fig)
     ax, ax2 = fig.add_axes((0.04, 0.1, 0.5, 0.8)), fig.add_axes((0.70, 0.14, 0.27, 0.72))
-    ax.imshow(classes, cmap=ListedColormap([COLOURS["sand"], COLOURS["hard"], COLOURS["coral"]]),
-              vmin=0, vmax=2, origin="lower", extent=g.extent, interpolation="nearest")
+    draw_seabed(ax, world)
     traj = np.asarray(result.trajectory)
     from matplotlib.collections import LineCollection
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from himos_sim.world.grid import SeabedWorld
 
-__all__ = ["COLOURS", "render_preview"]
+__all__ = ["COLOURS", "draw_seabed", "render_preview"]
 
 #: Fill colours of the three classes and the target dots (colour-blind safe against each other).
 COLOURS = {
@@ -20,6 +20,17 @@ COLOURS = {
     "coral": "#e07b39",
     "target": "#2b0f54",
 }
+
+
+def draw_seabed(ax, world: SeabedWorld) -> None:
+    """Sand / hard substrate / coral regions of ``world`` on matplotlib axes ``ax`` (map frame, m)."""
+    from matplotlib.colors import ListedColormap
+
+    classes = np.zeros(world.grid.shape, dtype=np.uint8)
+    classes[world.substrate] = 1
+    classes[world.coral_region] = 2
+    ax.imshow(classes, cmap=ListedColormap([COLOURS["sand"], COLOURS["hard"], COLOURS["coral"]]), vmin=0, vmax=2,
+              origin="lower", extent=world.grid.extent, interpolation="nearest")
 
 
 def _stats_line(world: SeabedWorld) -> str:
@@ -38,7 +49,6 @@ def render_preview(world: SeabedWorld, png_path: str | Path, title: str | None =
     the map name) followed by a line of :func:`himos_sim.world.suite.map_stats`.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -46,15 +56,10 @@ def render_preview(world: SeabedWorld, png_path: str | Path, title: str | None =
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
     g = world.grid
-    classes = np.zeros(g.shape, dtype=np.uint8)
-    classes[world.substrate] = 1
-    classes[world.coral_region] = 2
-    cmap = ListedColormap([COLOURS["sand"], COLOURS["hard"], COLOURS["coral"]])
-
     fig = Figure(figsize=(7.2, 7.8), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.1, 0.15, 0.85, 0.72))
-    ax.imshow(classes, cmap=cmap, vmin=0, vmax=2, origin="lower", extent=g.extent, interpolation="nearest")
+    draw_seabed(ax, world)
     rows, cols = np.nonzero(world.targets)
     xs, ys = g.centre_of(rows, cols)
     # dot size scales with the map so targets stay visible on 50 m maps and do not merge on 200 m
