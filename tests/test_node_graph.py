@@ -174,6 +174,16 @@ def _mission(tmp_path, *extra, planner="boustrophedon", budget="120", timeout=30
     return bag, subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
+def _stop(proc: subprocess.Popen) -> None:
+    """End a launcher that is still running: SIGINT lets it stop its own children first."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
 def _recorded(bag: Path, topic: str) -> int:
     """Messages of ``topic`` in the bag so far (metadata.yaml is rewritten every 2 s)."""
     try:
@@ -242,8 +252,7 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
         os.kill(pid, signal.SIGKILL)
         out, err = proc.communicate(timeout=120)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        _stop(proc)
     assert proc.returncode == 1
     assert "node belief_mapper exited" in err
     # The bag written so far stays readable, and says the mission failed.
@@ -271,8 +280,7 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
         os.kill(int(found[0]), signal.SIGKILL)   # no chance to write its summary
         proc.communicate(timeout=120)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        _stop(proc)
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"]["complete"] == "false"
     msgs = list(read_messages(bag))
@@ -294,8 +302,7 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
         os.kill(int(found[0]), signal.SIGKILL)
         out, err = proc.communicate(timeout=500)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        _stop(proc)
     assert "node global_planner exited with code -9; restarting it" in err
     assert proc.returncode == 0, err[-2000:]
     assert "ratio" in out
