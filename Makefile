@@ -5,7 +5,7 @@ PY    := $(VENV)/bin/python
 # Keep DDS discovery on this host (see himos_planning/ros_env.py).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test lock clean
+.PHONY: setup demo test reference lock clean
 
 setup:
 	@bash scripts/setup.sh
@@ -19,6 +19,12 @@ demo: setup
 
 test: setup
 	@bash scripts/run_tests.sh
+
+# The committed reference results (README "Reference results"): hours on 2 cores, resumable -
+# rerunning continues where an interrupted run stopped.
+reference: setup
+	@$(VENV)/bin/himos bench --reference
+	@$(VENV)/bin/himos report results/reference
 
 # Re-resolve the pinned versions from requirements/*.txt into requirements/constraints.txt.
 lock:

@@ -60,6 +60,8 @@ def test_bench_writes_one_complete_record_per_run(bench_dir):
         assert 0 <= r["ratio"] <= 1 and r["sampled"] == r["timeline"][-1][1]
         assert r["global_calls"] is None                 # boustrophedon has no global planner
         assert r["machine"]["cpu_count"] >= 1 and r["run_wall_s"] > 0
+        assert re.fullmatch(r"[0-9a-f]{40}", r["code"]["commit"]) and isinstance(r["code"]["dirty"], bool)
+        assert len(r["load_avg_1_5_15"]) == 3
         assert r["start"] == list(bench.map_info(r["map"]).starts[r["start_index"]])
     # The same seed for every planner/budget of a map and start (paired comparison).
     assert bench.derive_seed("hard_04", 1) == recs[3]["seed"]
@@ -88,6 +90,18 @@ def test_the_default_protocol_and_quick_selection():
     assert ("mcts_cheap" in q["planners"]) == ("mcts_cheap" in PLANNERS)
     quick = bench.specs_from_args(parser_args("--quick"), err)
     assert len(quick) == 4 * len(q["planners"]) and all(s.overrides for s in quick)
+    # --reference: 12 maps x 4 planners, the sweep on hard_04 (2000 s shared), 3 ablations x 2 maps.
+    ref = bench.specs_from_args(parser_args("--reference"), err)
+    assert all(s.start_index == 0 and not s.overrides for s in ref)
+    assert [s.budget_s for s in ref[:48]] == [2000.0] * 48 and len({s.map_label for s in ref[:48]}) == 12
+    assert {s.planner for s in ref[:48]} == {"himos", "mcts_cheap", "boustrophedon", "with_prior"}
+    assert {(s.map_label, s.budget_s) for s in ref[48:64]} == {
+        ("hard_04", b) for b in (1000.0, 1500.0, 2500.0, 3000.0)}
+    assert {(s.planner, s.map_label) for s in ref[64:]} == {
+        (a, m) for a in bench.ABLATION_PLANNERS for m in ("hard_04", "hard_03")}
+    assert len(ref) == 70
+    with pytest.raises(ValueError, match="cannot be combined with --maps"):
+        bench.specs_from_args(parser_args("--reference", "--maps", "easy"), err)
 
 
 def test_a_failing_run_is_recorded_and_the_others_finish(tmp_path, capsys):
@@ -227,6 +241,13 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
     assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md
     assert "48 calls in 4 runs" in md
+    # Provenance: the commit of the runs and one CSV row per run file.
+    commit = bench.code_version()["commit"]
+    assert f"Code: `{commit[:12]}`" in md and "](runs.csv)" in md
+    rows = (res / "runs.csv").read_text().splitlines()
+    assert rows[0].split(",")[:4] == ["key", "planner", "map", "difficulty"]
+    assert len(rows) == 1 + len(bench.load_records(res))
+    assert all(commit in row for row in rows[1:])
 
 
 def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):

@@ -31,7 +31,9 @@ reruns only the failed runs of the selection.
 every 10 s and the trajectory to every 2.5 s (``--keep-trajectories``: every update), the
 last sample always kept - plus ``key``, ``planner`` (the registry name; ``planner_name`` is
 the planner object's own), ``map_ref`` (suite name or map file), ``difficulty``, ``start_index``,
-``machine``, ``run_wall_s`` (including loading), ``finished_at``, ``params_overrides``, and, for
+``machine``, ``code`` (git ``commit`` and ``dirty``: sources under ``ros2_ws/src`` differ from it),
+``load_avg_1_5_15`` (at the end of the run), ``run_wall_s`` (including loading), ``finished_at``,
+``params_overrides``, and, for
 planners with ``.directives`` (HIMoS, With Prior), ``global_calls``: one ``[t, n_nodes, d_rem,
 solve_time]`` per global-planner call (for fig:computation_cost).
 
@@ -45,6 +47,13 @@ a 2-core machine: start pose 0 of easy_01, medium_01 and the two hardest maps, b
 the protocol planners with ``mcts`` replaced by ``mcts_cheap`` when the registry has it,
 With Prior's offline route solve capped at 20 s (instead of 100 s), no budget sweep; written to
 ``results/bench_quick`` by default.
+
+**--reference** (:func:`reference_selection`): the configuration of the committed reference
+results (``results/reference``), the largest that a 2-core machine finishes in a few hours:
+every suite map from start pose 0 at 2000 s for the four protocol planners with ``mcts_cheap`` for
+``mcts``; the budget sweep on the hardest map from start pose 0; the three HIMoS ablations on the
+two hardest maps from start pose 0 at 2000 s (paired with the main HIMoS runs).  Runs are ordered
+main, sweep, ablations, so an interrupted sweep has the main table first.
 """
 from __future__ import annotations
 
@@ -75,6 +84,8 @@ DEFAULT_OUT = "results/bench"
 QUICK_OUT = "results/bench_quick"
 QUICK_BUDGET_S = 600.0
 QUICK_WITH_PRIOR_LIMIT_S = 20.0
+REFERENCE_OUT = "results/reference"
+ABLATION_PLANNERS = ("himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
 #: A run is recorded as failed once its worker process died under it this many times.
 MAX_WORKER_DEATHS = 2
 
@@ -221,6 +232,31 @@ def dedupe(specs: Iterable[RunSpec]) -> list[RunSpec]:
 # One run (in a worker)
 # --------------------------------------------------------------------------------------------
 @lru_cache(maxsize=None)
+def code_version() -> dict:
+    """The git commit of the code that flies the runs, and whether its sources differ from it.
+
+    ``{"commit": None, "dirty": None}`` outside a git checkout (an installed package): reference
+    results must say which code produced them, and a silent guess would be worse than none.
+    """
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                                text=True, timeout=10)
+        if commit.returncode != 0:
+            return {"commit": None, "dirty": None}
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        # Only the code and the parameter file decide a run; edits to docs or results do not.
+        status = subprocess.run(["git", "status", "--porcelain", "--", "ros2_ws/src"], cwd=top,
+                                capture_output=True, text=True, timeout=10)
+        return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+@lru_cache(maxsize=None)
 def machine_info() -> dict:
     import numpy
 
@@ -294,7 +330,7 @@ def error_record(spec: RunSpec, exc: BaseException | str, tb: str | None = None,
     else:
         message = str(exc)
     rec.update(error=message.splitlines()[0] if message else "error", traceback=tb or message,
-               machine=machine_info(), run_wall_s=run_wall_s,
+               machine=machine_info(), code=code_version(), run_wall_s=run_wall_s,
                finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     return rec
 
@@ -332,6 +368,8 @@ def execute_run(spec: RunSpec) -> dict:
             wall_s=result.wall_s,
             global_calls=_global_calls(planner),
             machine=machine_info(),
+            code=code_version(),
+            load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],
             run_wall_s=time.perf_counter() - t0,
             finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         )
@@ -671,6 +709,19 @@ def quick_selection(registry: Iterable[str]) -> dict:
     }
 
 
+def reference_selection(registry: Iterable[str]) -> list[dict]:
+    """What ``--reference`` runs, as ``plan_runs`` keyword sets in run order (module docstring)."""
+    reg = set(registry)
+    planners = [("mcts_cheap" if p == "mcts" and "mcts_cheap" in reg else p) for p in PROTOCOL_PLANNERS]
+    planners = [p for p in planners if p in reg]
+    return [
+        {"planners": planners, "maps": expand_maps("all"), "starts": [0], "budgets": [PROTOCOL_BUDGET_S]},
+        {"planners": planners, "maps": hardest_maps(1), "starts": [0], "budgets": list(SWEEP_BUDGETS_S)},
+        {"planners": [p for p in ABLATION_PLANNERS if p in reg], "maps": hardest_maps(2), "starts": [0],
+         "budgets": [PROTOCOL_BUDGET_S]},
+    ]
+
+
 def _csv(text: str) -> list[str]:
     return [s.strip() for s in text.split(",") if s.strip()]
 
@@ -732,6 +783,11 @@ def add_subcommand(sub) -> None:
                    help="smoke check, ~10 min on 2 cores: start 0 of easy_01, medium_01 and the two "
                         "hardest maps, 600 s, mcts_cheap for mcts, With Prior solve capped at 20 s, no "
                         "sweep (explicit selection options still apply on top)")
+    p.add_argument("--reference", action="store_true",
+                   help="the committed reference configuration (results/reference): every map from start "
+                        "0 at 2000 s for the four planners (mcts_cheap for mcts), the budget sweep on the "
+                        "hardest map from start 0, the HIMoS ablations on the two hardest maps; selection "
+                        "options cannot be combined with it")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: all cores; 1 = run in this process)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
@@ -750,6 +806,18 @@ def add_subcommand(sub) -> None:
 def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     from himos_planning.planners import PLANNERS
 
+    if args.reference:
+        chosen = [o for o in ("planners", "maps", "starts", "budgets", "seeds", "sweep_maps", "sweep_budgets")
+                  if getattr(args, o) is not None] + [o for o in ("quick", "no_sweep", "sweep_only")
+                                                      if getattr(args, o)]
+        if chosen:
+            raise ValueError(f"--reference is a fixed configuration; it cannot be combined with "
+                             f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
+        specs = []
+        for sel in reference_selection(PLANNERS):
+            specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"],
+                               params_path=args.params, keep_trajectories=args.keep_trajectories)
+        return dedupe(specs)
     quick = quick_selection(PLANNERS) if args.quick else None
     if args.planners is not None:
         planners = list(dict.fromkeys(args.planners))
@@ -802,7 +870,7 @@ def main(args: argparse.Namespace) -> int:
     if workers < 1:
         print("himos bench: --workers must be >= 1", file=stream)
         return 2
-    out = Path(args.out or (QUICK_OUT if args.quick else DEFAULT_OUT))
+    out = Path(args.out or (QUICK_OUT if args.quick else REFERENCE_OUT if args.reference else DEFAULT_OUT))
     if args.quick:
         print(f"bench: --quick: planners {','.join(dict.fromkeys(s.planner for s in specs))}; maps "
               f"{','.join(dict.fromkeys(s.map_label for s in specs))}; starts "

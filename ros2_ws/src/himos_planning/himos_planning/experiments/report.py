@@ -12,7 +12,9 @@ Writes next to the run files:
   solve-time distribution, and global solve time against active nodes and remaining budget.
 * ``report.md`` - the figures, the planner x difficulty table of the final ratio (mean +- std, n),
   the budget-sweep table, compute-cost numbers, ablations (only if ablation runs exist) and the
-  failed runs.
+  failed runs, after a header naming the commit(s), time span, load and MCTS setting of the runs.
+* ``runs.csv`` - one row per run (final numbers, commit, wall time; no timelines), small enough to
+  commit with the figures.
 
 Missing planners or runs never stop the report: the figures and tables say what is missing.
 """
@@ -26,11 +28,16 @@ from pathlib import Path
 from typing import Sequence
 
 from himos_planning.experiments import figures as F
-from himos_planning.experiments.bench import PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, hardest_maps, load_records
+from himos_planning.experiments.bench import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
+                                              hardest_maps, load_records)
 
-ABLATION_PREFIXES = ("himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
+ABLATION_PREFIXES = ABLATION_PLANNERS
 MCTS_NAMES = ("mcts", "mcts_cheap")
 REPORT_NAME = "report.md"
+RUNS_CSV = "runs.csv"
+RUNS_CSV_FIELDS = ("key", "planner", "map", "difficulty", "start_index", "budget_s", "seed",
+                   "total_targets", "sampled", "ratio", "run_wall_s", "commit", "dirty",
+                   "finished_at", "error")
 PNG_NAMES = ("performance_curves.png", "trajectory_snapshots.png", "computation_cost.png")
 
 
@@ -129,12 +136,75 @@ def _ablation_lines(ok: Sequence[dict]) -> list[str]:
     return lines + [""]
 
 
+def mcts_setting(planner: str, params) -> str:
+    """How many simulations a decision of ``planner`` got (the MCTS budget, Sec. VI)."""
+    m = params.mcts
+    sims = m.sims if planner == "mcts" else m.sims_cheap
+    if planner == "mcts" and sims == 0:
+        return f"`mcts`: wall-clock budget {m.time_budget_s:g} s per decision"
+    what = "paper-faithful, what 0.5 s buys" if planner == "mcts" else "the cheaper sweep setting"
+    return f"`{planner}`: {sims} simulations per decision ({what})"
+
+
+def provenance_lines(ok: Sequence[dict], recs: Sequence[dict], params) -> list[str]:
+    """Which code, machine and time produced the runs: what a reference result must name."""
+    lines = []
+    commits = Counter(((r.get("code") or {}).get("commit"), (r.get("code") or {}).get("dirty"))
+                      for r in recs)
+    parts = []
+    for (c, dirty), n in commits.most_common():
+        name = "unknown commit" if not c else f"`{c[:12]}`" + (" with uncommitted source changes" if dirty else "")
+        parts.append(f"{name} ({n} runs)")
+    lines.append(f"Code: {', '.join(parts) if parts else 'no runs'}.")
+    if len([k for k in commits if k[0]]) > 1 or any(d for _, d in commits):
+        lines.append("**Warning:** the runs do not all come from one clean commit; compare them with care.")
+    stamps = sorted(r["finished_at"] for r in recs if r.get("finished_at"))
+    if stamps:
+        t0 = min(_dt.datetime.fromisoformat(r["finished_at"]) - _dt.timedelta(seconds=r.get("run_wall_s") or 0)
+                 for r in recs if r.get("finished_at"))
+        t1 = _dt.datetime.fromisoformat(stamps[-1])
+        lines.append(f"Runs finished between {stamps[0]} and {stamps[-1]} (UTC); from the first run's start "
+                     f"to the last run's end {(t1 - t0).total_seconds() / 3600:.2f} h of wall clock.")
+    loads = [r["load_avg_1_5_15"][1] for r in ok if r.get("load_avg_1_5_15")]
+    if loads:
+        lines.append(f"5-min load average at the end of a run: median {sorted(loads)[len(loads) // 2]:.2f}, "
+                     f"max {max(loads):.2f}.")
+    for name in MCTS_NAMES:
+        if any(r["planner"] == name for r in ok):
+            lines.append(f"MCTS setting: {mcts_setting(name, params)}.")
+    overrides = Counter(tuple(sorted((r.get("params_overrides") or {}).items())) for r in ok)
+    if any(o for o in overrides):
+        lines.append("Parameter overrides: " + "; ".join(
+            f"{dict(o) or 'none'} ({n} runs)" for o, n in overrides.most_common()) + ".")
+    return lines
+
+
+def write_runs_csv(recs: Sequence[dict], path: Path) -> Path:
+    """One row per run: the final numbers without the bulky timelines (small enough to commit)."""
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(RUNS_CSV_FIELDS)
+        for r in sorted(recs, key=lambda r: r["key"]):
+            code = r.get("code") or {}
+            row = {**r, "commit": code.get("commit") or "", "dirty": code.get("dirty"),
+                   "ratio": "" if r.get("ratio") is None else f"{r['ratio']:.6f}",
+                   "run_wall_s": "" if r.get("run_wall_s") is None else f"{r['run_wall_s']:.1f}"}
+            w.writerow(["" if row.get(f) is None else row.get(f) for f in RUNS_CSV_FIELDS])
+    return path
+
+
 def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path:
     """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path."""
     from himos_sim.params import load_params
 
     root = Path(results_dir)
     recs = load_records(root)
+    try:
+        params = load_params()
+    except Exception:
+        params = None
     ok = [r for r in recs if not r.get("error")]
     failed = [r for r in recs if r.get("error")]
     budget = protocol_budget(ok, budget_s)
@@ -159,6 +229,9 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         md.append(f"Machines: {', '.join(f'{h} ({n} runs)' for h, n in machines.most_common())}; "
                   f"processor {', '.join(sorted(map(str, cpu)))}. Total wall time of the runs "
                   f"{sum(r.get('run_wall_s') or 0 for r in ok) / 3600:.2f} h.")
+    if recs and params is not None:
+        md += provenance_lines(ok, recs, params)
+        md.append(f"Per-run numbers: [`{RUNS_CSV}`]({RUNS_CSV}).")
     missing = [p for p in expected if p not in planners]
     if missing:
         md.append(f"Protocol planners with no runs here: {', '.join(f'`{p}`' for p in missing)}.")
@@ -241,11 +314,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
     # 4: computation cost
     gp = "himos" if any(r["planner"] == "himos" for r in ok) else next(
         (p for p in planners if p.startswith("himos")), "himos")
-    try:
-        p = load_params()
-        horizon = p.local_planner.n_exec * p.vehicle.dt
-    except Exception:
-        horizon = None
+    horizon = params.local_planner.n_exec * params.vehicle.dt if params is not None else None
     png4, notes4, cost = F.computation_cost(ok, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
     md += ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
            "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
@@ -273,6 +342,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         if len(failed) > 50:
             md.append(f"- ... and {len(failed) - 50} more")
         md.append("")
+    write_runs_csv(recs, root / RUNS_CSV)
     out = root / REPORT_NAME
     out.write_text("\n".join(md))
     return out
