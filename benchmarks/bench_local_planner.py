@@ -1,7 +1,10 @@
 """Speed of the local planner (issue 5) over every solve of a whole HIMoS mission.
 
 Targets on this 2-core machine, over all solves of a 2000 s mission on a hard benchmark map:
-median <= 0.2 s, p95 <= 0.5 s, and no solve beyond the IPOPT wall-time cap.  One-time costs
+median <= 0.2 s, p95 <= 0.5 s.  The anytime cut is a work budget (pair evaluations,
+``local_planner.work_budget``), so the mission itself does not depend on the machine; the
+benchmark reports how many solves the work cut and the wall-time safety net stopped (the net
+should never bind on the reference machine).  One-time costs
 (building an NLP for a horizon length, ~0.05 s each, cached per shape) are reported separately.
 
     .venv/bin/python benchmarks/bench_local_planner.py [--map hard_01] [--budget 2000]
@@ -69,11 +72,18 @@ def main() -> int:
     executed = Counter({0: "solved", 1: "fallback_shifted", 2: "fallback_straight", 3: "acceptable",
                         4: "fallback_tour"}[p.status] for p in plans)
     over_cap = sum(p.solve_time > cap + 0.05 for p in plans)  # 50 ms allowance for snapshot + candidates
+    work = np.array([p.work for p in plans], dtype=float)
     record = {
         "map": args.map, "start": start.tolist(), "budget_s": args.budget, "seed": args.seed,
         "ratio": result.ratio, "sampled": result.sampled, "total_targets": result.total_targets,
         "mission_wall_s": result.wall_s,
         "local": {**solve, "cap_s": cap, "solves_over_cap": int(over_cap),
+                  "work_budget": params.local_planner.work_budget,
+                  "cut_by_work": int(ipopt_status.get("User_Requested_Stop", 0)),
+                  "cut_by_wall_time": int(ipopt_status.get("Maximum_WallTime_Exceeded", 0)),
+                  "work_median": float(np.median(work)), "work_p95": float(np.percentile(work, 95)),
+                  "seconds_per_mega_pair_eval_median": float(np.median(
+                      [p.solve_time / p.work * 1e6 for p in plans if p.work > 0])),
                   "iterations_median": float(np.median(its)), "iterations_p95": float(np.percentile(its, 95)),
                   "iterations_max": int(its.max()), "ipopt_status": dict(ipopt_status),
                   "executed": dict(executed), "failures": planner.local.stats.failures,
@@ -86,7 +96,8 @@ def main() -> int:
     path = save("local_planner", record)
     loc = record["local"]
     print(f"local planner on {args.map}, {args.budget:.0f} s: {loc['n']} solves; median {loc['median_s']:.3f} s, "
-          f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s (cap {cap} s, {over_cap} over); "
+          f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s; cut by work {loc['cut_by_work']}, by the "
+          f"{cap} s wall-time net {loc['cut_by_wall_time']}; "
           f"iterations median {loc['iterations_median']:.0f}, p95 {loc['iterations_p95']:.0f}")
     print(f"IPOPT: {dict(ipopt_status)}; executed: {dict(executed)}")
     print(f"one-time NLP builds: {len(builds)} shapes, {np.sum(builds):.2f} s in all")

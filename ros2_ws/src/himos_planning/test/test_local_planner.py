@@ -317,6 +317,26 @@ def test_solver_failure_falls_back_to_a_feasible_candidate():
     assert planner.stats.fallbacks >= 1
 
 
+def test_work_budget_cuts_a_solve_at_the_same_iterate_every_time():
+    """The anytime cut counts pair evaluations, not seconds: a cut solve repeats exactly."""
+    world, belief, x0 = _mission_snapshot(seed=3)
+    full = LocalPlanner(world.grid, dataclasses.replace(P_DET, local_planner=dataclasses.replace(
+        P_DET.local_planner, work_budget=0.0)))
+    ref = full.plan(x0, belief, np.array([40.0, 40.0]), t_local_remaining=30.0)
+    used = full.nlp(ref.horizon).info.work
+    assert ref.iterations > 3 and used > 0
+    budget = used / 3.0
+    cut_params = dataclasses.replace(P_DET, local_planner=dataclasses.replace(P_DET.local_planner,
+                                                                              work_budget=budget))
+    plans = [LocalPlanner(world.grid, cut_params).plan(x0, belief, np.array([40.0, 40.0]), 30.0)
+             for _ in range(2)]
+    a, b = plans
+    assert a.solver_status == "User_Requested_Stop" and a.iterations < ref.iterations
+    assert a.iterations == b.iterations and np.array_equal(a.u, b.u) and a.cost == b.cost
+    _check_feasible(a, x0)
+    assert a.cost <= min(a.candidate_costs.values()) + 1e-12
+
+
 def test_bad_pose_is_rejected():
     belief = _toy_belief()
     with pytest.raises(ValueError, match="pose must be 3 finite numbers"):

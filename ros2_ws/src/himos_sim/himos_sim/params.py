@@ -118,7 +118,8 @@ class LocalPlannerParams:
     w_terminal: float = 50.0
     w_terminal_tie: float = 0.01
     cull_sigmas: float = 10.0
-    max_wall_time: float = 0.45
+    work_budget: float = 8.0e5
+    max_wall_time: float = 1.5
     max_iter: int = 100
     tol: float = 1e-4
 
@@ -129,6 +130,9 @@ class LocalPlannerParams:
         for name in ("gamma_d", "gamma_a", "epsilon", "eta_down", "lambda_samp", "d_floor", "cull_sigmas",
                      "max_wall_time", "tol"):
             _positive(f"local_planner.{name}", getattr(self, name))
+        if not (math.isfinite(self.work_budget) and self.work_budget >= 0):
+            raise ParamError(f"local_planner.work_budget must be a non-negative number (0 = off), "
+                             f"got {self.work_budget}")
         if not 0.0 < self.delta < 1.0:
             raise ParamError(f"local_planner.delta must be in (0, 1), got {self.delta}")
         for name in ("n_exec", "pool_factor", "h_max", "h_min", "max_iter"):

@@ -44,7 +44,11 @@ def dynamics(x, u, dt: float):
 
 
 class _Info:
-    """Holds the current cycle's objective and memoises its derivatives by iterate."""
+    """Holds the current cycle's objective, memoises its derivatives by iterate, counts work.
+
+    ``work`` counts (step, cell) pair evaluations of J_info in the current solve: the cost that
+    dominates an iteration (objective.py), and a count that does not depend on the machine.
+    """
 
     def __init__(self, horizon: int):
         self.horizon = horizon
@@ -52,9 +56,11 @@ class _Info:
         self._key = None
         self._deriv = None
         self.evals = 0
+        self.work = 0
 
     def value(self, flat: np.ndarray) -> float:
         self.evals += 1
+        self.work += self.objective.n_pairs
         return self.objective.value(flat.reshape(self.horizon, 3))
 
     def derivatives(self, flat: np.ndarray):
@@ -62,7 +68,42 @@ class _Info:
         if key != self._key:
             self._key, self._deriv = key, self.objective.derivatives(flat.reshape(self.horizon, 3))
             self.evals += 1
+            self.work += self.objective.n_pairs
         return self._deriv
+
+
+class _WorkStop(ca.Callback):
+    """IPOPT iteration callback: stop once the solve has used ``budget`` pair evaluations.
+
+    The anytime cut of the local planner (Sec. V: a plan every 0.5 s) expressed as work rather
+    than wall time, so that a truncated solve truncates at the same iterate on every machine
+    and under any load: the batch runner and the node graph then fly the same mission.
+    """
+
+    def __init__(self, info: _Info, n_x: int, n_g: int, n_p: int, budget: float):
+        ca.Callback.__init__(self)
+        self.info, self.budget = info, float(budget)
+        self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
+        self.construct(f"work_stop_{info.horizon}", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        n = self._sizes.get(ca.nlpsol_out(i), 0)
+        return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        return [1 if self.info.work >= self.budget else 0]
 
 
 class _ValueCallback(ca.Callback):
@@ -130,6 +171,7 @@ class NlpSolution:
     success: bool
     iterations: int
     solve_time: float
+    work: int = 0            # pair evaluations used (see _Info)
 
 
 class LocalNlp:
@@ -178,6 +220,7 @@ class LocalNlp:
         h_rest = ca.hessian(lam_f * j_reg + ca.dot(lam_g, g), w)[0]
         hess = ca.triu(lam_f * h_info_full + h_rest)
         opts = {
+            **({"iteration_callback": self._stop_callback(lp.work_budget, g.shape[0])} if lp.work_budget > 0 else {}),
             "grad_f": ca.Function("nlp_grad_f", [w, p], [j_info + j_reg, grad_f], ["x", "p"], ["f", "grad_f_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [hess],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
@@ -208,6 +251,10 @@ class LocalNlp:
         self.lbx = np.concatenate([lbx_x, lbx_u])
         self.ubx = np.concatenate([ubx_x, ubx_u])
 
+    def _stop_callback(self, budget: float, n_g: int) -> _WorkStop:
+        self._cb_stop = _WorkStop(self.info, self.n_w, n_g, N_P, budget)   # CasADi keeps no reference
+        return self._cb_stop
+
     @staticmethod
     def pack(x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(x, dtype=float).ravel(), np.asarray(u, dtype=float).ravel()])
@@ -228,6 +275,7 @@ class LocalNlp:
         x_guess = x_guess.copy()
         x_guess[:, :2] = np.clip(x_guess[:, :2], self.lbx[0:2], self.ubx[0:2])
         x_guess[0] = p[0:3]
+        self.info.work = 0
         t0 = time.perf_counter()
         res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         elapsed = time.perf_counter() - t0
@@ -236,7 +284,8 @@ class LocalNlp:
         x, u = self.unpack(np.asarray(res["x"]))
         return NlpSolution(u=u, x=x, status=status,
                            success=status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
-                           iterations=int(stats.get("iter_count", 0)), solve_time=elapsed)
+                           iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
+                           work=int(self.info.work))
 
 
 def rollout(x0: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

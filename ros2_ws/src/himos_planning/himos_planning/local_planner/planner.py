@@ -39,12 +39,13 @@ class LocalPlan:
     cost: float               # J of the chosen plan
     candidate_costs: dict     # J of every candidate considered
     horizon: int
+    work: int = 0             # pair evaluations of the solve (the anytime cut's unit, nlp.py)
 
 
 @dataclass
 class LocalStats:
     solves: int = 0
-    failures: int = 0             # IPOPT did not succeed (incl. wall-time cap)
+    failures: int = 0             # IPOPT did not succeed (incl. the work cut and the wall-time net)
     fallbacks: int = 0            # a candidate other than the optimised plan was executed
     solve_times: list = field(default_factory=list)
     iterations: list = field(default_factory=list)
@@ -154,7 +155,7 @@ class LocalPlanner:
         u = candidates[chosen]
         result = LocalPlan(u=u, x=rollout(x0, u, veh.dt), status=status, solver_status=sol.status,
                            solve_time=time.perf_counter() - t_start, iterations=sol.iterations,
-                           cost=costs[chosen], candidate_costs=costs, horizon=H)
+                           cost=costs[chosen], candidate_costs=costs, horizon=H, work=sol.work)
         self.stats.solve_times.append(result.solve_time)
         self._prev = result
         return result

@@ -95,10 +95,17 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-10) = 5e-5;
   # measured on a mission snapshot: J changes by 3e-8 relative (limit 1e-6, test_local_planner).
   cull_sigmas: 10.0
-  # chosen: IPOPT wall-time cap [s], well below the 2.0 s execution horizon so a late plan never
-  # stalls the vehicle, and the p95 target of 0.5 s holds by construction; a truncated solve still
-  # competes with its warm-start candidates on J (planner.py).  Iteration cap and tolerance.
-  max_wall_time: 0.45
+  # chosen: the anytime cut of a solve, in (step, cell) pair evaluations of J_info (nlp.py), not in
+  # seconds, so a truncated solve stops at the same iterate on any machine and under any load (the
+  # batch runner and the node graph fly the same mission).  8e5 = what 0.45 s buys: on hard_01 the
+  # large solves cost 1.13 us per pair evaluation at load 4 on this 2-core machine, where the
+  # median solve took 2.0x its idle time, i.e. ~0.57 us idle.  A cut solve still competes with
+  # its warm-start candidates on J (planner.py).  0 = no work cut.
+  work_budget: 800000
+  # chosen: IPOPT wall-time safety net [s] for a vehicle computer far slower than the reference
+  # machine: below the 2.0 s execution horizon, so a late plan never stalls the vehicle.  It does
+  # not bind on the reference machine; when it does, results depend on the machine.
+  max_wall_time: 1.5
   max_iter: 100
   tol: 1.0e-4
 
