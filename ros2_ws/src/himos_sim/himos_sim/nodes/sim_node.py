@@ -39,6 +39,9 @@ from himos_sim.params import load_params
 from himos_sim.simulator import Simulator
 from himos_sim.world.map_io import load_map
 
+OBSERVATION_TOPICS = ("/himos/observations/fls", "/himos/observations/flc", "/himos/dlc")
+
+
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("himos_sim", **kwargs)
@@ -96,7 +99,9 @@ class SimNode(Node):
         self._tick = None
 
     def _first_update(self) -> None:
-        if self.count_subscribers("/himos/observations/fls") < 1 or self.count_publishers("/himos/cmd_vel") < 1:
+        # All three: the mapper fuses a step only once it has its FLS, FLC and DLC parts, so a
+        # first update sent before one of them is matched would never be fused (lockstep stall).
+        if any(self.count_subscribers(t) < 1 for t in OBSERVATION_TOPICS) or self.count_publishers("/himos/cmd_vel") < 1:
             return
         if self.count_subscribers("/himos/mission/status") < int(self.get_parameter("wait_for_status_listeners").value):
             return
