@@ -1,6 +1,13 @@
 """``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
 
-Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
+Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED),
+``ready_timeout`` [s] (default 30: node start-up on a loaded 2-core machine takes up to ~10 s).
+
+Start-up handshake: the simulator starts the mission only once /himos/mission/status has all
+its expected listeners (``wait_for_status_listeners``).  The recorder subscribes to that topic
+last, once every volatile topic it records is matched to a publisher (or after
+``ready_timeout``, with a warning naming the unmatched topics), so the first commands and
+observations of a mission are never missing from the bag.
 Messages are taken serialised (raw CDR) from DDS and written untouched.  Log times are the
 mission time on a wall-clock epoch (the recorder's start), so ``ros2 bag play`` and
 ``himos replay`` reproduce the mission's own timeline, at any rate.  The full-precision
@@ -37,6 +44,7 @@ RECORDED = {
     "/himos/markers": "visualization_msgs/msg/MarkerArray",
 }
 OPTIONAL = {"/himos/belief/state": "himos_msgs/msg/BeliefState"}
+STATUS_TOPIC = "/himos/mission/status"
 # Topics published transient-local (state and display layers); the rest is volatile, and a
 # subscription must not ask for more durability than the publisher offers.
 _LATCHED_TOPICS = {"/himos/odom", "/himos/truth/substrate", "/himos/truth/coral", "/himos/belief/substrate",
@@ -67,17 +75,40 @@ class RecorderNode(Node):
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
         self.writer = BagWriter(bag, custom_data={"planner": self.get_parameter("planner").value,
                                                   "map": self.get_parameter("map").value})
+        self.declare_parameter("ready_timeout", 30.0)
+        self.ready_timeout = float(self.get_parameter("ready_timeout").value)
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
+        self._known = known
+        self._subs = {}
         for topic in wanted:
-            msgtype = known[topic]
-            self.writer.add_topic(topic, msgtype)
-            # Transient-local where the publisher is, to also catch what was latched before we joined.
-            durability = (DurabilityPolicy.TRANSIENT_LOCAL if topic in _LATCHED_TOPICS
-                          else DurabilityPolicy.VOLATILE)
-            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
-            self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
+            self.writer.add_topic(topic, known[topic])
+            if topic != STATUS_TOPIC:
+                self._subscribe(topic)
+        self._volatile = [t for t in self._subs if t not in _LATCHED_TOPICS]
+        self._t0 = time.monotonic()
+        self._ready_timer = self.create_timer(0.05, self._subscribe_status) if STATUS_TOPIC in wanted else None
         self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
+
+    def _subscribe(self, topic: str) -> None:
+        msgtype = self._known[topic]
+        # Transient-local where the publisher is, to also catch what was latched before we joined.
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in _LATCHED_TOPICS else DurabilityPolicy.VOLATILE
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+        self._subs[topic] = self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype),
+                                                     qos, raw=True)
+
+    def _subscribe_status(self) -> None:
+        """The handshake (module docstring): listen to the status once the volatile topics match."""
+        unmatched = [t for t in self._volatile if self._subs[t].get_publisher_count() < 1]
+        waited = time.monotonic() - self._t0
+        if unmatched and waited < self.ready_timeout:
+            return
+        self._ready_timer.cancel()
+        if unmatched:
+            self.get_logger().warning(f"no publisher after {waited:.0f} s on {', '.join(unmatched)}; "
+                                      f"recording starts anyway")
+        self._subscribe(STATUS_TOPIC)
 
     def _callback(self, topic: str, msgtype: str):
         stamped = msgtype not in _STAMPED_TYPES
