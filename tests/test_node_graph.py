@@ -233,12 +233,18 @@ def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
     _no_leftovers(bag.parent / "bag.logs")
 
 
+def _long_realtime_mission(bag: Path) -> subprocess.Popen:
+    """A 2000 s Boustrophedon mission in real time, recorded to ``bag``: long enough to be
+    interrupted by the test."""
+    cmd = [str(HIMOS), "mission", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "2000",
+           "--bag", str(bag), "--mode", "realtime"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
 @pytest.mark.timeout(300)
 def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     bag = tmp_path / "bag"
-    cmd = [str(HIMOS), "mission", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "2000",
-           "--bag", str(bag), "--mode", "realtime"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _long_realtime_mission(bag)
     try:
         deadline = time.monotonic() + 120
         pid = None
@@ -268,9 +274,7 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     from himos_planning.recording.bag import read_messages
 
     bag = tmp_path / "bag"
-    cmd = [str(HIMOS), "mission", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "2000",
-           "--bag", str(bag), "--mode", "realtime"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _long_realtime_mission(bag)
     try:
         deadline = time.monotonic() + 120
         while _recorded(bag, "/himos/dlc") < 20 and time.monotonic() < deadline:
