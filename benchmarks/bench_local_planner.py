@@ -27,6 +27,7 @@ from _common import save, summary  # noqa: E402
 
 from himos_planning.hierarchy import HimosPlanner  # noqa: E402
 from himos_planning.local_planner import nlp as nlp_module  # noqa: E402
+from himos_planning.local_planner.planner import LocalPlanner  # noqa: E402
 from himos_planning.runner.mission import run_mission  # noqa: E402
 from himos_sim.params import load_params  # noqa: E402
 from himos_sim.world.map_io import load_map  # noqa: E402
@@ -54,6 +55,18 @@ def main() -> int:
 
     nlp_module.LocalNlp.__init__ = timed_init
     planner = HimosPlanner()
+    # CPU time of every cycle next to its wall time: on a shared machine it is the figure that
+    # estimates the idle wall time (the mission itself does not depend on either).
+    cpu_s: list[float] = []
+    original_plan = LocalPlanner.plan
+
+    def cpu_timed_plan(self, *a, **k):
+        c0 = time.process_time()
+        out = original_plan(self, *a, **k)
+        cpu_s.append(time.process_time() - c0)
+        return out
+
+    LocalPlanner.plan = cpu_timed_plan
     last = [time.perf_counter()]
 
     def progress(t, sampled):
@@ -63,6 +76,7 @@ def main() -> int:
 
     result = run_mission(world, planner, start, args.budget, args.seed, params, progress=progress)
     nlp_module.LocalNlp.__init__ = original_init
+    LocalPlanner.plan = original_plan
 
     plans = [p for _, p in planner.plans]
     cap = params.local_planner.max_wall_time
@@ -88,6 +102,7 @@ def main() -> int:
                   "iterations_max": int(its.max()), "ipopt_status": dict(ipopt_status),
                   "executed": dict(executed), "failures": planner.local.stats.failures,
                   "fallbacks": planner.local.stats.fallbacks},
+        "local_cpu": summary(cpu_s),
         "nlp_builds": {"count": len(builds), "total_s": float(np.sum(builds)), **summary(builds)},
         "global": summary(result.global_solve_s),
         "local_timeouts": planner.local_timeouts,
@@ -99,6 +114,8 @@ def main() -> int:
           f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s; cut by work {loc['cut_by_work']}, by the "
           f"{cap} s wall-time net {loc['cut_by_wall_time']}; "
           f"iterations median {loc['iterations_median']:.0f}, p95 {loc['iterations_p95']:.0f}")
+    cpu = record["local_cpu"]
+    print(f"CPU time per cycle: median {cpu['median_s']:.3f} s, p95 {cpu['p95_s']:.3f} s, max {cpu['max_s']:.3f} s")
     print(f"IPOPT: {dict(ipopt_status)}; executed: {dict(executed)}")
     print(f"one-time NLP builds: {len(builds)} shapes, {np.sum(builds):.2f} s in all")
     print(f"global planner: {record['global']['n']} calls, median {record['global']['median_s']:.3f} s; "

@@ -59,6 +59,7 @@ def test_bench_writes_one_complete_record_per_run(bench_dir):
         assert len(r["trajectory"]) == 25 and r["trajectory"][1][0] == 2.5
         assert 0 <= r["ratio"] <= 1 and r["sampled"] == r["timeline"][-1][1]
         assert r["global_calls"] is None                 # boustrophedon has no global planner
+        assert r["wall_time_cuts"] is None               # ... and no local plans
         assert r["machine"]["cpu_count"] >= 1 and r["run_wall_s"] > 0
         assert re.fullmatch(r"[0-9a-f]{40}", r["code"]["commit"]) and isinstance(r["code"]["dirty"], bool)
         assert len(r["load_avg_1_5_15"]) == 3
@@ -219,6 +220,7 @@ def _synthesise(bench_dir: Path, out: Path) -> None:
             x["sampled"] = x["timeline"][-1][1]
             x["ratio"] = x["sampled"] / x["total_targets"]
             x["local_solve_s"] = [0.1 + 0.01 * k for k in range(30)]
+            x["wall_time_cuts"] = 3 if (name == "mcts" and r["map"] == "hard_04" and r["start_index"] == 1) else 0
             if name == "himos":
                 x["global_calls"] = [[10.0 * k, 100 + 5 * k, 300.0 - 10 * k, 0.05 * (k + 1)] for k in range(12)]
             bench.write_record(out, x)
@@ -241,6 +243,7 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
     assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md
     assert "48 calls in 4 runs" in md
+    assert "in 1 run the local planner's wall-time safety net stopped 3 solves" in md
     # Provenance: the commit of the runs and one CSV row per run file.
     commit = bench.code_version()["commit"]
     assert f"Code: `{commit[:12]}`" in md and "](runs.csv)" in md

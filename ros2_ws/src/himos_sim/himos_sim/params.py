@@ -119,7 +119,7 @@ class LocalPlannerParams:
     w_terminal_tie: float = 0.01
     cull_sigmas: float = 10.0
     work_budget: float = 8.0e5
-    max_wall_time: float = 1.5
+    max_wall_time: float = 3.0
     max_iter: int = 100
     tol: float = 1e-4
 

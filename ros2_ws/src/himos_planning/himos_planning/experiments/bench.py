@@ -32,7 +32,8 @@ every 10 s and the trajectory to every 2.5 s (``--keep-trajectories``: every upd
 last sample always kept - plus ``key``, ``planner`` (the registry name; ``planner_name`` is
 the planner object's own), ``map_ref`` (suite name or map file), ``difficulty``, ``start_index``,
 ``machine``, ``code`` (git ``commit`` and ``dirty``: sources under ``ros2_ws/src`` differ from it),
-``load_avg_1_5_15`` (at the end of the run), ``run_wall_s`` (including loading), ``finished_at``,
+``load_avg_1_5_15`` (at the end of the run), ``wall_time_cuts`` (local solves the wall-time
+safety net stopped; None for planners without local plans), ``run_wall_s`` (including loading), ``finished_at``,
 ``params_overrides``, and, for
 planners with ``.directives`` (HIMoS, With Prior), ``global_calls``: one ``[t, n_nodes, d_rem,
 solve_time]`` per global-planner call (for fig:computation_cost).
@@ -303,6 +304,14 @@ def _global_calls(planner) -> list[list[float]] | None:
     return calls
 
 
+def _wall_time_cuts(planner) -> int | None:
+    """Local solves stopped by IPOPT's wall-time safety net (then the run depends on the machine)."""
+    plans = getattr(planner, "plans", None)
+    if plans is None:
+        return None
+    return sum(getattr(p, "solver_status", "") == "Maximum_WallTime_Exceeded" for _, p in plans)
+
+
 def _base_record(spec: RunSpec) -> dict:
     return {
         "record_version": RECORD_VERSION,
@@ -367,6 +376,7 @@ def execute_run(spec: RunSpec) -> dict:
             boundary_hits=result.boundary_hits,
             wall_s=result.wall_s,
             global_calls=_global_calls(planner),
+            wall_time_cuts=_wall_time_cuts(planner),
             machine=machine_info(),
             code=code_version(),
             load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],

@@ -169,6 +169,15 @@ def provenance_lines(ok: Sequence[dict], recs: Sequence[dict], params) -> list[s
     if loads:
         lines.append(f"5-min load average at the end of a run: median {sorted(loads)[len(loads) // 2]:.2f}, "
                      f"max {max(loads):.2f}.")
+    cut = [r for r in ok if r.get("wall_time_cuts")]
+    if cut:
+        keys = ", ".join(f"`{r['key']}`" for r in cut[:5]) + (" ..." if len(cut) > 5 else "")
+        lines.append(f"**Warning:** in {len(cut)} run{'s' if len(cut) != 1 else ''} the local planner's wall-time safety net stopped "
+                     f"{sum(r['wall_time_cuts'] for r in cut)} solves (the machine was starved), so those "
+                     f"runs depend on the machine: {keys}.")
+    elif any(r.get("wall_time_cuts") is not None for r in ok):
+        lines.append("No local solve was stopped by the wall-time safety net: every run is reproducible "
+                     "from its seed on any machine (the solves are cut by counted work).")
     for name in MCTS_NAMES:
         if any(r["planner"] == name for r in ok):
             lines.append(f"MCTS setting: {mcts_setting(name, params)}.")

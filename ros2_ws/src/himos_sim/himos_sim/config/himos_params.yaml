@@ -102,10 +102,11 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # median solve took 2.0x its idle time, i.e. ~0.57 us idle.  A cut solve still competes with
   # its warm-start candidates on J (planner.py).  0 = no work cut.
   work_budget: 800000
-  # chosen: IPOPT wall-time safety net [s] for a vehicle computer far slower than the reference
-  # machine: below the 2.0 s execution horizon, so a late plan never stalls the vehicle.  It does
-  # not bind on the reference machine; when it does, results depend on the machine.
-  max_wall_time: 1.5
+  # chosen: IPOPT wall-time safety net [s] against a starved or hung solver, not a schedule: the
+  # work budget bounds a solve at ~0.5 s on a free core here, and at load 6 on this 2-core machine
+  # solves reached 1.74 s, which a 1.5 s net cut (results then depend on the load).  3.0 s binds
+  # only beyond a 6x slowdown; on a vehicle it costs at most one late plan (the 2.0 s horizon).
+  max_wall_time: 3.0
   max_iter: 100
   tol: 1.0e-4
 
