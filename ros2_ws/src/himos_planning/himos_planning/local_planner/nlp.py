@@ -58,6 +58,11 @@ class _Info:
         self.evals = 0
         self.work = 0
 
+    def reset(self) -> None:
+        """A new solve: a new objective, so no memoised derivatives, and no work used yet."""
+        self._key, self._deriv = None, None
+        self.work = 0
+
     def value(self, flat: np.ndarray) -> float:
         self.evals += 1
         self.work += self.objective.n_pairs
@@ -270,12 +275,12 @@ class LocalNlp:
 
     def solve(self, objective: InfoObjective, p: np.ndarray, x_guess: np.ndarray, u_guess: np.ndarray) -> NlpSolution:
         self.info.objective = objective
+        self.info.reset()
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
         lbx[0:3] = ubx[0:3] = p[0:3]
         x_guess = x_guess.copy()
         x_guess[:, :2] = np.clip(x_guess[:, :2], self.lbx[0:2], self.ubx[0:2])
         x_guess[0] = p[0:3]
-        self.info.work = 0
         t0 = time.perf_counter()
         res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         elapsed = time.perf_counter() - t0
