@@ -268,3 +268,13 @@ def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     assert himos(["bench", "--quick", "--dry-run", "--out", str(tmp_path / "q")]) == 0
     err = capsys.readouterr().err
     assert "--quick: planners" in err and "600 s" in err and not (tmp_path / "q").exists()
+
+
+def test_the_budget_panel_uses_only_maps_swept_over_several_budgets():
+    run = lambda m, b: {"map": m, "budget_s": b}  # noqa: E731
+    # hard_03 has only its main-protocol run: it must not enter the 2000 s point of panel (d).
+    ok = [run("hard_04", b) for b in (1000.0, 2000.0, 3000.0)] + [run("hard_03", 2000.0), run("easy_01", 500.0)]
+    assert report.swept_maps(ok) == ["hard_04"]
+    ok.append(run("hard_03", 1000.0))
+    assert report.swept_maps(ok) == ["hard_04", "hard_03"]
+    assert report.swept_maps([run("easy_01", 2000.0)]) == ["hard_04", "hard_03"]   # none swept: both, to say so

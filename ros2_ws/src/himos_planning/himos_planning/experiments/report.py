@@ -4,7 +4,7 @@ Writes next to the run files:
 
 * ``performance_curves.png`` - fig:performance_curves: (a-c) confirmation ratio vs mission time
   per difficulty class at the protocol budget (mean line, +-1 std band, every planner); (d) final
-  ratio vs budget on the two hardest maps.
+  ratio vs budget on those of the two hardest maps that were run at several budgets.
 * ``trajectory_snapshots.png`` - fig:trajectory_analysis (left): HIMoS and MCTS at 500/1500/2500 s
   on a hard map, over the ground truth (from budget >= 2500 s runs if there are any, else the
   longest; the caption says which).
@@ -188,6 +188,18 @@ def provenance_lines(ok: Sequence[dict], recs: Sequence[dict], params) -> list[s
     return lines
 
 
+def swept_maps(ok: Sequence[dict]) -> list[str]:
+    """The maps of panel (d): those of the two hardest maps that were run at more than one budget
+    (so that a map with only its 2000 s main-protocol run does not enter one point of the curve),
+    else both (the caption then says what is missing)."""
+    try:
+        hardest = hardest_maps(2)
+    except Exception:                                   # maps not shipped
+        return []
+    swept = [m for m in hardest if len({float(r["budget_s"]) for r in ok if r["map"] == m}) > 1]
+    return swept or hardest
+
+
 def write_runs_csv(recs: Sequence[dict], path: Path) -> Path:
     """One row per run: the final numbers without the bulky timelines (small enough to commit)."""
     import csv
@@ -220,10 +232,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
     planners = F.ordered_planners({r["planner"] for r in recs})
     expected = [p for p in PROTOCOL_PLANNERS if p not in ("mcts",)] + (
         [] if any(r["planner"] in MCTS_NAMES for r in recs) else ["mcts"])
-    try:
-        sweep_maps = hardest_maps(2)
-    except Exception:
-        sweep_maps = []
+    sweep_maps = swept_maps(ok)
     md: list[str] = ["# HIMoS benchmark report", ""]
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     md.append(f"Results folder `{root}`: {len(recs)} run files, {len(ok)} finished, {len(failed)} failed "
@@ -256,8 +265,9 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
            f"(a-c) Confirmation ratio (sampled / total targets) against mission time under a fixed "
            f"{(budget or PROTOCOL_BUDGET_S):g} s budget per difficulty class: mean over the runs (line), "
            f"±1 std (band); n = runs (maps x start poses x seeds). (d) Mean final ratio (±1 std) against "
-           f"the time budget on the two hardest maps ({', '.join(sweep_maps)}: the hard maps with the "
-           f"highest hard-substrate fragmentation), over their start poses." + (" " + " ".join(notes1) if notes1 else ""),
+           f"the time budget on {'the hardest map' if len(sweep_maps) == 1 else 'the hardest maps'} "
+           f"({', '.join(sweep_maps)}; hardest = highest hard-substrate fragmentation among the hard maps), "
+           f"over their start poses." + (" " + " ".join(notes1) if notes1 else ""),
            ""]
 
     # table
