@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
@@ -23,11 +22,10 @@ def summary(samples_s) -> dict:
 
 
 def machine() -> dict:
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent).stdout.strip()
-    except OSError:
-        commit = ""
+    from himos_planning.experiments.bench import code_version
+
+    code = code_version()
+    commit = (code["commit"] or "")[:7] + ("+dirty" if code["dirty"] else "")
     return {"date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": commit, "cpus": os.cpu_count(),
             "load_average_1_5_15": list(os.getloadavg()),
             "machine": platform.machine(), "python": platform.python_version()}

@@ -57,7 +57,9 @@ def measure(name: str, budget: float, sims: int | None, params) -> dict:
     cpu = np.asarray(planner.cpu_s[-len(wall):])
     done = np.asarray(planner.sims_done, dtype=float)
     return {"sims_setting": planner.sims, "decisions": int(len(wall)), "wall_s": summary(wall),
-            "cpu_s": summary(cpu), "sims_done": summary(done),
+            "cpu_s": summary(cpu),
+            "sims_done": {"median": float(np.median(done)), "p95": float(np.percentile(done, 95)),
+                          "max": float(done.max())},
             "sims_per_wall_s_median": float(np.median(done / np.maximum(wall, 1e-9))),
             "sims_per_cpu_s_median": float(np.median(done / np.maximum(cpu, 1e-9)))}
 
@@ -79,8 +81,8 @@ def main() -> int:
               f"{count['sims_per_wall_s_median']:.0f} sims per wall-second, "
               f"{count['sims_per_cpu_s_median']:.0f} per CPU-second")
         print(f"{name}: wall-clock mode ({params.mcts.time_budget_s} s): "
-              f"{clock['sims_done']['median_s']:.0f} sims per decision median "
-              f"(p95 {clock['sims_done']['p95_s']:.0f}, {clock['decisions']} decisions)")
+              f"{clock['sims_done']['median']:.0f} sims per decision median "
+              f"(p95 {clock['sims_done']['p95']:.0f}, {clock['decisions']} decisions)")
     path = save("mcts", record)
     print(f"wrote {path}")
     return 0

@@ -247,10 +247,9 @@ def code_version() -> dict:
                                 text=True, timeout=10)
         if commit.returncode != 0:
             return {"commit": None, "dirty": None}
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True,
-                             text=True, timeout=10).stdout.strip()
         # Only the code and the parameter file decide a run; edits to docs or results do not.
-        status = subprocess.run(["git", "status", "--porcelain", "--", "ros2_ws/src"], cwd=top,
+        # (':/' anchors the path at the top of the work tree.)
+        status = subprocess.run(["git", "status", "--porcelain", "--", ":/ros2_ws/src"], cwd=here,
                                 capture_output=True, text=True, timeout=10)
         return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
     except (OSError, subprocess.SubprocessError):
@@ -700,15 +699,16 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
 # --------------------------------------------------------------------------------------------
 # CLI
 # --------------------------------------------------------------------------------------------
+def _cheap_protocol_planners(registry: Iterable[str]) -> list[str]:
+    """The protocol planners the registry has, with ``mcts`` at its cheaper setting if registered."""
+    reg = set(registry)
+    planners = [("mcts_cheap" if p == "mcts" and "mcts_cheap" in reg else p) for p in PROTOCOL_PLANNERS]
+    return [p for p in planners if p in reg]
+
+
 def quick_selection(registry: Iterable[str]) -> dict:
     """What ``--quick`` runs (see the module docstring)."""
-    reg = set(registry)
-    planners = []
-    for p in PROTOCOL_PLANNERS:
-        if p == "mcts" and "mcts_cheap" in reg:
-            p = "mcts_cheap"
-        if p in reg:
-            planners.append(p)
+    planners = _cheap_protocol_planners(registry)
     hardest = hardest_maps(2)
     return {
         "planners": planners,
@@ -722,8 +722,7 @@ def quick_selection(registry: Iterable[str]) -> dict:
 def reference_selection(registry: Iterable[str]) -> list[dict]:
     """What ``--reference`` runs, as ``plan_runs`` keyword sets in run order (module docstring)."""
     reg = set(registry)
-    planners = [("mcts_cheap" if p == "mcts" and "mcts_cheap" in reg else p) for p in PROTOCOL_PLANNERS]
-    planners = [p for p in planners if p in reg]
+    planners = _cheap_protocol_planners(reg)
     return [
         {"planners": planners, "maps": expand_maps("all"), "starts": [0], "budgets": [PROTOCOL_BUDGET_S]},
         {"planners": planners, "maps": hardest_maps(1), "starts": [0], "budgets": list(SWEEP_BUDGETS_S)},

@@ -31,7 +31,6 @@ from himos_planning.experiments import figures as F
 from himos_planning.experiments.bench import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
                                               hardest_maps, load_records)
 
-ABLATION_PREFIXES = ABLATION_PLANNERS
 MCTS_NAMES = ("mcts", "mcts_cheap")
 REPORT_NAME = "report.md"
 RUNS_CSV = "runs.csv"
@@ -114,7 +113,7 @@ def pick_trajectory_runs(ok: Sequence[dict]) -> dict | None:
 
 
 def _ablation_lines(ok: Sequence[dict]) -> list[str]:
-    abl = sorted({r["planner"] for r in ok if r["planner"].startswith(ABLATION_PREFIXES)})
+    abl = sorted({r["planner"] for r in ok if r["planner"].startswith(ABLATION_PLANNERS)})
     if not abl:
         return []
     himos = {_pair_key(r): r for r in ok if r["planner"] == "himos"}

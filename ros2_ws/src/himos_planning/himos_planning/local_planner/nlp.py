@@ -55,7 +55,6 @@ class _Info:
         self.objective: InfoObjective | None = None
         self._key = None
         self._deriv = None
-        self.evals = 0
         self.work = 0
 
     def reset(self) -> None:
@@ -64,7 +63,6 @@ class _Info:
         self.work = 0
 
     def value(self, flat: np.ndarray) -> float:
-        self.evals += 1
         self.work += self.objective.n_pairs
         return self.objective.value(flat.reshape(self.horizon, 3))
 
@@ -72,7 +70,6 @@ class _Info:
         key = flat.tobytes()
         if key != self._key:
             self._key, self._deriv = key, self.objective.derivatives(flat.reshape(self.horizon, 3))
-            self.evals += 1
             self.work += self.objective.n_pairs
         return self._deriv
 
