@@ -164,6 +164,9 @@ def provenance_lines(ok: Sequence[dict], recs: Sequence[dict], params) -> list[s
         t1 = _dt.datetime.fromisoformat(stamps[-1])
         lines.append(f"Runs finished between {stamps[0]} and {stamps[-1]} (UTC); from the first run's start "
                      f"to the last run's end {(t1 - t0).total_seconds() / 3600:.2f} h of wall clock.")
+        # The span also counts pauses of a resumed sweep; the runs' own wall times do not.
+        lines.append(f"The runs' own wall times add up to {sum(r.get('run_wall_s') or 0 for r in recs) / 3600:.2f} h "
+                     f"(divide by the number of worker processes for the sweep's duration without pauses).")
     loads = [r["load_avg_1_5_15"][1] for r in ok if r.get("load_avg_1_5_15")]
     if loads:
         lines.append(f"5-min load average at the end of a run: median {sorted(loads)[len(loads) // 2]:.2f}, "
