@@ -251,8 +251,8 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert rows[0].split(",")[:4] == ["key", "planner", "map", "difficulty"]
     assert len(rows) == 1 + len(bench.load_records(res))
     assert all(commit in row for row in rows[1:])
-    summed_h = sum(r["run_wall_s"] for r in bench.load_records(res)) / 3600
-    assert summed_h > 0 and f"wall times add up to {summed_h:.2f} h" in md
+    summed_h = sum(r["run_wall_s"] for r in bench.load_records(res) if not r.get("error")) / 3600
+    assert summed_h > 0 and f"wall times add up to {summed_h:.2f} h (divided among" in md
 
 
 def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):

@@ -164,9 +164,6 @@ def provenance_lines(ok: Sequence[dict], recs: Sequence[dict], params) -> list[s
         t1 = _dt.datetime.fromisoformat(stamps[-1])
         lines.append(f"Runs finished between {stamps[0]} and {stamps[-1]} (UTC); from the first run's start "
                      f"to the last run's end {(t1 - t0).total_seconds() / 3600:.2f} h of wall clock.")
-        # The span also counts pauses of a resumed sweep; the runs' own wall times do not.
-        lines.append(f"The runs' own wall times add up to {sum(r.get('run_wall_s') or 0 for r in recs) / 3600:.2f} h "
-                     f"(divide by the number of worker processes for the sweep's duration without pauses).")
     loads = [r["load_avg_1_5_15"][1] for r in ok if r.get("load_avg_1_5_15")]
     if loads:
         lines.append(f"5-min load average at the end of a run: median {sorted(loads)[len(loads) // 2]:.2f}, "
@@ -247,8 +244,9 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         machines = Counter((r.get("machine") or {}).get("host", "?") for r in ok)
         cpu = {(r.get("machine") or {}).get("processor", "?") for r in ok}
         md.append(f"Machines: {', '.join(f'{h} ({n} runs)' for h, n in machines.most_common())}; "
-                  f"processor {', '.join(sorted(map(str, cpu)))}. Total wall time of the runs "
-                  f"{sum(r.get('run_wall_s') or 0 for r in ok) / 3600:.2f} h.")
+                  f"processor {', '.join(sorted(map(str, cpu)))}. The runs' wall times add up to "
+                  f"{sum(r.get('run_wall_s') or 0 for r in ok) / 3600:.2f} h (divided among the "
+                  f"worker processes that ran them in parallel).")
     if recs and params is not None:
         md += provenance_lines(ok, recs, params)
         md.append(f"Per-run numbers: [`{RUNS_CSV}`]({RUNS_CSV}).")
