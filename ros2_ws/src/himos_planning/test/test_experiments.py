@@ -91,7 +91,7 @@ def test_the_default_protocol_and_quick_selection():
     assert ("mcts_cheap" in q["planners"]) == ("mcts_cheap" in PLANNERS)
     quick = bench.specs_from_args(parser_args("--quick"), err)
     assert len(quick) == 4 * len(q["planners"]) and all(s.overrides for s in quick)
-    # --reference: 12 maps x 4 planners, the sweep on hard_04 (2000 s shared), 3 ablations x 2 maps.
+    # --reference: 12 maps x 4 planners, the sweep on hard_04 (2000 s shared), 3 ablations x the 4 hard maps.
     ref = bench.specs_from_args(parser_args("--reference"), err)
     assert all(s.start_index == 0 and not s.overrides for s in ref)
     assert [s.budget_s for s in ref[:48]] == [2000.0] * 48 and len({s.map_label for s in ref[:48]}) == 12
@@ -99,8 +99,8 @@ def test_the_default_protocol_and_quick_selection():
     assert {(s.map_label, s.budget_s) for s in ref[48:64]} == {
         ("hard_04", b) for b in (1000.0, 1500.0, 2500.0, 3000.0)}
     assert {(s.planner, s.map_label) for s in ref[64:]} == {
-        (a, m) for a in bench.ABLATION_PLANNERS for m in ("hard_04", "hard_03")}
-    assert len(ref) == 70
+        (a, m) for a in bench.ABLATION_PLANNERS for m in ("hard_01", "hard_02", "hard_03", "hard_04")}
+    assert len(ref) == 76
     with pytest.raises(ValueError, match="cannot be combined with --maps"):
         bench.specs_from_args(parser_args("--reference", "--maps", "easy"), err)
 
@@ -242,6 +242,15 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert "No runs at all of With Prior" in md
     assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
     assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md
+    # The ablations have their own figure and per-map table, and stay out of the planner comparison.
+    assert (res / report.ABLATION_PNG).stat().st_size > 10_000 and f"]({report.ABLATION_PNG})" in md
+    compared, ablations = md.split("## Ablations")
+    assert "HIMoS without J_scout" not in compared and "himos_no_scout" not in compared.split("Per-run")[1]
+    hard_row = next(line for line in ablations.splitlines() if line.startswith("| hard_04"))
+    himos_cell, ablation_cell = [c.strip() for c in hard_row.strip("|").split("|")][1:3]
+    assert len(himos_cell.split(", ")) == 2 and len(ablation_cell.split(", ")) == 2   # two starts
+    assert all(float(x) == pytest.approx(0.5 * float(h), abs=0.02)
+               for h, x in zip(himos_cell.split(", "), ablation_cell.split(", ")))
     assert "48 calls in 4 runs" in md
     assert "in 1 run the local planner's wall-time safety net stopped 3 solves" in md
     # Provenance: the commit of the runs and one CSV row per run file.
@@ -260,7 +269,7 @@ def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     empty.mkdir()
     assert himos(["report", str(empty)]) == 0
     md = (empty / "report.md").read_text()
-    assert "0 run files" in md and "## Ablations" not in md
+    assert "0 run files" in md and "## Ablations" not in md and not (empty / report.ABLATION_PNG).exists()
     assert all((empty / p).stat().st_size > 0 for p in report.PNG_NAMES)
     assert himos(["report", str(tmp_path / "nope")]) == 2
     assert himos(["bench", "--maps", "no_such_map", "--out", str(tmp_path / "b")]) == 2

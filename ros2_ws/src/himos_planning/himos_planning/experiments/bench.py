@@ -53,7 +53,7 @@ With Prior's offline route solve capped at 20 s (instead of 100 s), no budget sw
 results (``results/reference``), the largest that a 2-core machine finishes in a few hours:
 every suite map from start pose 0 at 2000 s for the four protocol planners with ``mcts_cheap`` for
 ``mcts``; the budget sweep on the hardest map from start pose 0; the three HIMoS ablations on the
-two hardest maps from start pose 0 at 2000 s (paired with the main HIMoS runs).  Runs are ordered
+four hard maps from start pose 0 at 2000 s (paired with the main HIMoS runs).  Runs are ordered
 main, sweep, ablations, so an interrupted sweep has the main table first.
 """
 from __future__ import annotations
@@ -726,7 +726,7 @@ def reference_selection(registry: Iterable[str]) -> list[dict]:
     return [
         {"planners": planners, "maps": expand_maps("all"), "starts": [0], "budgets": [PROTOCOL_BUDGET_S]},
         {"planners": planners, "maps": hardest_maps(1), "starts": [0], "budgets": list(SWEEP_BUDGETS_S)},
-        {"planners": [p for p in ABLATION_PLANNERS if p in reg], "maps": hardest_maps(2), "starts": [0],
+        {"planners": [p for p in ABLATION_PLANNERS if p in reg], "maps": expand_maps("hard"), "starts": [0],
          "budgets": [PROTOCOL_BUDGET_S]},
     ]
 
@@ -795,7 +795,7 @@ def add_subcommand(sub) -> None:
     p.add_argument("--reference", action="store_true",
                    help="the committed reference configuration (results/reference): every map from start "
                         "0 at 2000 s for the four planners (mcts_cheap for mcts), the budget sweep on the "
-                        "hardest map from start 0, the HIMoS ablations on the two hardest maps; selection "
+                        "hardest map from start 0, the HIMoS ablations on the four hard maps; selection "
                         "options cannot be combined with it")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: all cores; 1 = run in this process)")

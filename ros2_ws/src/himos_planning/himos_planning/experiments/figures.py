@@ -20,10 +20,15 @@ PLANNER_STYLE = {
     "mcts": ("MCTS", "#2c7bb6"),
     "mcts_cheap": ("MCTS (cheap)", "#6baed6"),
     "boustrophedon": ("Boustrophedon", "#636363"),
+    # The ablations of the report (hierarchy.HimosAblation).
+    "himos_no_scout": ("HIMoS without J_scout", "#ff7f00"),
+    "himos_no_samp": ("HIMoS without J_samp", "#984ea3"),
+    "himos_fixed_horizon": ("HIMoS, fixed horizon", "#a65628"),
 }
 _CYCLE = ["#984ea3", "#ff7f00", "#a65628", "#f781bf", "#4daf4a", "#e6ab02", "#1b9e77", "#7570b3"]
 CLASS_ORDER = ("easy", "medium", "hard")
-PLANNER_ORDER = ("himos", "with_prior", "mcts", "mcts_cheap", "boustrophedon")
+PLANNER_ORDER = ("himos", "with_prior", "mcts", "mcts_cheap", "boustrophedon",
+                 "himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
 
 
 def planner_label(name: str) -> str:
@@ -170,6 +175,61 @@ def performance_curves(main: Sequence[dict], sweep: Sequence[dict], budget_s: fl
     absent = [planner_label(p) for p in expected_planners if p not in {r["planner"] for r in list(main) + list(sweep)}]
     if absent:
         notes.append(f"No runs at all of {', '.join(absent)}.")
+    return _save(fig, Path(png)), notes
+
+
+def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Path) -> tuple[Path, list[str]]:
+    """The ablations against full HIMoS on the same runs: (a) ratio vs mission time, mean +- 1 std
+    over the paired runs; (b) final ratio per map.  ``pairs``: ablation name -> [(ablation run,
+    the HIMoS run with the same map, start, budget and seed)]."""
+    notes: list[str] = []
+    names = [a for a in ordered_planners(pairs) if pairs[a]]
+    budgets = sorted({float(x["budget_s"]) for a in names for x, _ in pairs[a]})
+    budget_s = budgets[-1] if budgets else 2000.0
+    if len(budgets) > 1:
+        notes.append(f"The ablation runs have budgets of {', '.join(f'{b:g}' for b in budgets)} s; "
+                     f"(a) is drawn up to the longest.")
+    fig = _figure(12.0, 4.8)
+    gs = fig.add_gridspec(1, 2, left=0.07, right=0.98, top=0.92, bottom=0.24, wspace=0.22)
+    ax, bx = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])
+    ax.set_title(f"(a) ablations: ratio vs time, {budget_s:g} s budget", fontsize=11)
+    ax.set_xlabel("mission time [s]")
+    ax.set_ylabel("confirmation ratio (sampled / total)")
+    ax.set_xlim(0, budget_s)
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    bx.set_title("(b) final ratio per map (mean over its runs)", fontsize=11)
+    bx.set_ylabel("final confirmation ratio")
+    bx.set_ylim(0, 1)
+    bx.grid(alpha=0.3, axis="y")
+    if not names:
+        for x in (ax, bx):
+            _empty(x, "no ablation runs paired with a HIMoS run")
+        notes.append("No ablation run has a HIMoS run with the same map, start, budget and seed.")
+        return _save(fig, Path(png)), notes
+    grid = np.arange(0.0, budget_s + 1e-9, 10.0)
+    # Full HIMoS once, over the union of the runs the ablations are paired with.
+    himos_runs = {h["key"]: h for a in names for _, h in pairs[a]}
+    series = [("himos", list(himos_runs.values()))] + [(a, [x for x, _ in pairs[a]]) for a in names]
+    for p, rs in series:
+        curves = np.stack([ratio_curve(r, grid) for r in rs])
+        m, sd = curves.mean(axis=0), curves.std(axis=0)
+        c = planner_colour(p)
+        ax.plot(grid, m, color=c, lw=1.8, label=f"{planner_label(p)} (n={len(rs)})")
+        ax.fill_between(grid, np.clip(m - sd, 0, 1), np.clip(m + sd, 0, 1), color=c, alpha=0.15, lw=0)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    maps = sorted({h["map"] for h in himos_runs.values()})
+    width = 0.8 / len(series)
+    for j, (p, rs) in enumerate(series):
+        final = defaultdict(list)
+        for r in rs:
+            final[r["map"]].append(r["ratio"])
+        xs = [i for i, m in enumerate(maps) if final.get(m)]
+        bx.bar(np.array(xs) + (j - (len(series) - 1) / 2) * width, [np.mean(final[maps[i]]) for i in xs],
+               width=width, color=planner_colour(p), label=planner_label(p))
+    bx.set_xticks(range(len(maps)))
+    bx.set_xticklabels(maps)
+    bx.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=8, frameon=False)
     return _save(fig, Path(png)), notes
 
 

@@ -10,6 +10,9 @@ Writes next to the run files:
   longest; the caption says which).
 * ``computation_cost.png`` - fig:computation_cost: local-planner solve-time histogram, global-planner
   solve-time distribution, and global solve time against active nodes and remaining budget.
+* ``ablations.png`` - only if the folder has ablation runs: full HIMoS against each ablation on
+  the same runs (ratio vs time, final ratio per map).  The ablations stay out of the other figures
+  and tables, which compare the planners.
 * ``report.md`` - the figures, the planner x difficulty table of the final ratio (mean +- std, n),
   the budget-sweep table, compute-cost numbers, ablations (only if ablation runs exist) and the
   failed runs, after a header naming the commit(s), time span, load and MCTS setting of the runs.
@@ -38,6 +41,11 @@ RUNS_CSV_FIELDS = ("key", "planner", "map", "difficulty", "start_index", "budget
                    "total_targets", "sampled", "ratio", "run_wall_s", "commit", "dirty",
                    "finished_at", "error")
 PNG_NAMES = ("performance_curves.png", "trajectory_snapshots.png", "computation_cost.png")
+ABLATION_PNG = "ablations.png"          # only when the folder has ablation runs
+
+
+def is_ablation(planner: str) -> bool:
+    return planner.startswith(ABLATION_PLANNERS)
 
 
 def _fmt(values: Sequence[float]) -> str:
@@ -112,15 +120,27 @@ def pick_trajectory_runs(ok: Sequence[dict]) -> dict | None:
             "difficulty": next(iter(got.values()))["difficulty"]}
 
 
-def _ablation_lines(ok: Sequence[dict]) -> list[str]:
-    abl = sorted({r["planner"] for r in ok if r["planner"].startswith(ABLATION_PLANNERS)})
-    if not abl:
-        return []
+def ablation_pairs(ok: Sequence[dict]) -> dict[str, list[tuple[dict, dict]]]:
+    """Ablation name -> [(ablation run, the HIMoS run with the same map, start, budget and seed)]."""
     himos = {_pair_key(r): r for r in ok if r["planner"] == "himos"}
-    lines = ["## Ablations", "",
+    abl = F.ordered_planners({r["planner"] for r in ok if is_ablation(r["planner"])})
+    return {a: [(r, himos[_pair_key(r)]) for r in ok if r["planner"] == a and _pair_key(r) in himos]
+            for a in abl}
+
+
+def _ablation_lines(ok: Sequence[dict], root: Path) -> list[str]:
+    by_ablation = ablation_pairs(ok)
+    if not by_ablation:
+        return []
+    png, notes = F.ablation_curves(by_ablation, root / ABLATION_PNG)
+    lines = ["## Ablations", "", f"![ablations]({png.name})", "",
+             "(a) Confirmation ratio against mission time of full HIMoS and each ablation over the same "
+             "runs (mean line, ±1 std band); (b) final ratio per map. `himos_no_scout`: w_sub = w_search = 0 "
+             "(no J_scout); `himos_no_samp`: w_samp = 0 (no J_samp); `himos_fixed_horizon`: the local "
+             "horizon fixed at h_min instead of T_local from the global planner."
+             + (" " + " ".join(notes) if notes else ""), "",
              "Each ablation against full HIMoS on the same map, start, budget and seed (paired runs):", ""]
-    for a in abl:
-        pairs = [(r, himos[_pair_key(r)]) for r in ok if r["planner"] == a and _pair_key(r) in himos]
+    for a, pairs in by_ablation.items():
         if not pairs:
             lines.append(f"- `{a}`: no paired HIMoS runs, so it cannot be compared.")
             continue
@@ -132,7 +152,21 @@ def _ablation_lines(ok: Sequence[dict]) -> list[str]:
         lines.append(f"- `{a}` {verdict}: mean final ratio {ma:.3f} vs {mh:.3f} "
                      f"(difference {ma - mh:+.3f}) over {len(pairs)} paired runs; worse in {worse}, "
                      f"better in {better}, equal in {len(d) - worse - better}.")
-    return lines + [""]
+    lines.append("")
+    maps = sorted({h["map"] for pairs in by_ablation.values() for _, h in pairs})
+    names = [a for a, pairs in by_ablation.items() if pairs]
+    if maps and names:
+        header = ["map", "HIMoS"] + [f"`{a}`" for a in names]
+        rows = []
+        for m in maps:
+            himos = {h["key"]: h for a in names for _, h in by_ablation[a] if h["map"] == m}
+            rows.append([m, ", ".join(f"{h['ratio']:.3f}" for _, h in sorted(himos.items()))] + [
+                ", ".join(f"{x['ratio']:.3f}" for x, _ in sorted(by_ablation[a], key=lambda xh: xh[1]["key"])
+                          if x["map"] == m) or "-"
+                for a in names])
+        lines += ["Final ratio per map (one run per map and start; several starts are listed together):", ""]
+        lines += _md_table(header, rows) + [""]
+    return lines
 
 
 def mcts_setting(planner: str, params) -> str:
@@ -255,9 +289,10 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         md.append(f"Protocol planners with no runs here: {', '.join(f'`{p}`' for p in missing)}.")
     md.append("")
 
-    # 1-2: performance curves
-    main = [r for r in ok if budget is not None and float(r["budget_s"]) == budget]
-    sweep = [r for r in ok if r["map"] in sweep_maps]
+    # 1-2: performance curves; the ablations have a section of their own.
+    compared = [r for r in ok if not is_ablation(r["planner"])]
+    main = [r for r in compared if budget is not None and float(r["budget_s"]) == budget]
+    sweep = [r for r in compared if r["map"] in sweep_maps]
     png1, notes1 = F.performance_curves(main, sweep, budget or PROTOCOL_BUDGET_S, sweep_maps,
                                         root / PNG_NAMES[0], expected_planners=expected)
     md += ["## Confirmation ratio against mission time and budget (fig:performance_curves)", "",
@@ -273,7 +308,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
     # table
     md += [f"### Final confirmation ratio at {(budget or PROTOCOL_BUDGET_S):g} s: mean ± std (number of runs)", ""]
     if main:
-        header, rows = final_ratio_table(main, F.ordered_planners({r["planner"] for r in ok} | set(expected)))
+        header, rows = final_ratio_table(main, F.ordered_planners({r["planner"] for r in compared} | set(expected)))
         md += _md_table(header, rows) + [""]
     else:
         md += [f"No finished runs at {(budget or PROTOCOL_BUDGET_S):g} s.", ""]
@@ -334,10 +369,10 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
     gp = "himos" if any(r["planner"] == "himos" for r in ok) else next(
         (p for p in planners if p.startswith("himos")), "himos")
     horizon = params.local_planner.n_exec * params.vehicle.dt if params is not None else None
-    png4, notes4, cost = F.computation_cost(ok, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
+    png4, notes4, cost = F.computation_cost(compared, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
     md += ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
            "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
-           "N_exec steps; MCTS: one tree search per step), all runs in the folder. (b) Wall time of every "
+           "N_exec steps; MCTS: one tree search per step), all runs of the compared planners (not the ablations). (b) Wall time of every "
            f"global-planner call of {F.planner_label(gp)}; (c) the same against the number of active nodes "
            "|V_opt| and the remaining distance budget D_rem of the call." + (" " + " ".join(notes4) if notes4 else ""),
            ""]
@@ -351,7 +386,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
                   f"{100 * g['frac_le_1_5']:.1f} % of the calls finish within 1.5 s (paper: 95 %).")
     md.append("")
 
-    md += _ablation_lines(ok)
+    md += _ablation_lines(ok, root)
 
     if failed:
         md += [f"## Failed runs ({len(failed)})", "",
