@@ -1,4 +1,5 @@
-"""The whole node graph in one process (one rclpy context, a multi-threaded executor).
+"""The whole node graph in one process (one rclpy context, one single-threaded executor and
+thread per node, as if each were its own process).
 
 Used by the integration tests and by ``himos mission --in-process``; the nodes are the same
 classes the entry points start as separate processes.
@@ -8,12 +9,12 @@ from __future__ import annotations
 import time
 
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 
 from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
 from himos_planning.nodes.global_planner_node import GlobalPlannerNode
 from himos_planning.nodes.local_planner_node import LocalPlannerNode
+from himos_sim.nodes.common import BackgroundSpin
 from himos_sim.nodes.sim_node import SimNode
 
 
@@ -27,6 +28,7 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
     context = rclpy.context.Context()
     rclpy.init(context=context)
     nodes = []
+    spins: list[BackgroundSpin] = []
     try:
         common = dict(map=map_name, params_file=params_file)
         sim = SimNode(context=context, parameter_overrides=_params(
@@ -40,22 +42,20 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
         nodes.append(local)
         for factory in extra_nodes:
             nodes.append(factory(context))
-        executor = MultiThreadedExecutor(num_threads=4, context=context)
-        for n in nodes:
-            executor.add_node(n)
+        spins = [BackgroundSpin(n, owns_node=False) for n in nodes]
         deadline = time.monotonic() + timeout
         while not sim.finished:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"mission did not finish within {timeout:.0f} s wall "
                                    f"(sim time {sim.sim.t:.1f} s)")
-            executor.spin_once(timeout_sec=0.1)
-        drain = time.monotonic() + 1.0  # deliver the final messages to every subscriber
-        while time.monotonic() < drain:
-            executor.spin_once(timeout_sec=0.05)
+            time.sleep(0.05)
+        time.sleep(1.0)  # deliver the final messages to every subscriber
         return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
                 "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
                 "local_planner": local}
     finally:
+        for spin in spins:
+            spin.stop()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=context)

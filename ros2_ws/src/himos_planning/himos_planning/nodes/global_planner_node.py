@@ -21,8 +21,6 @@ import threading
 from collections import OrderedDict
 
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from himos_msgs.msg import BeliefState
@@ -30,7 +28,7 @@ from himos_msgs.srv import PlanGlobal
 from himos_planning.global_planner import GlobalPlanner
 from himos_planning.hierarchy import serve_plan
 from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
-from himos_sim.nodes.common import LATEST, resolve_map_path, run_node
+from himos_sim.nodes.common import LATEST, BackgroundSpin, resolve_map_path, run_node
 from himos_sim.nodes.convert import MessageError, from_pose, from_time
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
@@ -52,11 +50,16 @@ class GlobalPlannerNode(Node):
         self._beliefs: OrderedDict[float, BeliefState] = OrderedDict()
         self._arrived = threading.Condition()
         self.calls = 0
-        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST,
-                                 callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+        # A request may wait for the belief it names, so beliefs arrive on a helper node with an
+        # executor of its own (common.BackgroundSpin says why not a multi-threaded executor).
+        self._belief_spin = BackgroundSpin(Node("global_planner_belief", context=self.context))
+        self._belief_spin.node.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
+        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request)
         self.get_logger().info("ready: /himos/plan_global")
+
+    def destroy_node(self) -> None:
+        self._belief_spin.stop()
+        super().destroy_node()
 
     def on_belief(self, msg: BeliefState) -> None:
         with self._arrived:
@@ -105,8 +108,7 @@ class GlobalPlannerNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(GlobalPlannerNode, "global_planner", args,
-                    executor_factory=lambda: MultiThreadedExecutor(num_threads=2))
+    return run_node(GlobalPlannerNode, "global_planner", args)
 
 
 if __name__ == "__main__":

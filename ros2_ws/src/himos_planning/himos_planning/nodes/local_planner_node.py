@@ -27,8 +27,6 @@ import threading
 import numpy as np
 from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry, Path
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -40,7 +38,7 @@ from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
 from himos_planning.planners import PLANNERS, make_planner
 from himos_planning.runner.mission import MissionContext
-from himos_sim.nodes.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
 from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
@@ -130,17 +128,22 @@ class LocalPlannerNode(Node):
         self.steps = 0
         self.rejected = 0
 
-        control = MutuallyExclusiveCallbackGroup()
-        self.client = self.create_client(PlanGlobal, "/himos/plan_global",
-                                         callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST, callback_group=control)
-        self.create_subscription(Odometry, "/himos/odom", self.on_odom, LATEST, callback_group=control)
+        # The control callback waits for the global planner's reply, so the client lives on a
+        # helper node whose own executor receives it (common.BackgroundSpin says why not threads).
+        self._client_spin = BackgroundSpin(Node("local_planner_global_client", context=self.context))
+        self.client = self._client_spin.node.create_client(PlanGlobal, "/himos/plan_global")
+        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
+        self.create_subscription(Odometry, "/himos/odom", self.on_odom, LATEST)
         self.pub_cmd = self.create_publisher(Twist, "/himos/cmd_vel", RELIABLE)
         self.pub_plan = self.create_publisher(LocalPlan, "/himos/local/plan", RELIABLE)
         self.pub_path = self.create_publisher(Path, "/himos/local/path", RELIABLE)
         self.pub_directive = self.create_publisher(GlobalDirective, "/himos/global/directive", LATEST)
         self.pub_markers = self.create_publisher(MarkerArray, "/himos/markers", RELIABLE)
         self.get_logger().info(f"planner {name} on {self.world.name}, budget {self.budget:.0f} s")
+
+    def destroy_node(self) -> None:
+        self._client_spin.stop()
+        super().destroy_node()
 
     # -- inputs ------------------------------------------------------------------------------
     def on_belief(self, msg: BeliefState) -> None:
@@ -244,10 +247,7 @@ class LocalPlannerNode(Node):
 
 
 def main(args=None) -> int:
-    # Two threads: the control callback waits for the global planner's answer, which the other
-    # thread receives.
-    return run_node(LocalPlannerNode, "local_planner", args,
-                    executor_factory=lambda: MultiThreadedExecutor(num_threads=2))
+    return run_node(LocalPlannerNode, "local_planner", args)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -33,6 +34,39 @@ def finite_floats(node, name: str, count: int) -> list[float]:
     if len(values) != count or not all(math.isfinite(v) for v in values):
         raise ParameterError(f"parameter '{name}' must be {count} finite numbers, got {value!r}")
     return values
+
+
+class BackgroundSpin:
+    """A helper node spun by a single-threaded executor of its own in a daemon thread.
+
+    A callback that must wait for something another callback delivers (a service reply, a
+    message) needs that delivery to run elsewhere.  rclpy's MultiThreadedExecutor would do it,
+    but the rclpy of the Jazzy wheels (7.1) re-yields tasks queued for its workers and so
+    busy-loops, holding the GIL that its own workers need (ros2/rclpy#1452): a lockstep mission
+    spent a whole core there.  Two single-threaded executors block properly.
+    """
+
+    def __init__(self, node, owns_node: bool = True) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = node
+        self._owns_node = owns_node
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name=f"spin:{node.get_name()}", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def stop(self) -> None:
+        self._executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        if self._owns_node:
+            self.node.destroy_node()
 
 
 def run_node(factory, name: str, args=None, executor_factory=None) -> int:
