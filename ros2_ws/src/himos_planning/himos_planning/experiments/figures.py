@@ -377,8 +377,8 @@ def computation_cost(records: Sequence[dict], global_planner: str, png: str | Pa
         ax.set_ylim(0, top)
         if exec_horizon_s:
             ax.axvline(exec_horizon_s, color="k", ls="--", lw=1)
-            ax.text(exec_horizon_s, top * 0.72, f"execution horizon\nN_exec·Δt = {exec_horizon_s:g} s ",
-                    fontsize=8, va="top", ha="right")
+            ax.annotate(f"execution horizon\nN_exec·Δt = {exec_horizon_s:g} s", xy=(exec_horizon_s, top * 0.72),
+                        xytext=(-4, 0), textcoords="offset points", fontsize=8, va="top", ha="right")
             ax.set_xlim(right=max(ax.get_xlim()[1], exec_horizon_s * 1.6))
         ax.legend(loc="upper left", fontsize=7.5, framealpha=0.9)
     else:
