@@ -84,6 +84,30 @@ def mean_std(values: Sequence[float]) -> tuple[float, float]:
     return float(a.mean()), float(a.std(ddof=0))
 
 
+def time_grid(budget_s: float) -> np.ndarray:
+    """Mission times [s] of the ratio-vs-time curves: every 10 s, and the budget itself."""
+    grid = np.arange(0.0, budget_s + 1e-9, 10.0)
+    return grid if grid[-1] >= budget_s else np.append(grid, budget_s)
+
+
+def _ratio_time_axes(ax, title: str, budget_s: float) -> None:
+    ax.set_title(title, fontsize=11)
+    ax.set_xlabel("mission time [s]")
+    ax.set_ylabel("confirmation ratio (sampled / total)")
+    ax.set_xlim(0, budget_s)
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+
+
+def _mean_band(ax, runs: Sequence[dict], grid: np.ndarray, colour: str, label: str):
+    """Mean ratio curve of ``runs`` (line) with a +-1 std band; returns the line."""
+    curves = np.stack([ratio_curve(r, grid) for r in runs])
+    m, s = curves.mean(axis=0), curves.std(axis=0)
+    (line,) = ax.plot(grid, m, color=colour, lw=1.8, label=f"{label} (n={len(runs)})")
+    ax.fill_between(grid, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=colour, alpha=0.18, lw=0)
+    return line
+
+
 # --------------------------------------------------------------------------------------------
 # fig:performance_curves
 # --------------------------------------------------------------------------------------------
@@ -102,20 +126,13 @@ def performance_curves(main: Sequence[dict], sweep: Sequence[dict], budget_s: fl
     fig = _figure(12.0, height)
     gs = fig.add_gridspec(nrows, ncols, left=0.07, right=0.98, top=1 - 0.35 / height, bottom=0.55 / height,
                           hspace=0.32, wspace=0.2)
-    grid = np.arange(0.0, budget_s + 1e-9, 10.0)
-    if grid[-1] < budget_s:
-        grid = np.append(grid, budget_s)
+    grid = time_grid(budget_s)
     letters = "abcdefgh"
     handles: dict[str, object] = {}
     for k, cls in enumerate(classes):
         ax = fig.add_subplot(gs[k // ncols, k % ncols])
         runs = [r for r in main if r["difficulty"] == cls]
-        ax.set_title(f"({letters[k]}) {cls}: ratio vs time, {budget_s:g} s budget", fontsize=11)
-        ax.set_xlabel("mission time [s]")
-        ax.set_ylabel("confirmation ratio (sampled / total)")
-        ax.set_xlim(0, budget_s)
-        ax.set_ylim(0, 1)
-        ax.grid(alpha=0.3)
+        _ratio_time_axes(ax, f"({letters[k]}) {cls}: ratio vs time, {budget_s:g} s budget", budget_s)
         if not runs:
             _empty(ax, f"no runs on {cls} maps at {budget_s:g} s")
             notes.append(f"({letters[k]}) has no runs on {cls} maps at {budget_s:g} s.")
@@ -127,11 +144,7 @@ def performance_curves(main: Sequence[dict], sweep: Sequence[dict], budget_s: fl
             rs = by_planner.get(p)
             if not rs:
                 continue
-            curves = np.stack([ratio_curve(r, grid) for r in rs])
-            m, s = curves.mean(axis=0), curves.std(axis=0)
-            c = planner_colour(p, planners_all)
-            (line,) = ax.plot(grid, m, color=c, lw=1.8, label=f"{planner_label(p)} (n={len(rs)})")
-            ax.fill_between(grid, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=c, alpha=0.18, lw=0)
+            line = _mean_band(ax, rs, grid, planner_colour(p, planners_all), planner_label(p))
             handles.setdefault(p, line)
         ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
         missing = [planner_label(p) for p in planners_all if p not in by_planner]
@@ -192,12 +205,7 @@ def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Pa
     fig = _figure(12.0, 4.8)
     gs = fig.add_gridspec(1, 2, left=0.07, right=0.98, top=0.92, bottom=0.24, wspace=0.22)
     ax, bx = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])
-    ax.set_title(f"(a) ablations: ratio vs time, {budget_s:g} s budget", fontsize=11)
-    ax.set_xlabel("mission time [s]")
-    ax.set_ylabel("confirmation ratio (sampled / total)")
-    ax.set_xlim(0, budget_s)
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
+    _ratio_time_axes(ax, f"(a) ablations: ratio vs time, {budget_s:g} s budget", budget_s)
     bx.set_title("(b) final ratio per map (mean over its runs)", fontsize=11)
     bx.set_ylabel("final confirmation ratio")
     bx.set_ylim(0, 1)
@@ -207,16 +215,12 @@ def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Pa
             _empty(x, "no ablation runs paired with a HIMoS run")
         notes.append("No ablation run has a HIMoS run with the same map, start, budget and seed.")
         return _save(fig, Path(png)), notes
-    grid = np.arange(0.0, budget_s + 1e-9, 10.0)
+    grid = time_grid(budget_s)
     # Full HIMoS once, over the union of the runs the ablations are paired with.
     himos_runs = {h["key"]: h for a in names for _, h in pairs[a]}
     series = [("himos", list(himos_runs.values()))] + [(a, [x for x, _ in pairs[a]]) for a in names]
     for p, rs in series:
-        curves = np.stack([ratio_curve(r, grid) for r in rs])
-        m, sd = curves.mean(axis=0), curves.std(axis=0)
-        c = planner_colour(p)
-        ax.plot(grid, m, color=c, lw=1.8, label=f"{planner_label(p)} (n={len(rs)})")
-        ax.fill_between(grid, np.clip(m - sd, 0, 1), np.clip(m + sd, 0, 1), color=c, alpha=0.15, lw=0)
+        _mean_band(ax, rs, grid, planner_colour(p), planner_label(p))
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     maps = sorted({h["map"] for h in himos_runs.values()})
     width = 0.8 / len(series)

@@ -121,10 +121,12 @@ def pick_trajectory_runs(ok: Sequence[dict]) -> dict | None:
 
 
 def ablation_pairs(ok: Sequence[dict]) -> dict[str, list[tuple[dict, dict]]]:
-    """Ablation name -> [(ablation run, the HIMoS run with the same map, start, budget and seed)]."""
+    """Ablation name -> [(ablation run, the HIMoS run with the same map, start, budget and seed)],
+    in the order of the HIMoS runs' keys."""
     himos = {_pair_key(r): r for r in ok if r["planner"] == "himos"}
     abl = F.ordered_planners({r["planner"] for r in ok if is_ablation(r["planner"])})
-    return {a: [(r, himos[_pair_key(r)]) for r in ok if r["planner"] == a and _pair_key(r) in himos]
+    return {a: sorted(((r, himos[_pair_key(r)]) for r in ok if r["planner"] == a and _pair_key(r) in himos),
+                      key=lambda xh: xh[1]["key"])
             for a in abl}
 
 
@@ -159,10 +161,9 @@ def _ablation_lines(ok: Sequence[dict], root: Path) -> list[str]:
         header = ["map", "HIMoS"] + [f"`{a}`" for a in names]
         rows = []
         for m in maps:
-            himos = {h["key"]: h for a in names for _, h in by_ablation[a] if h["map"] == m}
-            rows.append([m, ", ".join(f"{h['ratio']:.3f}" for _, h in sorted(himos.items()))] + [
-                ", ".join(f"{x['ratio']:.3f}" for x, _ in sorted(by_ablation[a], key=lambda xh: xh[1]["key"])
-                          if x["map"] == m) or "-"
+            himos = sorted({h["key"]: h for a in names for _, h in by_ablation[a] if h["map"] == m}.items())
+            rows.append([m, ", ".join(f"{h['ratio']:.3f}" for _, h in himos)] + [
+                ", ".join(f"{x['ratio']:.3f}" for x, _ in by_ablation[a] if x["map"] == m) or "-"
                 for a in names])
         lines += ["Final ratio per map (one run per map and start; several starts are listed together):", ""]
         lines += _md_table(header, rows) + [""]
