@@ -97,7 +97,7 @@ def main() -> int:
                 / a["wall_per_10s_of_mission"]["median_s"],
                 "mission_wall": b["mission_wall_s"] / a["mission_wall_s"],
                 "graph_cpu": b["graph_cpu_s"] / a["graph_cpu_s"]}
-            print(f"   ratio this / compared: " + ", ".join(
+            print("   ratio this / compared: " + ", ".join(
                 f"{k} {v:.2f}" for k, v in entry["ratio_this_over_compared"].items()))
         record["configs"].append(entry)
     print(f"wrote {save('node_graph', record)}")
