@@ -134,6 +134,9 @@ def _reef(size_m: float = 20.0, seed: int = 1) -> SeabedWorld:
 
 
 def test_ortools_route_matches_brute_force_on_small_instances():
+    # A solution limit, not wall time, ends the search: the same route under any load.  Trial 1
+    # first reaches the optimum after 2031 solutions (OR-Tools 9.14); the 60 s time limit is only
+    # a safety net (each solve takes ~1 s here).
     rng = np.random.default_rng(0)
     for trial in range(6):
         n = int(rng.integers(4, 9))
@@ -143,7 +146,8 @@ def test_ortools_route_matches_brute_force_on_small_instances():
         budget = float(rng.uniform(6.0, 18.0))
         sd = np.hypot(*(pts - start).T)
         keep = sd <= budget
-        route, ok = solve_prior_op(start, pts[keep], rewards[keep], budget, time_limit_s=2.0)
+        route, ok = solve_prior_op(start, pts[keep], rewards[keep], budget, time_limit_s=60.0,
+                                   solution_limit=4000)
         exact = solve_op_brute_force(start, pts, rewards, budget)
         got = float(rewards[keep][route].sum())
         assert ok and got == pytest.approx(exact.reward, abs=1e-9), trial

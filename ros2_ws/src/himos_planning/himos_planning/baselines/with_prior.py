@@ -77,13 +77,21 @@ class PriorRoute:
 
 def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget: float,
                    time_limit_s: float, dist: np.ndarray | None = None,
-                   initial: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+                   initial: np.ndarray | None = None,
+                   solution_limit: int | None = None) -> tuple[np.ndarray, bool]:
     """Open-path OP with OR-Tools routing (module docstring): (route as indices, solved?).
 
     ``points`` (N x 2), ``rewards`` (N,) > 0, ``budget`` = D_rem [m].  Nodes farther than the
     budget from the start must have been removed by the caller (they are dropped anyway).
     ``initial``: a feasible route (indices) to start the guided local search from instead of
     the cheapest-insertion construction.
+
+    ``solution_limit``: stop after that many solutions of the search (OR-Tools'
+    ``RoutingSearchParameters.solution_limit``) rather than at ``time_limit_s``.  The search is
+    then deterministic: the same route on any machine and under any load.  ``time_limit_s``
+    (also given to each LNS neighbour's completion search, ``lns_time_limit``, 100 ms by
+    default) is then only a safety net, to be chosen so that it never binds.  Without it (the
+    default, as in :func:`plan_prior_route`) the wall-clock ``time_limit_s`` ends the search.
     """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
@@ -120,6 +128,11 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
     sp.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
     sp.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     sp.time_limit.FromMilliseconds(max(1, int(round(time_limit_s * 1000.0))))
+    if solution_limit is not None:
+        if solution_limit < 1:
+            raise ValueError(f"solution_limit must be >= 1, got {solution_limit}")
+        sp.solution_limit = int(solution_limit)
+        sp.lns_time_limit.CopyFrom(sp.time_limit)
     sol = None
     if initial is not None and len(initial):
         routing.CloseModelWithParameters(sp)
