@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 import yaml
 
@@ -193,9 +194,60 @@ def _recorded(bag: Path, topic: str) -> int:
     return sum(t["message_count"] for t in meta["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
 
 
-def _no_leftovers(log_dir: Path) -> None:
-    out = subprocess.run(["pgrep", "-f", str(log_dir.parent)], capture_output=True, text=True).stdout.split()
-    assert [p for p in out if int(p) != os.getpid()] == []
+def _launcher_child(proc: subprocess.Popen, log_dir: Path, name: str, deadline: float) -> psutil.Process:
+    """Node ``name`` of the mission that the launcher ``proc`` (started by this test) runs: the pid
+    the launcher wrote into ``<log_dir>/pids.json``, taken only once that process is a child of
+    ``proc`` running that entry point.  Never a process found by name: the machine may run other
+    missions."""
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            doc = json.loads((log_dir / "pids.json").read_text())
+        except (OSError, ValueError):
+            doc = {}
+        pid = doc.get("children", {}).get(name)
+        if doc.get("launcher") == proc.pid and pid is not None:
+            try:
+                child = {c.pid: c for c in psutil.Process(proc.pid).children()}.get(pid)
+                if child is not None and any(Path(a).name == name for a in child.cmdline()[:2]):
+                    return child
+            except psutil.NoSuchProcess:
+                pass
+        time.sleep(0.5)
+    raise AssertionError(f"{name} never ran as a child of the launcher (pid {proc.pid})")
+
+
+def _descendants(proc: subprocess.Popen) -> list[psutil.Process]:
+    """Every process below the launcher ``proc`` now (record while it runs, for :func:`_no_leftovers`)."""
+    try:
+        return psutil.Process(proc.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _no_leftovers(log_dir: Path, seen: list[psutil.Process] | None = None) -> None:
+    """No process the launcher started outlives it: neither one of ``seen`` (its descendants, as
+    recorded while it ran) nor a child listed in its last ``<log_dir>/pids.json``.  A pid that now
+    belongs to another process does not count: for ``seen``, the creation time must be the recorded
+    one; for ``pids.json``, a process created after the file was last written is not the one listed
+    (psutil's wall-clock creation time runs up to 1 s early: /proc/stat's boot time is whole seconds)."""
+    left = []
+    for p in seen or ():
+        try:
+            now = psutil.Process(p.pid) if psutil.pid_exists(p.pid) else None
+            if now is not None and now == p and now.status() != psutil.STATUS_ZOMBIE:  # ==: pid and creation time
+                left.append(now)
+        except psutil.NoSuchProcess:
+            pass
+    pids = log_dir / "pids.json"
+    written = pids.stat().st_mtime
+    for pid in json.loads(pids.read_text())["children"].values():
+        try:
+            now = psutil.Process(pid) if psutil.pid_exists(pid) else None
+            if now is not None and now.create_time() <= written + 1.0 and now.status() != psutil.STATUS_ZOMBIE:
+                left.append(now)
+        except psutil.NoSuchProcess:
+            pass
+    assert left == [], f"left running after the launcher exited: {left}"
 
 
 @pytest.mark.timeout(400)
@@ -247,15 +299,11 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     proc = _long_realtime_mission(bag)
     try:
         deadline = time.monotonic() + 120
-        pid = None
-        while pid is None and time.monotonic() < deadline:
-            time.sleep(1.0)
-            found = subprocess.run(["pgrep", "-f", "bin/belief_mapper"], capture_output=True, text=True).stdout.split()
-            pid = int(found[0]) if found else None
-        assert pid is not None, "belief_mapper never started"
+        victim = _launcher_child(proc, bag.parent / "bag.logs", "belief_mapper", deadline)
         while _recorded(bag, "/himos/dlc") < 6 and time.monotonic() < deadline:  # let the mission run a little
             time.sleep(0.5)
-        os.kill(pid, signal.SIGKILL)
+        seen = _descendants(proc)
+        victim.send_signal(signal.SIGKILL)
         out, err = proc.communicate(timeout=120)
     finally:
         _stop(proc)
@@ -266,7 +314,7 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
 
     s = evaluate_bag(bag)
     assert s["sampled"] >= 0 and s["final_time_s"] > 0
-    _no_leftovers(bag.parent / "bag.logs")
+    _no_leftovers(bag.parent / "bag.logs", seen)
 
 
 @pytest.mark.timeout(300)
@@ -279,9 +327,9 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
         deadline = time.monotonic() + 120
         while _recorded(bag, "/himos/dlc") < 20 and time.monotonic() < deadline:
             time.sleep(0.5)
-        found = subprocess.run(["pgrep", "-f", "bin/himos_recorder"], capture_output=True, text=True).stdout.split()
-        assert found, "recorder not running"
-        os.kill(int(found[0]), signal.SIGKILL)   # no chance to write its summary
+        victim = _launcher_child(proc, bag.parent / "bag.logs", "himos_recorder", deadline)
+        seen = _descendants(proc)
+        victim.send_signal(signal.SIGKILL)   # no chance to write its summary
         proc.communicate(timeout=120)
     finally:
         _stop(proc)
@@ -289,7 +337,7 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     assert meta["custom_data"]["complete"] == "false"
     msgs = list(read_messages(bag))
     assert len(msgs) > 20 and {"/himos/dlc", "/himos/odom"} <= {m[0] for m in msgs}
-    _no_leftovers(bag.parent / "bag.logs")
+    _no_leftovers(bag.parent / "bag.logs", seen)
 
 
 @pytest.mark.timeout(600)
@@ -301,9 +349,9 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
         deadline = time.monotonic() + 300
         while _recorded(bag, "/himos/global/directive") < 1 and time.monotonic() < deadline:
             time.sleep(0.5)
-        found = subprocess.run(["pgrep", "-f", "bin/global_planner"], capture_output=True, text=True).stdout.split()
-        assert found, "global planner not running"
-        os.kill(int(found[0]), signal.SIGKILL)
+        victim = _launcher_child(proc, bag.parent / "bag.logs", "global_planner", deadline)
+        seen = _descendants(proc)
+        victim.send_signal(signal.SIGKILL)
         out, err = proc.communicate(timeout=500)
     finally:
         _stop(proc)
@@ -315,7 +363,9 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     s = evaluate_bag(bag)
     assert s["final_time_s"] == 80.0 and s["matches_live_run"]
     assert s["messages"]["/himos/dlc"] == 161
-    _no_leftovers(bag.parent / "bag.logs")
+    restarted = json.loads((bag.parent / "bag.logs" / "pids.json").read_text())["children"]["global_planner"]
+    assert restarted != victim.pid          # the launcher wrote the restarted planner's pid
+    _no_leftovers(bag.parent / "bag.logs", seen)
 
 
 @pytest.mark.timeout(60)

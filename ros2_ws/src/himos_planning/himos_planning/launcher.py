@@ -13,11 +13,14 @@ child is signalled (SIGINT, then SIGKILL after a grace period) on every way out,
 
 Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID`` derived from the launcher's pid,
 unless set), with discovery confined to this host, so parallel missions never cross-talk.
-Node logs go to ``<log dir>/<node>.log``.
+Node logs go to ``<log dir>/<node>.log``; ``<log dir>/pids.json`` holds the launcher's pid and its
+current children's (``{"launcher": pid, "children": {node: pid}}``), rewritten atomically on every
+start and restart, so that a test or a user can find exactly this mission's processes.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import signal
@@ -70,12 +73,22 @@ class Mission:
         self.env = apply_discovery_defaults(dict(os.environ))
         self.env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
         self.env.setdefault("PYTHONUNBUFFERED", "1")
+        self._write_pids()       # replaces the pids of an earlier mission that used this log dir
 
     def start(self, name: str, params: dict) -> None:
         self.params[name] = params
         log = open(self.log_dir / f"{name}.log", "a")
         self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params), stdout=log,
                                                stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        self._write_pids()
+
+    def _write_pids(self) -> None:
+        """``<log dir>/pids.json``: this launcher's pid and its running children's, atomically."""
+        doc = {"launcher": os.getpid(),
+               "children": {n: p.pid for n, p in self.children.items() if p.returncode is None}}
+        tmp = self.log_dir / f".pids.json.{os.getpid()}.tmp"
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+        os.replace(tmp, self.log_dir / "pids.json")
 
     def dead(self) -> list[tuple[str, int]]:
         return [(n, p.returncode) for n, p in self.children.items() if p.poll() is not None]
