@@ -111,7 +111,7 @@ def test_topics_grid_conventions_service_and_status(deterministic_params):
 
 @pytest.mark.timeout(120)
 def test_malformed_messages_are_rejected_without_crashing():
-    from geometry_msgs.msg import Twist
+    from geometry_msgs.msg import TwistStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -127,7 +127,8 @@ def test_malformed_messages_are_rejected_without_crashing():
     rclpy.init(context=context)
     nodes = []
     try:
-        sim = SimNode(context=context, parameter_overrides=[Parameter("map", value="easy_01")])
+        sim = SimNode(context=context, parameter_overrides=[Parameter("map", value="easy_01"),
+                                                            Parameter("wait_for_nodes", value=["belief_mapper"])])
         mapper = BeliefMapperNode(context=context, parameter_overrides=[Parameter("map", value="easy_01")])
         gp = GlobalPlannerNode(context=context, parameter_overrides=[Parameter("map", value="easy_01"),
                                                                      Parameter("belief_wait", value=0.5)])
@@ -136,15 +137,15 @@ def test_malformed_messages_are_rejected_without_crashing():
         ex = SingleThreadedExecutor(context=context)
         for n in nodes:
             ex.add_node(n)
-        cmd = client_node.create_publisher(Twist, "/himos/cmd_vel", RELIABLE)
+        cmd = client_node.create_publisher(TwistStamped, "/himos/cmd_vel", RELIABLE)
         obs = client_node.create_publisher(ScoutingObservation, "/himos/observations/fls", RELIABLE)
         cli = client_node.create_client(PlanGlobal, "/himos/plan_global")
         deadline = time.monotonic() + 20
         while (sim.sim.steps == 0 and not sim.timeline) and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
         assert sim.timeline, "the simulator never started"
-        bad = Twist()
-        bad.linear.x = float("nan")
+        bad = TwistStamped()
+        bad.twist.linear.x = float("nan")
         cmd.publish(bad)
         broken = ScoutingObservation(cells=[1, 2, 3], outcomes=[1], distances=[1.0, 1.0, 1.0])
         obs.publish(broken)

@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LocalPlan.msg"
   "msg/MissionStatus.msg"
   "msg/BeliefState.msg"
+  "msg/NodeState.msg"
   "srv/PlanGlobal.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
 )

@@ -22,3 +22,4 @@ string solver_status            # IPOPT's return status, verbatim
 float64 solve_time              # wall time of the solve [s]
 uint32 iterations               # IPOPT iterations
 float64 cost                    # J = J_scout + J_samp + J_reg of the executed plan
+bool degraded                   # realtime: cut short by its deadline (fewer iterations, or the best warm start)

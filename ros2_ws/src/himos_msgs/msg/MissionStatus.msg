@@ -11,4 +11,6 @@ float64 budget             # T_total [s]
 uint32 sampled             # targets sampled by the DLC so far (each counted once)
 uint32 total_targets       # targets in the ground-truth map
 float64 confirmation_ratio # sampled / total_targets, in [0, 1]
+uint32 late_plans          # realtime: steps executed without the command planned for them
+uint32 resent_updates      # lockstep: updates published again because a node had not answered
 string message             # human-readable detail, empty when nothing to report

@@ -18,6 +18,9 @@ so a batch run and a node-graph run make identical global decisions, and a resta
 planner node rebuilds its visited set from the next request.
 
 The same class serves the With Prior baseline, with a global planner that follows a fixed route.
+
+``deadline`` (monotonic seconds, or None) is set by the real-time driver (runner/realtime.py)
+before each call: a local solve started in that call must be done by then.
 """
 from __future__ import annotations
 
@@ -68,6 +71,7 @@ class HimosPlanner:
         self.local_timeouts = 0
         self.directives = []
         self._backend_factory = backend_factory
+        self.deadline: float | None = None
 
     def make_global(self, ctx: MissionContext):
         return GlobalPlanner(ctx.grid, ctx.params, seed=ctx.seed)
@@ -125,7 +129,8 @@ class HimosPlanner:
                 v_next, t_local_rem, reach = None, lp.local_planner.h_max * lp.vehicle.dt, 0.0
             else:
                 v_next, t_local_rem, reach = d.v_next, d.t_local - (t - self.t_directive), d.reach_radius
-            plan = self.local.plan(pose, belief, v_next, t_local_rem, reach_radius=reach, u_prev=self._u_prev)
+            plan = self.local.plan(pose, belief, v_next, t_local_rem, reach_radius=reach, u_prev=self._u_prev,
+                                   deadline=self.deadline)
             self.timings.local_solve_s.append(plan.solve_time)
             self.plans.append((t, plan))
             self._buffer.extend(plan.u[: self.local.params.local_planner.n_exec])

@@ -33,6 +33,7 @@ from himos_sim.ros_env import apply_discovery_defaults
 
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
+FOLLOWER = "himos_mission"   # the launcher's own node, which follows the mission status
 STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_recorder")
 
 
@@ -50,7 +51,9 @@ def _executable(name: str) -> str:
 def _ros_args(params: dict) -> list[str]:
     out = ["--ros-args"]
     for key, value in params.items():
-        if isinstance(value, (list, tuple)):
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value) and value:
+            value = "[" + ",".join("'" + v.replace("'", "''") + "'" for v in value) + "]"
+        elif isinstance(value, (list, tuple)):
             value = "[" + ",".join(repr(float(v)) for v in value) + "]"
         elif isinstance(value, bool):
             value = "true" if value else "false"
@@ -153,14 +156,16 @@ def main(args: argparse.Namespace) -> int:
         if args.bag:
             mission.start("himos_recorder", {"bag": str(args.bag), "planner": args.planner,
                                              "map": common["map"]})
+        waits = ["belief_mapper", "local_planner", FOLLOWER] + (["global_planner"] if args.planner == "himos" else []) \
+            + (["himos_recorder"] if args.bag else [])
         mission.start("himos_sim_node", {**common, "start": list(np.asarray(args.start, dtype=float)),
                                          "budget": args.budget, "seed": args.seed, "mode": args.mode,
-                                         "wait_for_status_listeners": 2 if args.bag else 1})
+                                         "wait_for_nodes": waits})
         mission.start("belief_mapper", common)
         if args.planner == "himos":
             mission.start("global_planner", {**common, "seed": args.seed})
         mission.start("local_planner", {**common, "planner": args.planner, "budget": args.budget,
-                                        "seed": args.seed})
+                                        "seed": args.seed, "mode": args.mode})
         status = _follow(mission, args)
     except KeyboardInterrupt:
         print("himos mission: interrupted", file=sys.stderr)
@@ -172,6 +177,13 @@ def main(args: argparse.Namespace) -> int:
         return 1
     print(f"{args.planner} on {world.name}: sampled {status['sampled']} / {status['total']} targets "
           f"(ratio {status['ratio']:.3f}) in {args.budget:.0f} s; wall {status['wall']:.0f} s")
+    if args.mode == "realtime":
+        from himos_sim.params import load_params
+
+        steps = int(round(args.budget / load_params(args.params or None).vehicle.dt))
+        print(f"late plans: {status['late']} of {steps} steps")
+    if status["resent"]:
+        print(f"updates resent: {status['resent']}")
     if args.bag:
         print(f"bag: {args.bag}")
         if args.plot:
@@ -190,13 +202,16 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
 
     from himos_msgs.msg import MissionStatus
     from himos_sim.nodes.common import RELIABLE
+    from himos_sim.nodes.lockstep import GraphMember
 
     os.environ.update({k: v for k, v in mission.env.items() if k.startswith("ROS_")})
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    node = Node("himos_mission", context=context)
+    node = Node(FOLLOWER, context=context)
     last: list = [None]
     node.create_subscription(MissionStatus, "/himos/mission/status", lambda m: last.__setitem__(0, m), RELIABLE)
+    graph = GraphMember(node, ["/himos/mission/status"], {})
+    stall_seen = ""
     pub = node.create_publisher(MissionStatus, "/himos/mission/status", RELIABLE)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -210,7 +225,13 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
                 # Let the recorder take the last messages before the graph stops.
                 time.sleep(1.0)
                 return {"ok": True, "sampled": st.sampled, "total": st.total_targets,
-                        "ratio": st.confirmation_ratio, "wall": time.monotonic() - t0}
+                        "ratio": st.confirmation_ratio, "wall": time.monotonic() - t0,
+                        "late": st.late_plans, "resent": st.resent_updates}
+            if st is not None and not graph.running:
+                graph.answered(st.elapsed)       # the mission runs: no more announcements
+            if st is not None and st.message.startswith("stalled") and st.message != stall_seen:
+                stall_seen = st.message
+                print(f"himos mission: {st.message}", file=sys.stderr, flush=True)
             dead = mission.dead()
             for name, code in list(dead):
                 if name in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:

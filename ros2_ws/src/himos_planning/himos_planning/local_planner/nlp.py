@@ -56,11 +56,14 @@ class _Info:
         self._key = None
         self._deriv = None
         self.work = 0
+        self.deadline = math.inf     # monotonic time at which to stop (real time only, runner/realtime.py)
+        self.deadline_hit = False
 
     def reset(self) -> None:
         """A new solve: a new objective, so no memoised derivatives, and no work used yet."""
         self._key, self._deriv = None, None
         self.work = 0
+        self.deadline, self.deadline_hit = math.inf, False
 
     def value(self, flat: np.ndarray) -> float:
         self.work += self.objective.n_pairs
@@ -105,7 +108,12 @@ class _WorkStop(ca.Callback):
         return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        return [1 if self.info.work >= self.budget else 0]
+        if self.info.work >= self.budget:
+            return [1]
+        if time.monotonic() >= self.info.deadline:  # real time only: the plan is needed now
+            self.info.deadline_hit = True
+            return [1]
+        return [0]
 
 
 class _ValueCallback(ca.Callback):
@@ -174,6 +182,7 @@ class NlpSolution:
     iterations: int
     solve_time: float
     work: int = 0            # pair evaluations used (see _Info)
+    deadline_hit: bool = False  # stopped by the real-time deadline
 
 
 class LocalNlp:
@@ -222,7 +231,7 @@ class LocalNlp:
         h_rest = ca.hessian(lam_f * j_reg + ca.dot(lam_g, g), w)[0]
         hess = ca.triu(lam_f * h_info_full + h_rest)
         opts = {
-            **({"iteration_callback": self._stop_callback(lp.work_budget, g.shape[0])} if lp.work_budget > 0 else {}),
+            "iteration_callback": self._stop_callback(lp.work_budget if lp.work_budget > 0 else math.inf, g.shape[0]),
             "grad_f": ca.Function("nlp_grad_f", [w, p], [j_info + j_reg, grad_f], ["x", "p"], ["f", "grad_f_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [hess],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
@@ -270,9 +279,12 @@ class LocalNlp:
         """J = J_scout + J_samp + J_reg of a plan (x: (H+1, 3), u: (H, 3))."""
         return objective.value(x[1:]) + float(self.j_reg(self.pack(x, u), p))
 
-    def solve(self, objective: InfoObjective, p: np.ndarray, x_guess: np.ndarray, u_guess: np.ndarray) -> NlpSolution:
+    def solve(self, objective: InfoObjective, p: np.ndarray, x_guess: np.ndarray, u_guess: np.ndarray,
+              deadline: float = math.inf) -> NlpSolution:
+        """One IPOPT solve from the guess; ``deadline`` (monotonic s) stops it early, real time only."""
         self.info.objective = objective
         self.info.reset()
+        self.info.deadline = deadline
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
         lbx[0:3] = ubx[0:3] = p[0:3]
         x_guess = x_guess.copy()
@@ -287,7 +299,7 @@ class LocalNlp:
         return NlpSolution(u=u, x=x, status=status,
                            success=status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
                            iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
-                           work=int(self.info.work))
+                           work=int(self.info.work), deadline_hit=self.info.deadline_hit)
 
 
 def rollout(x0: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

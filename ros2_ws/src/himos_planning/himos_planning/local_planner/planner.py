@@ -7,6 +7,10 @@ sampling candidates - and returns the best of {optimised, candidates} in J, so t
 plan is never worse than the candidates it started from.  IPOPT failures, wall-time
 caps and non-finite results fall back to the best feasible candidate and are counted.  Every
 returned control is inside the limits of Tab. I.
+
+In real time (runner/realtime.py) a plan can be given a ``deadline``: IPOPT stops there, and
+when less than ``MIN_SOLVE_S`` is left it is not started, so the best warm start is executed.
+Such a plan is marked ``degraded``.  Without a deadline (batch, lockstep) nothing changes.
 """
 from __future__ import annotations
 
@@ -18,11 +22,13 @@ import numpy as np
 
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import snapshot
-from himos_planning.local_planner.nlp import N_P, LocalNlp, candidate_tour, clip_plan, rollout, straight_line
+from himos_planning.local_planner.nlp import N_P, LocalNlp, NlpSolution, candidate_tour, clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 from himos_sim.world.grid import GridSpec
 
+# Below this much time before the deadline IPOPT is not started (one iteration costs ~10-50 ms).
+MIN_SOLVE_S = 0.05
 SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE, FALLBACK_TOUR = 0, 1, 2, 3, 4  # = himos_msgs/LocalPlan STATUS_*
 
 
@@ -40,6 +46,7 @@ class LocalPlan:
     candidate_costs: dict     # J of every candidate considered
     horizon: int
     work: int = 0             # pair evaluations of the solve (the anytime cut's unit, nlp.py)
+    degraded: bool = False    # real time: cut by its deadline, or IPOPT skipped for the best warm start
 
 
 @dataclass
@@ -90,8 +97,10 @@ class LocalPlanner:
         return np.vstack([rest, fill[len(rest):horizon]])
 
     def plan(self, pose: np.ndarray, belief: Belief, v_next: np.ndarray | None, t_local_remaining: float,
-             reach_radius: float = 0.0, u_prev: np.ndarray | None = None) -> LocalPlan:
-        """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget."""
+             reach_radius: float = 0.0, u_prev: np.ndarray | None = None,
+             deadline: float | None = None) -> LocalPlan:
+        """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget;
+        ``deadline``: monotonic time by which the plan is needed (real time only, module docstring)."""
         t_start = time.perf_counter()
         params, lp, veh = self.params, self.params.local_planner, self.params.vehicle
         x0 = np.asarray(pose, dtype=float)
@@ -134,12 +143,18 @@ class LocalPlanner:
         if self.recorded is not None:
             self.recorded.append({"snapshot": snap, "x0": x0, "horizon": H, "p": p.copy(),
                                   "candidates": {k: v.copy() for k, v in candidates.items()}})
-        sol = nlp.solve(objective, p, rollout(x0, u_guess, veh.dt), u_guess)
+        skip = deadline is not None and deadline - time.monotonic() < MIN_SOLVE_S
+        if skip:
+            sol = NlpSolution(u=u_guess, x=rollout(x0, u_guess, veh.dt), status="skipped_for_deadline",
+                              success=False, iterations=0, solve_time=0.0, deadline_hit=True)
+        else:
+            sol = nlp.solve(objective, p, rollout(x0, u_guess, veh.dt), u_guess,
+                            deadline=math.inf if deadline is None else deadline)
         self.stats.solves += 1
         self.stats.iterations.append(sol.iterations)
         if not sol.success:
             self.stats.failures += 1
-        if np.all(np.isfinite(sol.u)):
+        if not skip and np.all(np.isfinite(sol.u)):
             u_opt = clip_plan(sol.u, veh.v_max, veh.omega_max)
             candidates["optimised"] = u_opt
             costs["optimised"] = cost(u_opt)
@@ -155,7 +170,8 @@ class LocalPlanner:
         u = candidates[chosen]
         result = LocalPlan(u=u, x=rollout(x0, u, veh.dt), status=status, solver_status=sol.status,
                            solve_time=time.perf_counter() - t_start, iterations=sol.iterations,
-                           cost=costs[chosen], candidate_costs=costs, horizon=H, work=sol.work)
+                           cost=costs[chosen], candidate_costs=costs, horizon=H, work=sol.work,
+                           degraded=sol.deadline_hit)
         self.stats.solve_times.append(result.solve_time)
         self._prev = result
         return result

@@ -14,7 +14,10 @@ The grids are row-major from the origin cell with the map's resolution and origi
 240 MB per recorded 2000 s mission).
 
 The three sensors of one update are fused in the batch runner's order (FLS, FLC, DLC) once all
-three with the same stamp have arrived.  A malformed message (length mismatch, cell outside the
+three with the same stamp have arrived.  An update the simulator sends again (lockstep resend,
+nodes/lockstep.py) is not fused twice: the belief of that stamp is published again instead, so
+a planner that missed it gets it.  After each fused update the node answers on
+/himos/graph/state.  A malformed message (length mismatch, cell outside the
 map, non-finite distance, ...) is dropped with a logged reason; the belief is never touched by it.
 """
 from __future__ import annotations
@@ -30,6 +33,7 @@ from himos_planning.belief import Belief, occupancy_values
 from himos_planning.nodes.convert import belief_to_msg
 from himos_sim.nodes.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
 from himos_sim.nodes.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.sensors import flc_model, fls_model
 from himos_sim.world.map_io import load_map
@@ -60,6 +64,10 @@ class BeliefMapperNode(Node):
         self.create_subscription(ScoutingObservation, "/himos/observations/fls", self.on_scout, RELIABLE)
         self.create_subscription(ScoutingObservation, "/himos/observations/flc", self.on_scout, RELIABLE)
         self.create_subscription(DlcSample, "/himos/dlc", self.on_dlc, RELIABLE)
+        self.graph = GraphMember(self, ["/himos/observations/fls", "/himos/observations/flc", "/himos/dlc"],
+                                 {"/himos/belief/state": self.pub_state, "/himos/belief/substrate": self.pub_sub,
+                                  "/himos/belief/coral": self.pub_coral, "/himos/belief/entropy": self.pub_entropy})
+        self.fused_t: float | None = None
         self.publish_grids(0.0)
 
     def _reject(self, what: str, exc: Exception) -> None:
@@ -71,16 +79,28 @@ class BeliefMapperNode(Node):
             obs = observation_from_msg(msg, self.grid)
         except MessageError as exc:
             return self._reject("scouting observation", exc)
-        self._pending.setdefault(obs.t, {})[obs.sensor] = obs
-        self._try_fuse(obs.t)
+        if not self._duplicate(obs.t, obs.sensor):
+            self._pending.setdefault(obs.t, {})[obs.sensor] = obs
+            self._try_fuse(obs.t)
 
     def on_dlc(self, msg: DlcSample) -> None:
         try:
             obs = dlc_from_msg(msg, self.grid)
         except MessageError as exc:
             return self._reject("DLC sample", exc)
-        self._pending.setdefault(obs.t, {})["dlc"] = obs
-        self._try_fuse(obs.t)
+        if not self._duplicate(obs.t, "dlc"):
+            self._pending.setdefault(obs.t, {})["dlc"] = obs
+            self._try_fuse(obs.t)
+
+    def _duplicate(self, t: float, part: str) -> bool:
+        """A part of an update already fused (a resend): never fused twice; the DLC part, sent
+        last, answers the resend with the belief of that stamp again."""
+        if self.fused_t is None or t > self.fused_t:
+            return False
+        if t == self.fused_t and part == "dlc":
+            self.pub_state.publish(belief_to_msg(self.belief))
+            self.graph.answered(t)
+        return True
 
     def _try_fuse(self, t: float) -> None:
         parts = self._pending.get(t, {})
@@ -95,8 +115,10 @@ class BeliefMapperNode(Node):
         b.update_flc(parts["flc"].cells, parts["flc"].outcomes, parts["flc"].distances)
         b.update_dlc(parts["dlc"].cells, parts["dlc"].targets)
         b.t = t
+        self.fused_t = t
         self.updates += 1
         self.pub_state.publish(belief_to_msg(b))
+        self.graph.answered(t)
         if t >= self._next_grid_t:
             self.publish_grids(t)
 

@@ -125,6 +125,7 @@ def local_plan_to_msgs(plan, t: float, n_exec: int, dt: float) -> tuple[LocalPla
     msg.solve_time = float(plan.solve_time)
     msg.iterations = int(plan.iterations)
     msg.cost = float(plan.cost) if math.isfinite(plan.cost) else float("nan")
+    msg.degraded = bool(getattr(plan, "degraded", False))
     path = Path()
     path.header = msg.header
     for k, x in enumerate(plan.x):

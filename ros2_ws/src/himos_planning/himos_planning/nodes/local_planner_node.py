@@ -1,7 +1,14 @@
 """``local_planner``: the 2 Hz planner node - HIMoS's receding-horizon local planner, or a baseline.
 
 On every update (a /himos/belief/state and a /himos/odom with the same stamp) it asks the planner
-for the command of the step and publishes it on /himos/cmd_vel (geometry_msgs/Twist, body frame).
+for the command of the step and publishes it on /himos/cmd_vel (geometry_msgs/TwistStamped, body
+frame, stamped with the mission time of the step it is for).
+
+``mode: lockstep`` (default): the command of each update is computed on that update; an update
+seen again (the simulator's resend) is answered with the same command, never planned twice.
+``mode: realtime``: the planner runs ``lookahead`` steps ahead of the updates in a worker thread
+(runner/realtime.py), so the command of a step is sent before the step starts; a local solve
+that would be late is cut at its deadline (LocalPlan.degraded).
 With ``planner: himos`` (default) that is :class:`himos_planning.hierarchy.HimosPlanner`: a new
 local plan every N_exec steps, and a call of the /himos/plan_global service when v_next is
 reached (or its T_local has run out), carrying every region reached so far.  ``boustrophedon``,
@@ -25,7 +32,7 @@ import sys
 import threading
 
 import numpy as np
-from geometry_msgs.msg import Point, Twist
+from geometry_msgs.msg import Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
@@ -38,8 +45,10 @@ from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
 from himos_planning.planners import PLANNERS, make_planner
 from himos_planning.runner.mission import MissionContext
+from himos_planning.runner.realtime import AheadDriver, step_fn
 from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
 from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
 
@@ -68,6 +77,7 @@ class ServiceGlobal:
         req.visited_ids = [int(i) for i, _ in visits]
         req.visited_positions = [Point(x=float(xy[0]), y=float(xy[1])) for _, xy in visits]
         client = self.node.client
+        self.node.graph.busy(f"waiting for /himos/plan_global (belief t = {belief.t:.1f} s)")
         if not client.wait_for_service(timeout_sec=self.timeout):
             return self._fail(pose, "service /himos/plan_global not available")
         done = threading.Event()
@@ -103,6 +113,8 @@ class LocalPlannerNode(Node):
         self.declare_parameter("seed", 0)
         self.declare_parameter("params_file", "")
         self.declare_parameter("global_timeout", 15.0)
+        self.declare_parameter("mode", "lockstep")
+        self.declare_parameter("lookahead", 0)   # realtime: steps planned ahead; 0 = N_exec
         name = self.get_parameter("planner").value
         if name not in PLANNERS:
             raise ParameterError(f"parameter 'planner' must be one of {sorted(PLANNERS)}, got {name!r}")
@@ -110,6 +122,14 @@ class LocalPlannerNode(Node):
         if not (math.isfinite(self.budget) and self.budget > 0):
             raise ParameterError(f"parameter 'budget' must be a positive number of seconds, got {self.budget}")
         self.params = load_params(self.get_parameter("params_file").value or None)
+        self.mode = self.get_parameter("mode").value
+        if self.mode not in ("lockstep", "realtime"):
+            raise ParameterError(f"parameter 'mode' must be 'lockstep' or 'realtime', got {self.mode!r}")
+        self.lookahead = int(self.get_parameter("lookahead").value) or self.params.local_planner.n_exec
+        if self.lookahead < 1:
+            raise ParameterError(f"parameter 'lookahead' must be a number of steps >= 1, got {self.lookahead}")
+        self.driver: AheadDriver | None = None
+        self._last_cmd: TwistStamped | None = None
         self.world = load_map(resolve_map_path(self.get_parameter("map").value))
         self.seed = int(self.get_parameter("seed").value)
         timeout = float(self.get_parameter("global_timeout").value)
@@ -134,14 +154,21 @@ class LocalPlannerNode(Node):
         self.client = self._client_spin.node.create_client(PlanGlobal, "/himos/plan_global")
         self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
         self.create_subscription(Odometry, "/himos/odom", self.on_odom, LATEST)
-        self.pub_cmd = self.create_publisher(Twist, "/himos/cmd_vel", RELIABLE)
+        self.pub_cmd = self.create_publisher(TwistStamped, "/himos/cmd_vel", RELIABLE)
         self.pub_plan = self.create_publisher(LocalPlan, "/himos/local/plan", RELIABLE)
         self.pub_path = self.create_publisher(Path, "/himos/local/path", RELIABLE)
         self.pub_directive = self.create_publisher(GlobalDirective, "/himos/global/directive", LATEST)
         self.pub_markers = self.create_publisher(MarkerArray, "/himos/markers", RELIABLE)
+        writers = {"/himos/cmd_vel": self.pub_cmd, "/himos/local/plan": self.pub_plan, "/himos/local/path": self.pub_path,
+                   "/himos/global/directive": self.pub_directive, "/himos/markers": self.pub_markers}
+        if name == "himos":
+            writers["/himos/plan_global"] = self.client
+        self.graph = GraphMember(self, ["/himos/belief/state", "/himos/odom"], writers)
         self.get_logger().info(f"planner {name} on {self.world.name}, budget {self.budget:.0f} s")
 
     def destroy_node(self) -> None:
+        if self.driver is not None:
+            self.driver.stop()
         self._client_spin.stop()
         super().destroy_node()
 
@@ -158,10 +185,16 @@ class LocalPlannerNode(Node):
         if self._belief is None or self._odom is None:
             return
         t = from_time(self._belief.header.stamp)
-        if from_time(self._odom.header.stamp) != t or t <= self._last_t:
+        if from_time(self._odom.header.stamp) != t:
+            return
+        if t <= self._last_t:
+            if t == self._last_t and self._last_cmd is not None and self.mode == "lockstep":
+                self.pub_cmd.publish(self._last_cmd)   # a resend: the same answer, not a new plan
+                self.graph.answered(t)
             return
         self._last_t = t
         if t >= self.budget - 1e-9:
+            self.graph.answered(t)
             return  # the final update of the mission needs no command
         try:
             pose = from_pose(self._odom.pose.pose)
@@ -169,17 +202,46 @@ class LocalPlannerNode(Node):
         except MessageError as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected update at t = {t:.1f} s: {exc}; holding still")
-            self.pub_cmd.publish(Twist())
+            self._send(t, np.zeros(3))
             return
         if not self._started:
             truth = self.world if getattr(self.planner, "needs_ground_truth", False) else None
             self.planner.reset(MissionContext(self.world.grid, self.params, pose, self.budget, self.seed, truth=truth))
             self._started = True
+        if self.mode == "realtime":
+            self._realtime_update(t, pose, belief)
+            return
+        self.graph.busy(f"planning t = {t:.1f} s")
         u = np.asarray(self.planner.control(t, pose, belief), dtype=float)
-        cmd = Twist()
-        cmd.linear.x, cmd.linear.y, cmd.angular.z = float(u[0]), float(u[1]), float(u[2])
-        self.pub_cmd.publish(cmd)
+        self._send(t, u)
         self.steps += 1
+        self._publish_planner_state(t, pose)
+
+    def _send(self, t: float, u: np.ndarray) -> None:
+        cmd = TwistStamped()
+        cmd.header.stamp = to_time(t)
+        cmd.header.frame_id = "base_link"
+        cmd.twist.linear.x, cmd.twist.linear.y, cmd.twist.angular.z = float(u[0]), float(u[1]), float(u[2])
+        self.pub_cmd.publish(cmd)
+        self._last_cmd = cmd
+        if self.mode == "lockstep":
+            self.graph.answered(t)
+
+    # -- real time ---------------------------------------------------------------------------
+    def _realtime_update(self, t: float, pose: np.ndarray, belief) -> None:
+        if self.driver is None:
+            self.driver = AheadDriver(self.planner, step_fn(), self.params.vehicle.dt, self.lookahead,
+                                      self.budget, self._send_ahead)
+        elif self.driver.error is not None:
+            raise RuntimeError(f"planner failed in the real-time worker: {self.driver.error!r}")
+        self.driver.update(t, pose, belief)
+        self.graph.answered(t)
+
+    def _send_ahead(self, t: float, u: np.ndarray) -> None:
+        """The worker's command for the step at ``t`` (sent before that step starts)."""
+        self._send(t, u)
+        self.steps += 1
+        pose = self.driver._latest[1] if self.driver is not None else np.zeros(3)
         self._publish_planner_state(t, pose)
 
     # -- outputs -----------------------------------------------------------------------------

@@ -1,13 +1,11 @@
 """``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
 
-Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED),
-``ready_timeout`` [s] (default 30: node start-up on a loaded 2-core machine takes up to ~10 s).
+Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
 
-Start-up handshake: the simulator starts the mission only once /himos/mission/status has all
-its expected listeners (``wait_for_status_listeners``).  The recorder subscribes to that topic
-last, once every volatile topic it records is matched to a publisher (or after
-``ready_timeout``, with a warning naming the unmatched topics), so the first commands and
-observations of a mission are never missing from the bag.
+Start-up handshake: the recorder announces every topic it records on /himos/graph/state
+(nodes/lockstep.py); the simulator starts the mission only once every writer of those topics has
+matched the recorder's reader, so the first commands and observations of a mission are never
+missing from the bag.
 Messages are taken serialised (raw CDR) from DDS and written untouched.  Log times are the
 mission time on a wall-clock epoch (the recorder's start), so ``ros2 bag play`` and
 ``himos replay`` reproduce the mission's own timeline, at any rate.  The full-precision
@@ -24,11 +22,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from himos_planning.recording.bag import BagWriter
 from himos_sim.nodes.common import ParameterError, run_node
+from himos_sim.nodes.lockstep import GraphMember
 
 RECORDED = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/himos/odom": "nav_msgs/msg/Odometry",
-    "/himos/cmd_vel": "geometry_msgs/msg/Twist",
+    "/himos/cmd_vel": "geometry_msgs/msg/TwistStamped",
     "/himos/observations/fls": "himos_msgs/msg/ScoutingObservation",
     "/himos/observations/flc": "himos_msgs/msg/ScoutingObservation",
     "/himos/dlc": "himos_msgs/msg/DlcSample",
@@ -49,7 +48,7 @@ STATUS_TOPIC = "/himos/mission/status"
 # subscription must not ask for more durability than the publisher offers.
 _LATCHED_TOPICS = {"/himos/odom", "/himos/truth/substrate", "/himos/truth/coral", "/himos/belief/substrate",
                    "/himos/belief/coral", "/himos/belief/entropy", "/himos/global/directive", "/himos/belief/state"}
-_STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "geometry_msgs/msg/Twist", "visualization_msgs/msg/MarkerArray"}
+_UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray"}
 
 
 def _import(msgtype: str):
@@ -75,19 +74,14 @@ class RecorderNode(Node):
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
         self.writer = BagWriter(bag, custom_data={"planner": self.get_parameter("planner").value,
                                                   "map": self.get_parameter("map").value})
-        self.declare_parameter("ready_timeout", 30.0)
-        self.ready_timeout = float(self.get_parameter("ready_timeout").value)
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         self._known = known
         self._subs = {}
         for topic in wanted:
             self.writer.add_topic(topic, known[topic])
-            if topic != STATUS_TOPIC:
-                self._subscribe(topic)
-        self._volatile = [t for t in self._subs if t not in _LATCHED_TOPICS]
-        self._t0 = time.monotonic()
-        self._ready_timer = self.create_timer(0.05, self._subscribe_status) if STATUS_TOPIC in wanted else None
+            self._subscribe(topic)
+        self.graph = GraphMember(self, wanted, {})
         self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
 
     def _subscribe(self, topic: str) -> None:
@@ -98,20 +92,8 @@ class RecorderNode(Node):
         self._subs[topic] = self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype),
                                                      qos, raw=True)
 
-    def _subscribe_status(self) -> None:
-        """The handshake (module docstring): listen to the status once the volatile topics match."""
-        unmatched = [t for t in self._volatile if self._subs[t].get_publisher_count() < 1]
-        waited = time.monotonic() - self._t0
-        if unmatched and waited < self.ready_timeout:
-            return
-        self._ready_timer.cancel()
-        if unmatched:
-            self.get_logger().warning(f"no publisher after {waited:.0f} s on {', '.join(unmatched)}; "
-                                      f"recording starts anyway")
-        self._subscribe(STATUS_TOPIC)
-
     def _callback(self, topic: str, msgtype: str):
-        stamped = msgtype not in _STAMPED_TYPES
+        stamped = msgtype not in _UNSTAMPED_TYPES
 
         has_time = stamped or msgtype == "rosgraph_msgs/msg/Clock"
 
@@ -125,6 +107,8 @@ class RecorderNode(Node):
                 stamp_ns = sec * 1_000_000_000 + nsec
                 self.mission_ns = max(self.mission_ns, stamp_ns)
             self.writer.write(topic, self.epoch_ns + stamp_ns, data)
+            if topic == STATUS_TOPIC and not self.graph.running:
+                self.graph.answered(stamp_ns * 1e-9)   # the mission runs: no more announcements
 
         return write
 

@@ -36,8 +36,9 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     bag = Path(bag)
     store = typestore()
     status, truth = None, {}
-    dlc: list[tuple[float, int, int]] = []
-    odom: list[list[float]] = []
+    # By stamp: an update the simulator resent (lockstep, nodes/lockstep.py) counts once.
+    dlc: dict[float, tuple[float, int, int]] = {}
+    odom: dict[float, list[float]] = {}
     counts: dict[str, int] = {}
     for topic, msgtype, _, raw in read_messages(bag, TOPICS):
         msg = store.deserialize_cdr(raw, msgtype)
@@ -46,16 +47,16 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
             if msg.state != 2 or status is None:  # a FAILED report from the launcher keeps the numbers
                 status = msg
         elif topic == "/himos/dlc":
-            dlc.append((_t(msg.header.stamp), int(msg.newly_sampled), int(msg.sampled_total)))
+            dlc[_t(msg.header.stamp)] = (_t(msg.header.stamp), int(msg.newly_sampled), int(msg.sampled_total))
         elif topic == "/himos/odom":
             q = msg.pose.pose.orientation
-            odom.append([_t(msg.header.stamp), msg.pose.pose.position.x, msg.pose.pose.position.y,
-                         2.0 * math.atan2(q.z, q.w)])
+            odom[_t(msg.header.stamp)] = [_t(msg.header.stamp), msg.pose.pose.position.x, msg.pose.pose.position.y,
+                                          2.0 * math.atan2(q.z, q.w)]
         elif topic.startswith("/himos/truth/") and topic not in truth:
             truth[topic] = _grid(msg)
     if not dlc:
         raise ValueError(f"{bag}: no /himos/dlc messages: not a HIMoS mission bag, or empty")
-    dlc.sort()
+    dlc = sorted(dlc.values())
     sampled = np.cumsum([n for _, n, _ in dlc])
     timeline = [[t, int(s)] for (t, _, _), s in zip(dlc, sampled)]
     total = int(status.total_targets) if status is not None else None
@@ -74,8 +75,8 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     map_name = Path(custom.get("map", bag.name)).stem
     result = MissionResult(
         planner=custom.get("planner", "(unknown planner)"), map=map_name, seed=-1, budget_s=float(status.budget) if status else timeline[-1][0],
-        start=odom[0][1:] if odom else [], total_targets=total or 0, sampled=recomputed,
-        ratio=recomputed / total if total else 0.0, timeline=timeline, trajectory=sorted(odom),
+        start=odom[min(odom)][1:] if odom else [], total_targets=total or 0, sampled=recomputed,
+        ratio=recomputed / total if total else 0.0, timeline=timeline, trajectory=sorted(odom.values()),
         local_solve_s=[], global_solve_s=[], clipped_commands=0, boundary_hits=0, wall_s=0.0)
     summary = {"bag": str(bag), "messages": counts, "sampled": recomputed, "reported_sampled": reported,
                "total_targets": total, "ratio": result.ratio,

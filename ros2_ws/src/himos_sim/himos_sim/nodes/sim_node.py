@@ -7,39 +7,57 @@ Publishes (map frame, stamps in mission time):
     /himos/dlc                     himos_msgs/DlcSample (footprint, targets, sampling count)
     /himos/mission/status          himos_msgs/MissionStatus
     /himos/truth/substrate, /coral nav_msgs/OccupancyGrid once, transient local (for display)
+    /himos/graph/state             (read) the graph's start-up handshake, see nodes/lockstep.py
 Subscribes:
-    /himos/cmd_vel                 geometry_msgs/Twist, body frame (linear.x surge, linear.y sway,
-                                   angular.z yaw rate); clipped to the limits and counted
+    /himos/cmd_vel                 geometry_msgs/TwistStamped, body frame (linear.x surge, linear.y
+                                   sway, angular.z yaw rate); header.stamp = mission time of the
+                                   step it is for; clipped to the limits and counted
+
+The mission starts (t = 0) once every node named in ``wait_for_nodes`` has announced itself
+and every writer of every topic they need has matched all its readers (nodes/lockstep.py).
 
 Time modes (parameter ``mode``):
-    lockstep (default)  the simulator advances one 0.5 s step only when the command for the
-                        current step has arrived: one Twist per published update.  Same map,
-                        seed and parameters give the same mission as ``himos run``.
-    realtime            a 2 Hz wall-clock timer steps the vehicle with the latest command; a step
-                        without a new command since the previous one counts as a late plan.
+    lockstep (default)  the simulator advances one 0.5 s step only when the command stamped with
+                        the current step has arrived.  Same map, seed and parameters give the
+                        same mission as ``himos run``.  Commands with another stamp (duplicates)
+                        are ignored.  If no command comes within ``resend_after`` seconds and a
+                        node is idle without having answered the update, the update is
+                        published again, unchanged (receivers de-duplicate by stamp); after
+                        ``stall_report`` seconds, and every ``stall_report`` seconds after, the
+                        node that has not answered, and what it is doing, is logged and put into
+                        the mission status.
+    realtime            a 2 Hz wall-clock timer steps the vehicle with the command stamped for
+                        that step, which may arrive any time before; a step without its command
+                        holds the previous one and counts as a late plan (MissionStatus.late_plans).
 
 Parameters: map (file or suite name), start [x, y, yaw], budget [s], seed, params_file ('' =
-shipped file), mode.  Invalid parameters stop the node at start with one error line.
+shipped file), mode, wait_for_nodes, resend_after [s], stall_report [s].  Invalid parameters
+stop the node at start with one error line.
 """
 from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from himos_msgs.msg import DlcSample, MissionStatus, ScoutingObservation
+from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
 from himos_sim.nodes.common import LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path, run_node
-from himos_sim.nodes.convert import FRAME, dlc_to_msg, observation_to_msg, occupancy_grid, to_pose, to_time
+from himos_sim.nodes.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
+from himos_sim.nodes.lockstep import GRAPH_QOS, GRAPH_TOPIC, start_blockers, who_is_late
 from himos_sim.params import load_params
 from himos_sim.simulator import Simulator
 from himos_sim.world.map_io import load_map
 
 OBSERVATION_TOPICS = ("/himos/observations/fls", "/himos/observations/flc", "/himos/dlc")
+CMD_TOPIC = "/himos/cmd_vel"
+# The order an update flows through the graph: who has to answer before the next command.
+UPDATE_CHAIN = ("belief_mapper", "local_planner")
 
 
 class SimNode(Node):
@@ -51,9 +69,10 @@ class SimNode(Node):
         self.declare_parameter("seed", 0)
         self.declare_parameter("params_file", "")
         self.declare_parameter("mode", "lockstep")
-        # Listeners of /himos/mission/status to wait for before the first update (the launcher
-        # and a recorder), so that nothing of the mission is published before they listen.
-        self.declare_parameter("wait_for_status_listeners", 0)
+        # Nodes whose start-up announcement the first update waits for (nodes/lockstep.py).
+        self.declare_parameter("wait_for_nodes", list(UPDATE_CHAIN))
+        self.declare_parameter("resend_after", 2.0)
+        self.declare_parameter("stall_report", 5.0)
 
         self.mode = self.get_parameter("mode").value
         if self.mode not in ("lockstep", "realtime"):
@@ -61,6 +80,13 @@ class SimNode(Node):
         self.budget = float(self.get_parameter("budget").value)
         if not (math.isfinite(self.budget) and self.budget > 0):
             raise ParameterError(f"parameter 'budget' must be a positive number of seconds, got {self.budget}")
+        self.wait_for = [n for n in self.get_parameter("wait_for_nodes").value if n]
+        self.resend_after = float(self.get_parameter("resend_after").value)
+        self.stall_report = float(self.get_parameter("stall_report").value)
+        for name in ("resend_after", "stall_report"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ParameterError(f"parameter '{name}' must be a positive number of seconds, "
+                                     f"got {getattr(self, name)}")
         params_file = self.get_parameter("params_file").value or None
         self.params = load_params(params_file)
         self.world = load_map(resolve_map_path(self.get_parameter("map").value))
@@ -71,11 +97,20 @@ class SimNode(Node):
         self.n_steps = int(math.floor(self.budget / self.dt + 1e-9))
         self.rejected = 0
         self.late = 0
-        self._fresh_command = False
+        self.resent = 0
+        self._commands: dict[int, np.ndarray] = {}   # realtime: step index -> command for it
         self._latest = np.zeros(3)
         self.finished = False
+        self.started = False
         self.timeline: list[list[float]] = []    # [t_s, sampled], as in the batch runner's result
         self.trajectory: list[list[float]] = []  # [t_s, x, y, yaw]
+        self._graph: dict[str, NodeState] = {}
+        self._graph_at: dict[str, float] = {}     # wall time each node's state arrived
+        self._last_update: list = []             # (publisher, message) of the last update, for a resend
+        self._published_at = 0.0                 # wall time of the last update
+        self._resent_at = 0.0
+        self._reported_at = 0.0
+        self._stall = ""
 
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_odom = self.create_publisher(Odometry, "/himos/odom", LATEST)
@@ -85,31 +120,51 @@ class SimNode(Node):
         self.pub_status = self.create_publisher(MissionStatus, "/himos/mission/status", RELIABLE)
         self.pub_truth_s = self.create_publisher(OccupancyGrid, "/himos/truth/substrate", LATCHED)
         self.pub_truth_c = self.create_publisher(OccupancyGrid, "/himos/truth/coral", LATCHED)
-        self.create_subscription(Twist, "/himos/cmd_vel", self.on_cmd, RELIABLE)
+        self._own_writers = {"/clock": self.pub_clock, "/himos/odom": self.pub_odom,
+                             "/himos/observations/fls": self.pub_fls, "/himos/observations/flc": self.pub_flc,
+                             "/himos/dlc": self.pub_dlc, "/himos/mission/status": self.pub_status,
+                             "/himos/truth/substrate": self.pub_truth_s, "/himos/truth/coral": self.pub_truth_c}
+        self.create_subscription(TwistStamped, CMD_TOPIC, self.on_cmd, RELIABLE)
+        self.create_subscription(NodeState, GRAPH_TOPIC, self.on_graph_state, GRAPH_QOS)
 
         stamp = to_time(0.0)
         g = self.world.grid
         self.pub_truth_s.publish(occupancy_grid(g, np.where(self.world.substrate.ravel(), 100, 0), stamp))
         self.pub_truth_c.publish(occupancy_grid(g, np.where(self.world.targets.ravel(), 100, 0), stamp))
         self.get_logger().info(
-            f"{self.world.name}: {self.world.total_targets} targets, budget {self.budget:.0f} s, mode {self.mode}")
-        # The first update goes out once a belief mapper listens and a planner commands: a
-        # volatile observation sent before that would be lost, and lockstep would wait forever.
+            f"{self.world.name}: {self.world.total_targets} targets, budget {self.budget:.0f} s, mode {self.mode}; "
+            f"waiting for {', '.join(self.wait_for) or 'nobody'}")
+        self._t_created = time.monotonic()
         self._start_timer = self.create_timer(0.1, self._first_update)
         self._tick = None
+        self._watch = None
+
+    # -- start-up ----------------------------------------------------------------------------
+    def on_graph_state(self, msg: NodeState) -> None:
+        self._graph[msg.node] = msg
+        self._graph_at[msg.node] = time.monotonic()
+
+    def start_blockers(self) -> list[str]:
+        """What still keeps t = 0 from starting (nodes/lockstep.py); [] once all is matched."""
+        own = {t: int(p.get_subscription_count()) for t, p in self._own_writers.items()}
+        return start_blockers(self._graph, self.wait_for, [CMD_TOPIC], own, self.get_name())
 
     def _first_update(self) -> None:
-        # All three: the mapper fuses a step only once it has its FLS, FLC and DLC parts, so a
-        # first update sent before one of them is matched would never be fused (lockstep stall).
-        if any(self.count_subscribers(t) < 1 for t in OBSERVATION_TOPICS) or self.count_publishers("/himos/cmd_vel") < 1:
-            return
-        if self.count_subscribers("/himos/mission/status") < int(self.get_parameter("wait_for_status_listeners").value):
+        blockers = self.start_blockers()
+        if blockers:
+            waited = time.monotonic() - self._t_created
+            if waited - self._reported_at >= self.stall_report:
+                self._reported_at = waited
+                self.get_logger().warning(f"not starting after {waited:.0f} s: {'; '.join(blockers)}")
             return
         self._start_timer.cancel()
-        self.get_logger().info("mapper and planner present: mission starts")
+        self.started = True
+        self.get_logger().info("every node announced and matched: mission starts")
         self.publish_update()
         if self.mode == "realtime":
             self._tick = self.create_timer(self.dt, self._realtime_step)
+        else:
+            self._watch = self.create_timer(0.25, self._watchdog)
 
     # -- publishing --------------------------------------------------------------------------
     def publish_update(self) -> None:
@@ -119,16 +174,19 @@ class SimNode(Node):
         self.timeline.append([self.sim.t, self.sim.sampled])
         self.trajectory.append([self.sim.t, float(p[0]), float(p[1]), float(p[2])])
         stamp = to_time(self.sim.t)
-        self.pub_clock.publish(Clock(clock=stamp))
         odom = Odometry()
         odom.header.stamp = stamp
         odom.header.frame_id = FRAME
         odom.child_frame_id = "base_link"
         odom.pose.pose = to_pose(self.sim.pose)
-        self.pub_odom.publish(odom)
-        self.pub_fls.publish(observation_to_msg(update.fls))
-        self.pub_flc.publish(observation_to_msg(update.flc))
-        self.pub_dlc.publish(dlc_to_msg(update.dlc))
+        self._last_update = [(self.pub_clock, Clock(clock=stamp)), (self.pub_odom, odom),
+                             (self.pub_fls, observation_to_msg(update.fls)),
+                             (self.pub_flc, observation_to_msg(update.flc)), (self.pub_dlc, dlc_to_msg(update.dlc))]
+        for pub, msg in self._last_update:
+            pub.publish(msg)
+        self._published_at = self._resent_at = time.monotonic()
+        self._reported_at = 0.0
+        self._stall = ""
         self.finished = self.sim.steps >= self.n_steps
         self.publish_status()
 
@@ -142,6 +200,8 @@ class SimNode(Node):
         st.sampled = self.sim.sampled
         st.total_targets = self.world.total_targets
         st.confirmation_ratio = self.sim.sampled / max(self.world.total_targets, 1)
+        st.late_plans = self.late
+        st.resent_updates = self.resent
         extras = []
         if self.sim.vehicle.clipped:
             extras.append(f"{self.sim.vehicle.clipped} commands clipped")
@@ -149,25 +209,62 @@ class SimNode(Node):
             extras.append(f"{self.rejected} commands rejected")
         if self.late:
             extras.append(f"{self.late} late plans")
+        if self.resent:
+            extras.append(f"{self.resent} updates resent")
         st.message = "; ".join([message] + extras if message else extras)
         self.pub_status.publish(st)
 
-    # -- commands ----------------------------------------------------------------------------
-    def _command(self, msg: Twist) -> np.ndarray | None:
-        u = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
-        if not np.all(np.isfinite(u)):
-            self.rejected += 1
-            self.get_logger().warning(f"rejected command with non-finite values {u.tolist()}")
-            return None
-        return u
+    # -- lockstep watchdog -------------------------------------------------------------------
+    def _watchdog(self) -> None:
+        """Resend an update nobody is working on; say who has not answered (module docstring)."""
+        if self.finished:
+            return
+        now = time.monotonic()
+        waited = now - self._published_at
+        if waited < self.resend_after:
+            return
+        late = who_is_late(self._graph, self.sim.t, UPDATE_CHAIN)
+        if late is None:   # everyone answered: the command was lost on its way here
+            node, why, idle = UPDATE_CHAIN[-1], "local_planner answered, but its command did not arrive", True
+        else:
+            node, why = late[0], f"{late[0]} has not answered" + (f" ({late[1]})" if late[1] else "")
+            idle = not late[1]   # a node that says what it is doing will answer; an idle one lost the update
+        # Its state must also be old news: topics are not ordered among each other, so a fresh
+        # 'answered' may overtake the command it follows.
+        idle = idle and now - self._graph_at.get(node, 0.0) >= self.resend_after
+        if idle and now - self._resent_at >= self.resend_after:
+            self._resent_at = now
+            self.resent += 1
+            for pub, msg in self._last_update:   # unchanged: receivers de-duplicate by stamp
+                pub.publish(msg)
+            why += "; update resent"
+        if waited >= self.stall_report and now - self._reported_at >= self.stall_report:
+            self._reported_at = now
+            self._stall = f"stalled {waited:.0f} s at t = {self.sim.t:.1f} s: {why}"
+            self.get_logger().warning(self._stall)
+            self.publish_status(self._stall)
 
-    def on_cmd(self, msg: Twist) -> None:
-        u = self._command(msg)
-        if u is None or self.finished:
+    # -- commands ----------------------------------------------------------------------------
+    def _command(self, msg: TwistStamped) -> tuple[int, np.ndarray] | None:
+        u = np.array([msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z])
+        t = from_time(msg.header.stamp)
+        if not np.all(np.isfinite(u)) or not math.isfinite(t):
+            self.rejected += 1
+            self.get_logger().warning(f"rejected command with non-finite values {u.tolist()} at t = {t}")
+            return None
+        return int(round(t / self.dt)), u
+
+    def on_cmd(self, msg: TwistStamped) -> None:
+        got = self._command(msg)
+        if got is None or self.finished or not self.started:
             return
+        k, u = got
         if self.mode == "realtime":
-            self._latest, self._fresh_command = u, True
+            if k >= self.sim.steps:
+                self._commands[k] = u
             return
+        if k != self.sim.steps:
+            return  # a duplicate of a command already executed (or not for this step)
         self.sim.step(u)
         self.publish_update()
 
@@ -175,10 +272,15 @@ class SimNode(Node):
         if self.finished:
             self.publish_status()
             return
-        if not self._fresh_command:
+        k = self.sim.steps
+        u = self._commands.pop(k, None)
+        for old in [j for j in self._commands if j < k]:
+            del self._commands[old]
+        if u is None:
             self.late += 1
-        self._fresh_command = False
-        self.sim.step(self._latest)
+            u = self._latest
+        self._latest = u
+        self.sim.step(u)
         self.publish_update()
 
 
