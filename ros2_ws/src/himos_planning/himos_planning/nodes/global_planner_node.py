@@ -3,8 +3,16 @@
 Request: vehicle pose, remaining time T_rem, the regions reached so far (ids and positions) and
 the stamp of the belief update to plan on; response: the directive (v_next, T_local, route,
 statistics), a success flag and a message.  The belief arrives on /himos/belief/state; the node
-keeps the last few updates and waits up to ``belief_wait`` seconds for the requested one, so the
-directive is computed on exactly the belief the caller saw (lockstep runs equal batch runs).
+keeps the ``KEEP`` latest updates and plans on the one the request names, so the directive is
+computed on exactly the belief the caller saw (lockstep runs equal batch runs).  A request naming
+a kept stamp is served without waiting.  Only a stamp newer than every kept one is waited for (it
+may still be on its way), up to ``belief_wait`` seconds and no longer than until a newer belief
+arrives instead.  Beliefs arrive in order, so any other stamp never will, and is rejected at once
+with success = false; for a stamp older than the oldest kept one (a stale request, e.g. t = 0 late
+in the mission) the message names it and the oldest kept stamp.  The service answers one request
+at a time, so a burst of malformed or stale requests delays a good one only by the time it takes
+to reject them; its request queue holds 50 (the default 10 would let a burst push a good request
+out unanswered).
 
 The node's state is the multi-resolution graph and the visited set.  Both are rebuilt after a
 restart: the graph from the belief (a region splits once its uncertainty is low, so a new node
@@ -28,7 +36,7 @@ from himos_msgs.srv import PlanGlobal
 from himos_planning.global_planner import GlobalPlanner
 from himos_planning.hierarchy import serve_plan
 from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
-from himos_sim.nodes.common import LATEST, BackgroundSpin, resolve_map_path, run_node
+from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
 from himos_sim.nodes.convert import MessageError, from_pose, from_time
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
@@ -54,7 +62,9 @@ class GlobalPlannerNode(Node):
         # executor of its own (common.BackgroundSpin says why not a multi-threaded executor).
         self._belief_spin = BackgroundSpin(Node("global_planner_belief", context=self.context))
         self._belief_spin.node.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
-        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request)
+        # A deep request queue: with the services' default depth of 10, a burst of bad requests
+        # would push a good one out unanswered.
+        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request, qos_profile=RELIABLE)
         self.get_logger().info("ready: /himos/plan_global")
 
     def destroy_node(self) -> None:
@@ -68,11 +78,29 @@ class GlobalPlannerNode(Node):
                 self._beliefs.popitem(last=False)
             self._arrived.notify_all()
 
-    def _belief_for(self, stamp) -> BeliefState | None:
+    def _belief_for(self, stamp) -> BeliefState:
+        """The kept belief stamped ``stamp`` (module docstring); MessageError if there is none."""
         wanted = from_time(stamp)
+
+        def passed() -> bool:       # a newer belief is kept: the wanted one will never arrive
+            return bool(self._beliefs) and max(self._beliefs) > wanted
+
         with self._arrived:
-            self._arrived.wait_for(lambda: wanted in self._beliefs, timeout=self.belief_wait)
-            return self._beliefs.get(wanted)
+            if wanted not in self._beliefs and not passed():
+                self._arrived.wait_for(lambda: wanted in self._beliefs or passed(), timeout=self.belief_wait)
+            if wanted in self._beliefs:
+                return self._beliefs[wanted]
+            if not self._beliefs:
+                raise MessageError(f"no belief for t = {wanted:g} s within {self.belief_wait:.0f} s "
+                                   f"(none has arrived)")
+            oldest, newest = min(self._beliefs), max(self._beliefs)
+        if wanted < oldest:
+            raise MessageError(f"belief t = {wanted:g} s is older than the oldest kept belief, "
+                               f"t = {oldest:g} s (the {KEEP} latest are kept)")
+        if wanted < newest:
+            raise MessageError(f"no belief for t = {wanted:g} s: kept are t = {oldest:g} .. {newest:g} s")
+        raise MessageError(f"no belief for t = {wanted:g} s within {self.belief_wait:.0f} s "
+                           f"(newest kept: t = {newest:g} s)")
 
     def on_request(self, request: PlanGlobal.Request, response: PlanGlobal.Response):
         try:
@@ -88,9 +116,6 @@ class GlobalPlannerNode(Node):
                 if not np.all(np.isfinite(xy)):
                     raise MessageError("a visited position is not finite")
             belief_msg = self._belief_for(request.belief_stamp)
-            if belief_msg is None:
-                raise MessageError(f"no belief for t = {from_time(request.belief_stamp):.1f} s "
-                                   f"within {self.belief_wait:.0f} s")
             belief = belief_from_msg(belief_msg, self.params, self.grid)
             directive = serve_plan(self.planner, pose, belief, t_rem, visits)
         except (MessageError, ValueError) as exc:

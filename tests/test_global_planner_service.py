@@ -1,0 +1,134 @@
+"""The global planner's service is not held up by bad requests: malformed and stale ones are
+answered at once, so a good request behind a burst of them waits for no more than one solve."""
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
+
+KEPT = [10.0 + 0.5 * k for k in range(8)]            # the KEEP = 8 latest beliefs: t = 10.0 .. 13.5
+PUBLISHED = [9.0, 9.5] + KEPT                       # 9.0 and 9.5 arrive, then drop out of the node's store
+
+
+def _request(stamp: float, t_remaining: float = 100.0, ids=(), positions=(), x: float = 3.0):
+    from geometry_msgs.msg import Point
+
+    from himos_msgs.srv import PlanGlobal
+    from himos_sim.nodes.convert import to_time
+
+    req = PlanGlobal.Request(t_remaining=t_remaining, belief_stamp=to_time(stamp))
+    req.pose.position.x, req.pose.position.y = x, 3.0
+    req.pose.orientation.w = 1.0
+    req.visited_ids = list(ids)
+    req.visited_positions = [Point(x=float(px), y=float(py)) for px, py in positions]
+    return req
+
+
+def _spin_until(ex, done, seconds: float) -> float:
+    """Spin until ``done()`` or ``seconds`` have passed; the time it took."""
+    t0 = time.monotonic()
+    while not done() and time.monotonic() - t0 < seconds:
+        ex.spin_once(timeout_sec=0.05)
+    return time.monotonic() - t0
+
+
+@pytest.mark.timeout(90)
+def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from himos_msgs.msg import BeliefState
+    from himos_msgs.srv import PlanGlobal
+    from himos_planning.belief import Belief
+    from himos_planning.nodes.convert import belief_to_msg
+    from himos_planning.nodes.global_planner_node import GlobalPlannerNode
+    from himos_sim.nodes.common import LATEST, RELIABLE
+    from himos_sim.params import load_params
+    from himos_sim.sensors import flc_model, fls_model
+    from himos_sim.world.map_io import load_map
+    from himos_sim.world.suite import resolve_map_path
+
+    params = load_params()
+    grid = load_map(resolve_map_path("easy_01")).grid
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    nodes = []
+    try:
+        gp = GlobalPlannerNode(context=context, parameter_overrides=[Parameter("map", value="easy_01"),
+                                                                     Parameter("belief_wait", value=10.0)])
+        client_node = Node("tester", context=context)
+        nodes = [gp, client_node]
+        ex = SingleThreadedExecutor(context=context)
+        for n in nodes:
+            ex.add_node(n)
+        pub = client_node.create_publisher(BeliefState, "/himos/belief/state", LATEST)
+        cli = client_node.create_client(PlanGlobal, "/himos/plan_global", qos_profile=RELIABLE)  # 21 replies
+        belief = Belief(grid, params.belief, fls_model(params), flc_model(params))
+
+        def publish(t: float) -> None:
+            belief.t = t
+            pub.publish(belief_to_msg(belief))
+
+        def kept() -> list[float]:
+            with gp._arrived:
+                return sorted(gp._beliefs)
+
+        for t in PUBLISHED:
+            publish(t)
+        _spin_until(ex, lambda: kept() == KEPT, 20)
+        assert kept() == KEPT
+        assert cli.wait_for_service(timeout_sec=10)
+
+        malformed = [_request(12.0, t_remaining=-5.0), _request(12.0, t_remaining=float("nan")),
+                     _request(12.0, t_remaining=float("inf")), _request(12.0, t_remaining=-1e-3),
+                     _request(12.0, ids=[1, 2], positions=[(1.0, 1.0)]),
+                     _request(12.0, ids=[1], positions=[]), _request(12.0, ids=[], positions=[(1.0, 1.0)]),
+                     _request(12.0, ids=[4], positions=[(float("nan"), 1.0)]),
+                     _request(12.0, x=float("nan")), _request(12.0, x=float("inf"))]
+        stale_stamps = [0.0, 0.0, 0.5, 1.0, 2.5, 5.0, 8.0, 9.0, 9.5, 9.999]
+        bad = [cli.call_async(r) for r in malformed + [_request(t) for t in stale_stamps]]
+        good = cli.call_async(_request(KEPT[-1]))
+        took = _spin_until(ex, good.done, 30)
+        assert good.done(), "no reply to the good request within 30 s"
+        _spin_until(ex, lambda: all(f.done() for f in bad), 10)
+
+        replies = [f.result() for f in bad]
+        assert all(r is not None and not r.success and r.message for r in replies)
+        assert all("t_remaining" in r.message for r in replies[:4])
+        assert all("visited ids" in r.message for r in replies[4:7])
+        assert "visited position is not finite" in replies[7].message
+        assert all("pose has non-finite values" in r.message for r in replies[8:10])
+        for r, t in zip(replies[len(malformed):], stale_stamps):
+            assert f"belief t = {t:g} s is older than the oldest kept belief, t = 10 s" in r.message, r.message
+        reply = good.result()
+        assert reply.success, reply.message
+        assert (reply.directive.header.stamp.sec, reply.directive.header.stamp.nanosec) == (13, 500_000_000)
+        # One solve, not ten 10 s waits for beliefs that never come (the margin allows a loaded machine).
+        assert took < 5.0, f"the good request was answered after {took:.1f} s"
+        assert gp.calls == 1                       # only the good request was planned
+
+        # A stamp between kept ones that never arrived: rejected at once too.
+        gap = cli.call_async(_request(12.3))
+        assert _spin_until(ex, gap.done, 10) < 5.0
+        assert not gap.result().success and "no belief for t = 12.3 s" in gap.result().message
+        # A stamp newer than every kept one is waited for: it may still be on its way ...
+        later = cli.call_async(_request(14.0))
+        threading.Timer(0.5, publish, args=(14.0,)).start()
+        assert _spin_until(ex, later.done, 10) < 5.0
+        assert later.result().success, later.result().message
+        # ... but not after a newer one has arrived instead.
+        lost = cli.call_async(_request(14.2))
+        threading.Timer(0.5, publish, args=(14.5,)).start()
+        assert _spin_until(ex, lost.done, 10) < 5.0
+        assert not lost.result().success and "no belief for t = 14.2 s" in lost.result().message
+        assert gp.calls == 2
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
