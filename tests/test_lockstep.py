@@ -145,3 +145,29 @@ def test_a_stalled_planner_is_reported_within_seconds_with_the_update_it_owes():
     assert out["resent"] == 0              # a node that is busy is waited for, not resent to
     batch = _batch("boustrophedon", 10.0)
     assert out["trajectory"] == batch.trajectory
+
+
+@pytest.mark.timeout(300)
+def test_realtime_mission_counts_late_plans_in_its_summary_and_its_bag(tmp_path):
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "bag"
+    himos = Path(sys.executable).parent / "himos"
+    proc = subprocess.run([str(himos), "mission", "--planner", "himos", "--map", "easy_01", "--budget", "15",
+                           "--mode", "realtime", "--bag", str(bag)], capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    m = re.search(r"late plans: (\d+) of 30 steps", proc.stdout)
+    assert m, proc.stdout
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/himos/mission/status"]
+        statuses = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+        plans = [c for c in reader.connections if c.topic == "/himos/local/plan"]
+        n_plans = sum(1 for _ in reader.messages(connections=plans))
+    final = [s for s in statuses if s.state == 1][-1]
+    assert final.late_plans == int(m.group(1)) and final.elapsed == 15.0
+    assert n_plans >= 30 // 4 - 1       # a local plan per window of N_exec steps

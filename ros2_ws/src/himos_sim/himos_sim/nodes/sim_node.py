@@ -26,9 +26,10 @@ Time modes (parameter ``mode``):
                         ``stall_report`` seconds, and every ``stall_report`` seconds after, the
                         node that has not answered, and what it is doing, is logged and put into
                         the mission status.
-    realtime            a 2 Hz wall-clock timer steps the vehicle with the command stamped for
-                        that step, which may arrive any time before; a step without its command
-                        holds the previous one and counts as a late plan (MissionStatus.late_plans).
+    realtime            a 2 Hz wall-clock timer, started by the first command, steps the vehicle
+                        with the command stamped for that step, which may arrive any time before;
+                        a step without its command holds the previous one and counts as a late
+                        plan (MissionStatus.late_plans).
 
 Parameters: map (file or suite name), start [x, y, yaw], budget [s], seed, params_file ('' =
 shipped file), mode, wait_for_nodes, resend_after [s], stall_report [s].  Invalid parameters
@@ -161,9 +162,7 @@ class SimNode(Node):
         self.started = True
         self.get_logger().info("every node announced and matched: mission starts")
         self.publish_update()
-        if self.mode == "realtime":
-            self._tick = self.create_timer(self.dt, self._realtime_step)
-        else:
+        if self.mode == "lockstep":
             self._watch = self.create_timer(0.25, self._watchdog)
 
     # -- publishing --------------------------------------------------------------------------
@@ -262,6 +261,10 @@ class SimNode(Node):
         if self.mode == "realtime":
             if k >= self.sim.steps:
                 self._commands[k] = u
+            if self._tick is None:
+                # The clock starts with the first command, as a vehicle starts its mission once
+                # its planner is up; from then on every step runs on time, with or without one.
+                self._tick = self.create_timer(self.dt, self._realtime_step)
             return
         if k != self.sim.steps:
             return  # a duplicate of a command already executed (or not for this step)
