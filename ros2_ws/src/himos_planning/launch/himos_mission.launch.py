@@ -9,6 +9,8 @@ planner; optionally the recorder), with the same parameters:
 ``himos mission`` additionally waits for the end of the mission and stops every node; here, the
 launch ends when the simulator is stopped (Ctrl-C), as launch files usually do.
 """
+from typing import List
+
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition, LaunchConfigurationEquals
@@ -32,6 +34,10 @@ def generate_launch_description():
     common = {"map": cfg["map"], "params_file": cfg["params_file"]}
     budget = ParameterValue(cfg["budget"], value_type=float)
     seed = ParameterValue(cfg["seed"], value_type=int)
+    # The simulator starts t = 0 once these nodes have announced and matched (nodes/lockstep.py).
+    wait_for_nodes = ParameterValue(PythonExpression([
+        "['belief_mapper', 'local_planner'] + (['global_planner'] if '", cfg["planner"], "' == 'himos' else [])"
+        " + (['himos_recorder'] if '", cfg["bag"], "' != '' else [])"]), value_type=List[str])
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=doc) for name, (default, doc) in args.items()]
         + [
@@ -40,12 +46,13 @@ def generate_launch_description():
                  condition=IfCondition(PythonExpression(["'", cfg["bag"], "' != ''"]))),
             Node(package="himos_sim", executable="himos_sim_node", name="himos_sim",
                  parameters=[{**common, "start": ParameterValue(cfg["start"], value_type=None), "budget": budget,
-                              "seed": seed, "mode": cfg["mode"]}]),
+                              "seed": seed, "mode": cfg["mode"], "wait_for_nodes": wait_for_nodes}]),
             Node(package="himos_planning", executable="belief_mapper", name="belief_mapper", parameters=[common]),
             Node(package="himos_planning", executable="global_planner", name="global_planner",
                  parameters=[{**common, "seed": seed}],
                  condition=LaunchConfigurationEquals("planner", "himos")),
             Node(package="himos_planning", executable="local_planner", name="local_planner",
-                 parameters=[{**common, "planner": cfg["planner"], "budget": budget, "seed": seed}]),
+                 parameters=[{**common, "planner": cfg["planner"], "budget": budget, "seed": seed,
+                              "mode": cfg["mode"]}]),
         ]
     )
