@@ -38,6 +38,7 @@ from himos_planning.hierarchy import serve_plan
 from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
 from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
 from himos_sim.nodes.convert import MessageError, from_pose, from_time
+from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
 
@@ -65,6 +66,7 @@ class GlobalPlannerNode(Node):
         # A deep request queue: with the services' default depth of 10, a burst of bad requests
         # would push a good one out unanswered.
         self.create_service(PlanGlobal, "/himos/plan_global", self.on_request, qos_profile=RELIABLE)
+        self.graph = GraphMember(self, ["/himos/belief/state", "/himos/plan_global"], {})
         self.get_logger().info("ready: /himos/plan_global")
 
     def destroy_node(self) -> None:
