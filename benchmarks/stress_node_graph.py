@@ -7,7 +7,10 @@
 The script starts ``--hogs`` busy-loop processes itself and stops them, by pid, on every way out.
 Under that load it runs, in this order:
 
-1. ``--tests`` repetitions of the node-graph tests (or ``--test-cmd``), counting passes;
+1. ``--tests`` repetitions of the node-graph tests (or ``--test-cmd``), counting passes; with
+   ``--bystander``, lockstep HIMoS missions run back to back meanwhile (each in its own ROS
+   domain, as every ``himos mission``), and each must finish unharmed: no node restarted, and
+   bag == batch;
 2. ``--missions`` lockstep missions through ``himos mission`` (separate processes, recorded), each
    compared with the batch runner for the same map, planner, start, budget and seed: the bag's
    timeline and trajectory (``himos evaluate``) must equal the batch run's;
@@ -81,8 +84,72 @@ class LoadSampler:
         self._stop.set()
 
 
+def fly_and_compare(planner: str, map_name: str, budget: float, seed: int, folder: Path) -> dict:
+    """One ``himos mission`` (lockstep, recorded) and the batch run of the same mission."""
+    import numpy as np
+
+    from himos_planning.planners import make_planner
+    from himos_planning.recording.evaluate import evaluate_bag
+    from himos_planning.runner.mission import run_mission
+    from himos_planning.runner.run_cli import default_start
+    from himos_sim.params import load_params
+    from himos_sim.world.map_io import load_map
+    from himos_sim.world.suite import resolve_map_path
+
+    world = load_map(resolve_map_path(map_name))
+    start = np.asarray(default_start(world), dtype=float)
+    bag = folder / "bag"
+    t0 = time.monotonic()
+    proc = subprocess.run([str(BIN / "himos"), "mission", "--planner", planner, "--map", map_name,
+                           "--start", ",".join(repr(float(v)) for v in start), "--budget", str(budget),
+                           "--seed", str(seed), "--bag", str(bag), "--timeout", "3600"],
+                          capture_output=True, text=True)
+    rec = {"planner": planner, "map": map_name, "budget_s": budget, "seed": seed,
+           "wall_s": time.monotonic() - t0, "finished": proc.returncode == 0,
+           "restarts": proc.stderr.count("restarting it"), "equal": False}
+    if proc.returncode == 0:
+        ev_json = folder / "evaluated.json"
+        evaluate_bag(bag, json_out=ev_json)
+        ev = json.loads(ev_json.read_text())
+        batch = run_mission(world, make_planner(planner), start, float(budget), seed, load_params(None))
+        rec["equal"] = bool(ev["timeline"] == batch.timeline and _same_trajectory(ev["trajectory"], batch.trajectory))
+        rec["sampled"], rec["batch_sampled"] = ev["sampled"], batch.sampled
+        resent = re.search(r"updates resent: (\d+)", proc.stdout)
+        rec["resent"] = int(resent.group(1)) if resent else 0
+    else:
+        rec["stderr_tail"] = proc.stderr[-1500:]
+    return rec
+
+
+class Bystander:
+    """Lockstep HIMoS missions back to back in a thread, until stopped (another user's work)."""
+
+    def __init__(self, work: str):
+        self.runs: list[dict] = []
+        self._stop = threading.Event()
+        self._work = Path(work)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        i = 0
+        while not self._stop.is_set():
+            self.runs.append(fly_and_compare("himos", "hard_02", 300.0, 0, self._work / f"bystander_{i:02d}"))
+            r = self.runs[-1]
+            print(f"  bystander {i + 1}: {'finished' if r['finished'] else 'FAILED'}, restarts {r['restarts']}, "
+                  f"bag == batch: {r['equal']}, wall {r['wall_s']:.0f} s", flush=True)
+            i += 1
+
+    def stop(self) -> dict:
+        self._stop.set()
+        self._thread.join()
+        return {"runs": self.runs, "unharmed": sum(r["finished"] and r["equal"] and not r["restarts"]
+                                                   for r in self.runs)}
+
+
 def run_tests(args, load: LoadSampler) -> dict:
     load.phase = "tests"
+    bystander = Bystander(args.work) if args.bystander else None
     cmd = shlex.split(args.test_cmd) if args.test_cmd else [sys.executable, "-m", "pytest", "-q", *GRAPH_TESTS]
     runs = []
     for i in range(args.tests):
@@ -94,7 +161,10 @@ def run_tests(args, load: LoadSampler) -> dict:
               f"{runs[-1]['summary']}", flush=True)
         if not runs[-1]["ok"]:
             (Path(args.work) / f"tests_{i + 1}.log").write_text(proc.stdout + proc.stderr)
-    return {"command": " ".join(cmd), "runs": runs, "passed": sum(r["ok"] for r in runs), **load.report("tests")}
+    out = {"command": " ".join(cmd), "runs": runs, "passed": sum(r["ok"] for r in runs), **load.report("tests")}
+    if bystander is not None:
+        out["bystander"] = bystander.stop()
+    return out
 
 
 def _same_trajectory(a, b) -> bool:
@@ -108,50 +178,15 @@ def _same_trajectory(a, b) -> bool:
 
 
 def run_missions(args, load: LoadSampler) -> dict:
-    import numpy as np
-
-    from himos_planning.planners import make_planner
-    from himos_planning.recording.evaluate import evaluate_bag
-    from himos_planning.runner.mission import run_mission
-    from himos_sim.params import load_params
-    from himos_sim.world.map_io import load_map
-    from himos_sim.world.suite import resolve_map_path
-
     load.phase = "missions"
-    params = load_params(None)
     out = []
     for i in range(args.missions):
         planner, map_name, budget = MISSIONS[i % len(MISSIONS)]
-        seed = i // len(MISSIONS)
-        world = load_map(resolve_map_path(map_name))
-        from himos_planning.runner.run_cli import default_start
-
-        start = np.asarray(default_start(world), dtype=float)
-        bag = Path(args.work) / f"mission_{i:02d}" / "bag"
-        t0 = time.monotonic()
-        proc = subprocess.run([str(BIN / "himos"), "mission", "--planner", planner, "--map", map_name,
-                               "--start", ",".join(repr(float(v)) for v in start), "--budget", str(budget),
-                               "--seed", str(seed), "--bag", str(bag), "--timeout", "1200"],
-                              capture_output=True, text=True)
-        wall = time.monotonic() - t0
-        rec = {"planner": planner, "map": map_name, "budget_s": budget, "seed": seed, "wall_s": wall,
-               "finished": proc.returncode == 0}
-        if proc.returncode == 0:
-            ev_json = bag.parent / "evaluated.json"
-            evaluate_bag(bag, json_out=ev_json)
-            ev = json.loads(ev_json.read_text())
-            batch = run_mission(world, make_planner(planner), start, float(budget), seed, params)
-            rec["equal"] = bool(ev["timeline"] == batch.timeline and _same_trajectory(ev["trajectory"], batch.trajectory))
-            rec["sampled"], rec["batch_sampled"] = ev["sampled"], batch.sampled
-            resent = re.search(r"updates resent: (\d+)", proc.stdout)
-            rec["resent"] = int(resent.group(1)) if resent else 0
-        else:
-            rec["equal"] = False
-            rec["stderr_tail"] = proc.stderr[-1500:]
+        rec = fly_and_compare(planner, map_name, float(budget), i // len(MISSIONS), Path(args.work) / f"mission_{i:02d}")
         out.append(rec)
-        print(f"mission {i + 1}/{args.missions}: {planner} {map_name} {budget} s seed {seed}: "
+        print(f"mission {i + 1}/{args.missions}: {planner} {map_name} {budget} s seed {rec['seed']}: "
               f"{'finished' if rec['finished'] else 'FAILED'}, bag == batch: {rec['equal']}, "
-              f"wall {wall:.0f} s, resent {rec.get('resent', '-')}", flush=True)
+              f"wall {rec['wall_s']:.0f} s, resent {rec.get('resent', '-')}", flush=True)
     return {"runs": out, "finished": sum(r["finished"] for r in out), "equal": sum(r["equal"] for r in out),
             **load.report("missions")}
 
@@ -193,6 +228,7 @@ def main() -> int:
     ap.add_argument("--tests", type=int, default=1, help="repetitions of the node-graph tests")
     ap.add_argument("--test-cmd", default="", help="command instead of the node-graph tests (e.g. 'make test')")
     ap.add_argument("--checkout", default=str(ROOT), help="where the test command runs (e.g. a fresh clone)")
+    ap.add_argument("--bystander", action="store_true", help="run HIMoS missions alongside the tests")
     ap.add_argument("--missions", type=int, default=20, help="lockstep missions compared with batch runs")
     ap.add_argument("--realtime", type=float, default=600.0, help="real-time HIMoS mission budget [s] (0: none)")
     ap.add_argument("--realtime-map", default="hard_02")
@@ -216,6 +252,10 @@ def main() -> int:
     if "tests" in record:
         t = record["tests"]
         print(f"  tests: {t['passed']} of {len(t['runs'])} passed (load median {t['load_median']}, max {t['load_max']})")
+        if "bystander" in t:
+            b = t["bystander"]
+            print(f"  bystander missions: {b['unharmed']} of {len(b['runs'])} unharmed (finished, no restart, "
+                  f"bag == batch)")
     if "missions" in record:
         m = record["missions"]
         print(f"  lockstep missions: {m['finished']} of {len(m['runs'])} finished, {m['equal']} with bag == batch "
@@ -228,7 +268,9 @@ def main() -> int:
         print(f"saved {save(args.save, record)}")
     ok = all([record.get("tests", {}).get("passed", 0) == len(record.get("tests", {}).get("runs", [])),
               record.get("missions", {}).get("equal", 0) == len(record.get("missions", {}).get("runs", [])),
-              record.get("realtime", {}).get("finished", True)])
+              record.get("realtime", {}).get("finished", True),
+              all(r["finished"] and r["equal"] and not r["restarts"]
+                  for r in record.get("tests", {}).get("bystander", {}).get("runs", []))])
     return 0 if ok else 1
 
 

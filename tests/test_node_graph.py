@@ -363,7 +363,8 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
 
     s = evaluate_bag(bag)
     assert s["final_time_s"] == 80.0 and s["matches_live_run"]
-    assert s["messages"]["/himos/dlc"] == 161
+    assert s["updates"] == 161       # one per stamp; an update the simulator resent is in the bag twice
+    assert s["messages"]["/himos/dlc"] == 161 + s["resent_updates"]
     restarted = json.loads((bag.parent / "bag.logs" / "pids.json").read_text())["children"]["global_planner"]
     assert restarted != victim.pid          # the launcher wrote the restarted planner's pid
     _no_leftovers(bag.parent / "bag.logs", seen)

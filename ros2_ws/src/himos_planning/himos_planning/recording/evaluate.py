@@ -82,6 +82,8 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
                "total_targets": total, "ratio": result.ratio,
                "reported_ratio": float(status.confirmation_ratio) if status is not None else None,
                "matches_live_run": reported == recomputed, "final_time_s": timeline[-1][0],
+               "updates": len(timeline),
+               "resent_updates": int(getattr(status, "resent_updates", 0)) if status is not None else 0,
                "complete": (bag / "metadata.yaml").exists() and "complete: 'true'" in
                (bag / "metadata.yaml").read_text()}
     if json_out:

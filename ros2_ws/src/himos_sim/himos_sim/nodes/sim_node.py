@@ -237,6 +237,7 @@ class SimNode(Node):
             for pub, msg in self._last_update:   # unchanged: receivers de-duplicate by stamp
                 pub.publish(msg)
             why += "; update resent"
+            self.get_logger().info(f"resent the update at t = {self.sim.t:.1f} s after {waited:.1f} s: {why}")
         if waited >= self.stall_report and now - self._reported_at >= self.stall_report:
             self._reported_at = now
             self._stall = f"stalled {waited:.0f} s at t = {self.sim.t:.1f} s: {why}"
