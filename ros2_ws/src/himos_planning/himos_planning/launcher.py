@@ -11,8 +11,10 @@ node exits early, the launcher says which, publishes a FAILED mission status, st
 exits 1.  No child outlives the launcher: every
 child is signalled (SIGINT, then SIGKILL after a grace period) on every way out, Ctrl-C included.
 
-Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID`` derived from the launcher's pid,
-unless set), with discovery confined to this host, so parallel missions never cross-talk.
+Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID``, unless set, claimed with
+:func:`himos_sim.ros_env.claim_domain` for the launcher's lifetime, so no other mission or test
+run on this host has it), with discovery confined to this host, so parallel missions never
+cross-talk.
 Node logs go to ``<log dir>/<node>.log``; ``<log dir>/pids.json`` holds the launcher's pid and its
 current children's (``{"launcher": pid, "children": {node: pid}}``), rewritten atomically on every
 start and restart, so that a test or a user can find exactly this mission's processes.
@@ -74,7 +76,10 @@ class Mission:
         self.log_dir = Path(args.log_dir or (str(args.bag) + ".logs" if args.bag else "out/mission_logs"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = apply_discovery_defaults(dict(os.environ))
-        self.env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+        if "ROS_DOMAIN_ID" not in self.env:
+            from himos_sim.ros_env import claim_domain
+
+            self.env["ROS_DOMAIN_ID"] = str(claim_domain())
         self.env.setdefault("PYTHONUNBUFFERED", "1")
         self._write_pids()       # replaces the pids of an earlier mission that used this log dir
 
