@@ -13,7 +13,8 @@ Under that load it runs, in this order:
    bag == batch;
 2. ``--missions`` lockstep missions through ``himos mission`` (separate processes, recorded), each
    compared with the batch runner for the same map, planner, start, budget and seed: the bag's
-   timeline and trajectory (``himos evaluate``) must equal the batch run's;
+   timeline and trajectory (``himos evaluate``) must equal the batch run's (both with wall-clock
+   solver caps that never bind, :func:`deterministic_params`);
 3. one real-time HIMoS mission of ``--realtime`` seconds on ``--realtime-map``: its late plans
    (steps without their command), degraded local plans, and the wall time of its solves.
 
@@ -84,8 +85,22 @@ class LoadSampler:
         self._stop.set()
 
 
+def deterministic_params(folder: Path) -> Path:
+    """A parameter file whose wall-clock solver caps never bind: both planners then stop on
+    counted work alone, so a mission repeats exactly under any load (README, "Time").  With the
+    shipped 3 s net, a solve starved by the load can stop at another iterate in the batch run
+    than in the node graph, and the two runs then differ for a reason that is not the graph's."""
+    import yaml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "deterministic.yaml"
+    path.write_text(yaml.safe_dump({"local_planner": {"max_wall_time": 60.0}, "global_planner": {"ils_time_cap": 60.0}}))
+    return path
+
+
 def fly_and_compare(planner: str, map_name: str, budget: float, seed: int, folder: Path) -> dict:
-    """One ``himos mission`` (lockstep, recorded) and the batch run of the same mission."""
+    """One ``himos mission`` (lockstep, recorded) and the batch run of the same mission, both with
+    :func:`deterministic_params`."""
     import numpy as np
 
     from himos_planning.planners import make_planner
@@ -99,8 +114,9 @@ def fly_and_compare(planner: str, map_name: str, budget: float, seed: int, folde
     world = load_map(resolve_map_path(map_name))
     start = np.asarray(default_start(world), dtype=float)
     bag = folder / "bag"
+    params = deterministic_params(folder)
     t0 = time.monotonic()
-    proc = subprocess.run([str(BIN / "himos"), "mission", "--planner", planner, "--map", map_name,
+    proc = subprocess.run([str(BIN / "himos"), "mission", "--planner", planner, "--map", map_name, "--params", str(params),
                            "--start", ",".join(repr(float(v)) for v in start), "--budget", str(budget),
                            "--seed", str(seed), "--bag", str(bag), "--timeout", "3600"],
                           capture_output=True, text=True)
@@ -111,7 +127,7 @@ def fly_and_compare(planner: str, map_name: str, budget: float, seed: int, folde
         ev_json = folder / "evaluated.json"
         evaluate_bag(bag, json_out=ev_json)
         ev = json.loads(ev_json.read_text())
-        batch = run_mission(world, make_planner(planner), start, float(budget), seed, load_params(None))
+        batch = run_mission(world, make_planner(planner), start, float(budget), seed, load_params(str(params)))
         rec["equal"] = bool(ev["timeline"] == batch.timeline and _same_trajectory(ev["trajectory"], batch.trajectory))
         rec["sampled"], rec["batch_sampled"] = ev["sampled"], batch.sampled
         resent = re.search(r"updates resent: (\d+)", proc.stdout)
