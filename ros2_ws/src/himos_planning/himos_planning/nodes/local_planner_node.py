@@ -3,17 +3,17 @@
 On every update (a /himos/belief/state and a /himos/odom with the same stamp) it asks the planner
 for the command of the step and publishes it on /himos/cmd_vel (geometry_msgs/TwistStamped, body
 frame, stamped with the mission time of the step it is for).
+With ``planner: himos`` (default) that is :class:`himos_planning.hierarchy.HimosPlanner`: a new
+local plan every N_exec steps, and a call of the /himos/plan_global service when v_next is
+reached (or its T_local has run out), carrying every region reached so far.  ``boustrophedon``,
+``mcts``, ``mcts_cheap`` and ``with_prior`` run the baselines through the same topics (With
+Prior reads the ground truth from the map file, as its definition requires).
 
 ``mode: lockstep`` (default): the command of each update is computed on that update; an update
 seen again (the simulator's resend) is answered with the same command, never planned twice.
 ``mode: realtime``: the planner runs ``lookahead`` steps ahead of the updates in a worker thread
 (runner/realtime.py), so the command of a step is sent before the step starts; a local solve
 that would be late is cut at its deadline (LocalPlan.degraded).
-With ``planner: himos`` (default) that is :class:`himos_planning.hierarchy.HimosPlanner`: a new
-local plan every N_exec steps, and a call of the /himos/plan_global service when v_next is
-reached (or its T_local has run out), carrying every region reached so far.  ``boustrophedon``,
-``mcts``, ``mcts_cheap`` and ``with_prior`` run the baselines through the same topics (With
-Prior reads the ground truth from the map file, as its definition requires).
 
 Publishes, besides the command:
     /himos/local/plan        himos_msgs/LocalPlan: trajectory, controls, solver status, time, iterations
@@ -241,8 +241,7 @@ class LocalPlannerNode(Node):
         """The worker's command for the step at ``t`` (sent before that step starts)."""
         self._send(t, u)
         self.steps += 1
-        pose = self.driver._latest[1] if self.driver is not None else np.zeros(3)
-        self._publish_planner_state(t, pose)
+        self._publish_planner_state(t, self.driver.latest_pose)
 
     # -- outputs -----------------------------------------------------------------------------
     def _publish_planner_state(self, t: float, pose: np.ndarray) -> None:

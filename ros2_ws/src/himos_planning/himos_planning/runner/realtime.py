@@ -125,6 +125,12 @@ class AheadDriver:
     def running(self) -> bool:
         return self._thread.is_alive()
 
+    @property
+    def latest_pose(self) -> np.ndarray | None:
+        """The last measured pose (None before the first update)."""
+        with self._cond:
+            return None if self._latest is None else self._latest[1].copy()
+
 
 def step_fn():
     """The simulator's vehicle model, for the prediction (one import point)."""
