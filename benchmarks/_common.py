@@ -7,6 +7,7 @@ import platform
 import time
 from pathlib import Path
 
+import himos_sim  # noqa: F401  (first: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results"

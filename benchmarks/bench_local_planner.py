@@ -20,6 +20,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -142,7 +142,9 @@ def test_a_stalled_planner_is_reported_within_seconds_with_the_update_it_owes():
     stalls = [m for m in probes[0].messages if m.startswith("stalled")]
     assert stalls, probes[0].messages[-5:]
     assert "at t = 5.0 s: local_planner has not answered (planning t = 5.0 s)" in stalls[0]
-    assert out["resent"] == 0              # a node that is busy is waited for, not resent to
+    # A node that says it is busy is waited for, never resent to.  (The mapper may still be sent
+    # an update again if the load keeps it from fusing within resend_after: that is not this case.)
+    assert not [why for t, why in out["resends"] if "local_planner" in why], out["resends"]
     batch = _batch("boustrophedon", 10.0)
     assert out["trajectory"] == batch.trajectory
 

@@ -61,7 +61,7 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
             time.sleep(0.05)
         time.sleep(1.0)  # deliver the final messages to every subscriber
         return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
-                "late": sim.late, "resent": sim.resent,
+                "late": sim.late, "resent": sim.resent, "resends": list(sim.resends),
                 "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
                 "local_planner": local}
     finally:

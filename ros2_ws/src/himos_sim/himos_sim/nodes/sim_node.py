@@ -99,6 +99,7 @@ class SimNode(Node):
         self.rejected = 0
         self.late = 0
         self.resent = 0
+        self.resends: list[tuple[float, str]] = []   # (mission time, why) of every resend
         self._commands: dict[int, np.ndarray] = {}   # realtime: step index -> command for it
         self._latest = np.zeros(3)
         self.finished = False
@@ -236,6 +237,7 @@ class SimNode(Node):
             self.resent += 1
             for pub, msg in self._last_update:   # unchanged: receivers de-duplicate by stamp
                 pub.publish(msg)
+            self.resends.append((self.sim.t, why))
             why += "; update resent"
             self.get_logger().info(f"resent the update at t = {self.sim.t:.1f} s after {waited:.1f} s: {why}")
         if waited >= self.stall_report and now - self._reported_at >= self.stall_report:
