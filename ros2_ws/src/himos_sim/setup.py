@@ -6,7 +6,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["config/*.yaml", "maps/*/*"]},
+    # maps/<name>/* is the compact suite, maps/paper/<name>/* and maps/tuning/<name>/* the others
+    package_data={package_name: ["config/*.yaml", "maps/*/*", "maps/paper/*/*", "maps/tuning/*/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

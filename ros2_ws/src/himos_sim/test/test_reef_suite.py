@@ -173,18 +173,23 @@ def _run(argv):
 
 
 def test_cli_list(capsys, shipped):
-    assert _run(["maps", "list"]) == 0
+    assert _run(["maps", "list", "--suite", "compact"]) == 0
     out, err = capsys.readouterr()
     assert err == ""
     lines = out.splitlines()
-    assert "frag" in lines[0] and "targets" in lines[0] and "class" in lines[0]
+    assert "frag" in lines[0] and "targets" in lines[0] and "class" in lines[0] and "coral m2" in lines[0]
     rows = [ln for ln in lines if ln.split() and ln.split()[0] in {e.name for e in SUITE}]
     assert len(rows) == 12
+    assert not any(ln.startswith("paper_") for ln in lines)  # --suite compact lists only the compact maps
     for (entry, _, s), row in zip(shipped, rows):
+        # map suite class seed hard% coral_m2 targets islands gap frag far% t_lb t_sweep
         cols = row.split()
-        assert cols[0] == entry.name and cols[1] == entry.difficulty
-        assert int(cols[-3]) == s["targets"]
-        assert float(cols[-1]) == pytest.approx(s["fragmentation"], abs=0.005)
+        assert cols[0] == entry.name and cols[1] == "compact" and cols[2] == entry.difficulty
+        assert int(cols[3]) == entry.seed
+        assert float(cols[5]) == pytest.approx(s["coral_m2"], abs=0.06)
+        assert int(cols[6]) == s["targets"]
+        assert float(cols[9]) == pytest.approx(s["fragmentation"], abs=0.005)
+        assert float(cols[10]) == pytest.approx(100 * s["far_share"], abs=0.05)
 
 
 def test_cli_preview_by_name_and_by_file(capsys, tmp_path):
@@ -200,10 +205,11 @@ def test_cli_preview_by_name_and_by_file(capsys, tmp_path):
 
 
 def test_cli_regenerate_to_folder(capsys, tmp_path):
-    assert _run(["maps", "regenerate", "--out", str(tmp_path)]) == 0
+    assert _run(["maps", "regenerate", "--suite", "compact", "--out", str(tmp_path)]) == 0
     out, _ = capsys.readouterr()
     assert out.count("wrote ") == 12
     assert (tmp_path / "hard_04" / "hard_04.yaml").is_file()
+    assert not (tmp_path / "paper").exists()
 
 
 @pytest.mark.parametrize("argv, fragment", [

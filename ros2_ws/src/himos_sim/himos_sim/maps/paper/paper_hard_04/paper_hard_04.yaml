@@ -1,0 +1,13 @@
+image: paper_hard_04.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: paper_hard_04_targets.csv
+seed: 3004
+name: paper_hard_04

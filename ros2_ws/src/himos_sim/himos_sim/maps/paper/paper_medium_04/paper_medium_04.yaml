@@ -1,0 +1,13 @@
+image: paper_medium_04.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: paper_medium_04_targets.csv
+seed: 2004
+name: paper_medium_04

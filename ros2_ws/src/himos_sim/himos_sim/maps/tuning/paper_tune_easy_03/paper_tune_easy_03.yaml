@@ -1,0 +1,13 @@
+image: paper_tune_easy_03.png
+resolution: 0.25
+origin:
+- 0.0
+- 0.0
+- 0.0
+labels:
+  sand: 0
+  hard: 1
+  coral: 2
+targets: paper_tune_easy_03_targets.csv
+seed: 1103
+name: paper_tune_easy_03
