@@ -148,6 +148,20 @@ def _top_fraction(score: np.ndarray, where: np.ndarray, n_cells: int) -> np.ndar
     return out
 
 
+def _cells_per_side(seed, difficulty: str, size_m: float, resolution: float, classes: dict) -> int:
+    """Check a generator's arguments (one error line each); the map's cells per side."""
+    if difficulty not in classes:
+        raise ValueError(f"unknown difficulty {difficulty!r}; expected one of {', '.join(classes)}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise ValueError(f"resolution must be a positive number, got {resolution!r}")
+    n = int(round(size_m / resolution)) if math.isfinite(size_m) else 0
+    if n < 8:
+        raise ValueError(f"size_m={size_m!r} gives {n} cells per side at {resolution} m/cell; need at least 8")
+    return n
+
+
 def generate_reef(seed: int, difficulty: str, size_m: float = 50.0, resolution: float = 0.25) -> SeabedWorld:
     """A square ``size_m`` x ``size_m`` reef map of class ``difficulty`` (easy/medium/hard).
 
@@ -156,15 +170,7 @@ def generate_reef(seed: int, difficulty: str, size_m: float = 50.0, resolution: 
     of the class are per area, so a larger map has proportionally more patches and targets.
     ``meta`` records the seed, the class and the drawn fractions.
     """
-    if difficulty not in REEF_CLASSES:
-        raise ValueError(f"unknown difficulty {difficulty!r}; expected one of {', '.join(DIFFICULTIES)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise ValueError(f"resolution must be a positive number, got {resolution!r}")
-    n = int(round(size_m / resolution)) if math.isfinite(size_m) else 0
-    if n < 8:
-        raise ValueError(f"size_m={size_m!r} gives {n} cells per side at {resolution} m/cell; need at least 8")
+    n = _cells_per_side(seed, difficulty, size_m, resolution, REEF_CLASSES)
     cls = REEF_CLASSES[difficulty]
     seed = int(seed)
     shape = (n, n)
@@ -415,15 +421,7 @@ def generate_paper_reef(seed: int, difficulty: str, size_m: float = 50.0, resolu
     class cannot be drawn at this size.  The classes are tuned for 50 m maps; the result is a
     deterministic function of ``(seed, difficulty, size_m, resolution)``.
     """
-    if difficulty not in PAPER_REEF_CLASSES:
-        raise ValueError(f"unknown difficulty {difficulty!r}; expected one of {', '.join(PAPER_REEF_CLASSES)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise ValueError(f"resolution must be a positive number, got {resolution!r}")
-    n = int(round(size_m / resolution)) if math.isfinite(size_m) else 0
-    if n < 8:
-        raise ValueError(f"size_m={size_m!r} gives {n} cells per side at {resolution} m/cell; need at least 8")
+    n = _cells_per_side(seed, difficulty, size_m, resolution, PAPER_REEF_CLASSES)
     from himos_sim.world.reef_stats import far_share, fragmentation
 
     cls = PAPER_REEF_CLASSES[difficulty]
