@@ -4,7 +4,7 @@ At every 0.5 s step :meth:`HimosPlanner.control` returns the next command of the
 plan.  A new local plan is made every N_exec steps (the plan's first N_exec controls are
 executed, then the belief is snapshotted again).  The global planner is asked for a new
 directive (v_next, T_local) at the start, when the vehicle reaches the region of v_next
-(HasReached, which marks it visited), and when the local budget T_local has run out without
+(HasReached: it enters the region, which marks it visited), and when the local budget T_local has run out without
 reaching it (the node is then marked visited too, so that an unreachable region cannot hold the
 vehicle; this case is counted in ``local_timeouts``).  When the global planner reports that no
 reward is left anywhere, the local planner continues without a terminal target, purely on
@@ -29,7 +29,7 @@ from collections import deque
 
 import numpy as np
 
-from himos_planning.global_planner import GlobalPlanner
+from himos_planning.global_planner import GlobalPlanner, has_reached
 from himos_planning.local_planner.planner import LocalPlanner
 from himos_planning.runner.mission import MissionContext, PlannerTimings
 
@@ -41,14 +41,6 @@ def serve_plan(global_planner, pose: np.ndarray, belief, t_remaining: float, vis
     for node_id, xy in visits:
         global_planner.mark_visited(int(node_id), np.asarray(xy, dtype=float))
     return global_planner.plan(pose, belief, t_remaining)
-
-
-def has_reached(pose: np.ndarray, directive) -> bool:
-    """HasReached: the vehicle is within the directive's reach radius of v_next."""
-    if directive.exhausted:
-        return False
-    return bool(np.hypot(pose[0] - directive.v_next[0], pose[1] - directive.v_next[1])
-                <= directive.reach_radius + 1e-9)
 
 
 class InProcessGlobal:
@@ -154,11 +146,10 @@ class HimosPlanner:
             if d.exhausted:
                 # No target: the longest horizon, information only (no terminal cost).
                 lp = self.local.params
-                v_next, t_local_rem, reach = None, lp.local_planner.h_max * lp.vehicle.dt, 0.0
+                v_next, t_local_rem = None, lp.local_planner.h_max * lp.vehicle.dt
             else:
-                v_next, t_local_rem, reach = d.v_next, d.t_local - (t - self.t_directive), d.reach_radius
-            plan = self.local.plan(pose, belief, v_next, t_local_rem, reach_radius=reach, u_prev=self._u_prev,
-                                   deadline=self.deadline)
+                v_next, t_local_rem = d.v_next, d.t_local - (t - self.t_directive)
+            plan = self.local.plan(pose, belief, v_next, t_local_rem, u_prev=self._u_prev, deadline=self.deadline)
             self.timings.local_solve_s.append(plan.solve_time)
             self.plans.append((t, plan))
             self._buffer.extend(plan.u[: self.local.params.local_planner.n_exec])

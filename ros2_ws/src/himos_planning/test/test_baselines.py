@@ -187,11 +187,11 @@ def test_with_prior_mission_visits_the_route_in_order():
     assert follower.marked == route.ids[:len(follower.marked)].tolist() and len(follower.marked) >= 3
     reached = [node for _, node, ok in planner.reached if ok]
     assert len(reached) >= 0.75 * len(planner.reached)
-    # the trajectory passes within the reach radius of each reached node, in route order
+    # the trajectory enters the region (square of the reach radius) of each reached node, in route order
     traj = np.array(res.trajectory)[:, 1:3]
     first = []
     for node in reached:
-        d = np.hypot(*(traj - follower.graph.centre[node]).T)
+        d = np.max(np.abs(traj - follower.graph.centre[node]), axis=1)
         hit = np.flatnonzero(d <= follower.reach_radius(float(follower.graph.half_size[node])) + 1e-6)
         assert hit.size
         first.append(hit[hit >= (first[-1] if first else 0)][0])

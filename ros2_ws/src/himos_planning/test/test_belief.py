@@ -107,3 +107,26 @@ def test_copy_is_independent():
     c = b.copy()
     c.update_dlc(np.array([1]), np.array([1], dtype=np.uint8))
     assert b.l_c[1] == 0.0 and not b.dlc_covered[1]
+
+
+def test_target_logodds_is_the_logit_of_target_prob():
+    b = _belief()
+    rng = np.random.default_rng(4)
+    b.l_s[:] = rng.uniform(PARAMS.belief.l_min, PARAMS.belief.l_max, b.l_s.size).astype(np.float32)
+    b.l_c[:] = rng.uniform(PARAMS.belief.l_min, PARAMS.belief.l_max, b.l_c.size).astype(np.float32)
+    p = b.target_prob()
+    assert np.allclose(b.target_logodds(), np.log(p) - np.log1p(-p), rtol=1e-9, atol=1e-9)
+
+
+def test_flc_lambda0_is_low_only_where_the_candidate_belief_is_uncertain():
+    """Sec. V-B / V-D: Lambda_0^FLC = |logit P(c=1)|, the belief the candidate map thresholds;
+    sand the FLS has confirmed is known to the FLC too, although l^C (given s = 1) is still 0."""
+    from himos_planning.local_planner.belief_dynamics import snapshot
+
+    b = _belief()
+    sand = np.arange(GRID.size) < GRID.size // 2
+    b.l_s[sand] = PARAMS.belief.l_min            # confirmed sand, never seen by the FLC
+    snap = snapshot(b, PARAMS.local_planner.delta, pool_factor=1)
+    assert np.all(np.abs(b.l_c[sand]) == 0.0)  # the conditional belief alone would call it unknown
+    assert snap.lam0_flc[sand].min() > 6.0     # P(c=1) < 0.0025
+    assert snap.lam0_flc[~sand].max() == pytest.approx(abs(math.log(0.25 / 0.75)), rel=1e-6)

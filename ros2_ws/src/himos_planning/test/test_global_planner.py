@@ -169,13 +169,14 @@ def test_gp_sigma_is_high_where_sparsely_observed_and_low_where_pinned():
     X = np.vstack([block, block + [20.0, 0.0]])
     nu2 = np.r_[np.full(9, 0.005), np.full(9, 0.2)]
     rho = np.r_[np.full(9, 0.9), np.full(9, 0.9)]
-    gp = train_gp(X, rho, nu2, P.gp_length_scale, P.gp_signal_variance, P.gp_prior_mean, P.gp_jitter)
+    m0 = 0.5   # the general form mu = m0 + k^T (K + R)^-1 (rho - m0); the default m0 = 0 is tested below
+    gp = train_gp(X, rho, nu2, P.gp_length_scale, P.gp_signal_variance, m0, P.gp_jitter)
     mu, s2 = gp.predict(X)
     assert s2[:9].max() < s2[9:].min()                     # pinned vs sparsely observed
     assert s2[:9].max() < 0.01 and abs(mu[4] - 0.9) < 0.03
     far_mu, far_s2 = gp.predict(np.array([[200.0, 200.0]]))
     assert far_s2[0] == pytest.approx(P.gp_signal_variance, abs=1e-12)   # far from data: prior
-    assert far_mu[0] == pytest.approx(P.gp_prior_mean, abs=1e-12)
+    assert far_mu[0] == pytest.approx(m0, abs=1e-12)
     near, mid = gp.predict(np.array([[4.0, 8.0], [4.0, 14.0]]))[1]
     assert s2[:9].max() < near < mid < P.gp_signal_variance
 
@@ -187,9 +188,28 @@ def test_gp_without_micro_nodes_is_the_prior():
     grid = grid_m(20.0)
     planner = GlobalPlanner(grid, P)
     ids, mu, s2 = planner.posterior(np.full(grid.size, 0.5))
-    assert ids.size == planner.graph.n_macro and np.all(mu == 0.5) and np.all(s2 == 0.25)
+    # the default prior mean is the paper's zero (Eq. 5): an unexplored node earns beta sigma only
+    assert ids.size == planner.graph.n_macro and np.all(mu == 0.0) and np.all(s2 == 0.25)
     r = calc_info_reward(mu, s2, planner.graph.area[ids], np.zeros(ids.size, bool), P.beta, P.micro_size)
-    assert np.allclose(r, (0.5 + 0.6 * 0.5) * 4.0)
+    assert np.allclose(r, (0.0 + 0.6 * 0.5) * 4.0)
+
+
+def test_default_gp_mean_is_the_papers_formula():
+    # mu = k^T (K + R)^-1 rho (Sec. IV-B), with the parameter file's values, on a planner posterior
+    assert P.gp_prior_mean == 0.0
+    grid = grid_m(12.0)
+    planner = GlobalPlanner(grid, P)
+    rng = np.random.default_rng(3)
+    prob = np.full(grid.size, 0.5)
+    prob[: grid.size // 2] = rng.uniform(0.0, 1.0, grid.size // 2)
+    planner.graph.force_split(planner.graph.active_ids()[planner.graph.is_macro[planner.graph.active_ids()]][:4])
+    ids, mu, _ = planner.posterior(prob)
+    from himos_planning.global_planner.node_stats import aggregate_node_stats
+    st = aggregate_node_stats(planner.graph, prob, prob * (1.0 - prob))
+    k = sq_exp_kernel(st.points, st.points, P.gp_length_scale, P.gp_signal_variance)
+    ks = sq_exp_kernel(st.points, planner.graph.centre[ids], P.gp_length_scale, P.gp_signal_variance)
+    mu_ref = ks.T @ np.linalg.solve(k + np.diag(st.nu2) + P.gp_jitter * np.eye(len(st.rho)), st.rho)
+    assert st.rho.size > 0 and np.max(np.abs(mu - mu_ref)) < 1e-9
 
 
 def test_kernel_is_squared_exponential():
@@ -392,7 +412,8 @@ def test_has_reached_radius_rule():
     c = d.v_next
     assert d.reach_radius == 2.0
     assert planner.has_reached(c + [1.99, 0.0], d) and planner.has_reached(c + [0.0, -2.0], d)
-    assert not planner.has_reached(c + [1.5, 1.5], d)           # inside the square, outside the disc
+    assert planner.has_reached(c + [1.9, 1.9], d)               # entering the square counts (issue 15)
+    assert not planner.has_reached(c + [2.01, 1.0], d) and not planner.has_reached(c + [-1.0, -2.05], d)
     assert not planner.has_reached(np.r_[c + [2.01, 0.0], 1.0], d)
     assert planner.has_reached(np.r_[c + [0.3, 0.0], 1.0], d)      # [x, y, theta] poses too
     assert planner.reach_radius(0.1) == P.reach_min_radius

@@ -231,7 +231,7 @@ def test_known_map_no_candidates_goes_to_v_next():
     planner = LocalPlanner(belief.grid, P_DET)
     x0 = np.array([5.0, 5.0, 0.0])
     v_next = np.array([8.0, 9.0])
-    plan = planner.plan(x0, belief, v_next, t_local_remaining=12.0, reach_radius=0.0)
+    plan = planner.plan(x0, belief, v_next, t_local_remaining=12.0)
     _check_feasible(plan, x0)
     assert np.hypot(*(plan.x[-1, :2] - v_next)) < 0.5
     assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
@@ -247,7 +247,7 @@ def test_confident_candidate_beside_the_vehicle_is_flown_over():
     assert belief.target_prob()[flat] > LP.delta
     planner = LocalPlanner(g, P_DET)
     x0 = np.array([10.0, 10.0, 0.0])
-    plan = planner.plan(x0, belief, np.array([16.0, 10.0]), t_local_remaining=40.0, reach_radius=1.0)
+    plan = planner.plan(x0, belief, np.array([16.0, 10.0]), t_local_remaining=40.0)
     _check_feasible(plan, x0)
     target = np.array(g.centre_of(r, c))
     fp = SquareFootprint(g, P.sensors.dlc.side)
@@ -289,7 +289,7 @@ def test_mission_plans_are_feasible_and_never_worse_than_their_candidates():
     u_prev = np.zeros(3)
     for cycle in range(6):
         plan = planner.plan(sim.pose, belief, np.array([30.0, 35.0]), t_local_remaining=60.0 - 2 * cycle,
-                            reach_radius=1.0, u_prev=u_prev)
+                            u_prev=u_prev)
         _check_feasible(plan, sim.pose)
         assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
         assert set(plan.candidate_costs) >= {"straight"} and (cycle == 0 or "shifted" in plan.candidate_costs)
@@ -349,3 +349,93 @@ def test_jet_product_rule():
     ab = a * b
     assert ab.val[0] == 6.0 and ab.grad[:, 0].tolist() == [3.0, 2.0, 0.0]
     assert ab.hess[1, 0] == 1.0 and ab.hess[0, 0] == 0.0
+
+
+def test_windowed_snapshot_equals_pooling_the_whole_map():
+    """The snapshot reads only a block-aligned window (no growth with the map): same cells, same
+    values, same order as pooling the whole map and then cutting the disc."""
+    grid = GridSpec(203, 197, 0.25)            # not a multiple of the pool factor: partial edge blocks
+    belief = Belief(grid, P.belief, fls_model(P), flc_model(P))
+    rng = np.random.default_rng(11)
+    belief.l_s[:] = rng.uniform(-6.9, 6.9, grid.size).astype(np.float32)
+    belief.l_c[:] = rng.uniform(-6.9, 6.9, grid.size).astype(np.float32)
+    belief.dlc_covered[rng.random(grid.size) < 0.2] = True
+    f = LP.pool_factor
+    whole = snapshot(belief, 0.6, f)
+    for centre, radius in (((25.0, 24.0), 9.3), ((1.0, 48.0), 12.0), ((49.2, 0.3), 30.0), ((-3.0, 20.0), 5.0)):
+        c = np.array(centre)
+        snap = snapshot(belief, 0.6, f, centre=c, radius=radius)
+        keep = np.hypot(*(whole.act_xy - c).T) <= radius
+        near = np.hypot(*(whole.cand_xy - c).T) <= radius
+        assert snap.act_xy.shape[0] == keep.sum() and snap.cand_xy.shape[0] == near.sum()
+        assert np.array_equal(snap.act_xy, whole.act_xy[keep])
+        assert np.allclose(snap.lam0_fls, whole.lam0_fls[keep], rtol=1e-12, atol=1e-12)
+        assert np.allclose(snap.lam0_flc, whole.lam0_flc[keep], rtol=1e-12, atol=1e-12)
+        assert np.array_equal(snap.cand_flat, whole.cand_flat[near]) and np.array_equal(snap.cand_xy, whole.cand_xy[near])
+    # and the whole-map snapshot is the plain pooling of the two |log-odds| layers
+    ref = pool_mean(np.abs(belief.target_logodds()), grid.shape, f).ravel()
+    assert np.allclose(whole.lam0_flc, ref, rtol=1e-12)
+
+
+def test_horizon_follows_t_local_up_to_the_cap():
+    """Sec. V-E: H = floor(T_local,remaining / dt), within [h_min, h_max]; the cap is >= 60 steps."""
+    grid = GridSpec(80, 80, 0.25)
+    planner = LocalPlanner(grid, P)
+    assert LP.h_max >= 60 and LP.h_min == 2 * LP.n_exec
+    for t_rem, h in ((0.0, LP.h_min), (3.9, LP.h_min), (4.0, 8), (12.0, 24), (23.9, 47), (24.0, 48),
+                     (29.99, 59), (30.0, 60), (LP.h_max * 0.5 + 40.0, LP.h_max)):
+        assert planner.horizon_for(t_rem) == min(max(h, LP.h_min), LP.h_max), t_rem
+    # the terminal pull sits where T_local runs out, also when the horizon is held at h_min
+    for t_rem, k in ((0.2, 1), (2.2, 4), (3.99, 7), (4.0, 8), (17.3, 34), (30.0, 60), (100.0, LP.h_max)):
+        assert planner.terminal_step(t_rem, planner.horizon_for(t_rem)) == min(k, LP.h_max), t_rem
+    belief = _known(_toy_belief())
+    planner = LocalPlanner(belief.grid, P_DET)
+    for t_rem in (6.0, 17.3, 26.0):
+        plan = planner.plan(np.array([5.0, 5.0, 0.0]), belief, np.array([9.0, 6.0]), t_local_remaining=t_rem)
+        assert plan.horizon == int(t_rem / 0.5) and plan.u.shape == (plan.horizon, 3)
+
+
+class _FixedDirectives:
+    """A global backend that hands out given target regions one after the other, then 'exhausted'."""
+
+    def __init__(self, targets, t_local_of, half_size):
+        self.targets, self.t_local_of, self.half = list(targets), t_local_of, half_size
+        self.issued = 0
+
+    def plan(self, pose, belief, t_remaining, visits):
+        from himos_planning.global_planner import Directive
+        from himos_planning.baselines.with_prior import _stats
+
+        if self.issued >= len(self.targets):
+            return Directive(exhausted=True, v_next=np.asarray(pose[:2], float), v_next_id=-1, v_next_level="none",
+                             v_next_half_size=0.0, t_local=0.0, route=np.zeros((0, 2)), route_ids=np.zeros(0, int),
+                             stats=_stats(0.0, 0.0, 0.0))
+        v = np.asarray(self.targets[self.issued], float)
+        self.issued += 1
+        return Directive(exhausted=False, v_next=v, v_next_id=self.issued, v_next_level="micro",
+                         v_next_half_size=self.half, t_local=self.t_local_of(float(np.hypot(*(v - pose[:2])))),
+                         route=np.zeros((0, 2)), route_ids=np.zeros(0, int), stats=_stats(0.0, 0.0, 0.0),
+                         reach_radius=self.half)
+
+
+def test_directives_a_few_metres_away_are_reached_not_timed_out():
+    """Issue 15: the terminal cost pulls towards v_next, so on a reef with coral all around, micro
+    regions 3-5 m away in four directions are entered within T_local = c ||e||, none times out."""
+    from himos_planning.hierarchy import HimosPlanner
+    from himos_planning.runner.mission import run_mission
+    from himos_sim.world.reef_generator import generate_reef
+
+    world = generate_reef(seed=4, difficulty="hard", size_m=20.0)
+    assert world.total_targets > 30                       # tempting detours about
+    gp = P.global_planner
+    targets = [(14.0, 10.0), (14.0, 14.0), (10.0, 16.5), (6.0, 12.0), (7.0, 7.0)]
+    backend = _FixedDirectives(targets, lambda e: max(gp.c * e, gp.t_local_min), 0.5 * gp.micro_size)
+    planner = HimosPlanner(backend_factory=lambda ctx: backend)
+    res = run_mission(world, planner, np.array([10.0, 10.0, 0.0]), 150.0, 0, P_DET)
+    log = planner.directive_log()
+    outcomes = [d["outcome"] for d in log if not d["exhausted"]]
+    assert len(outcomes) == len(targets), log
+    assert outcomes == ["reached"] * len(targets), log
+    for d in log[:len(targets)]:
+        assert d["t_end"] - d["t"] <= d["t_local"]
+    assert res.sampled > 0

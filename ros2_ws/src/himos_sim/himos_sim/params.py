@@ -111,20 +111,19 @@ class LocalPlannerParams:
     eta_down: float = 1.0
     lambda_samp: float = 1.0
     d_floor: float = 0.25
-    h_max: int = 24
+    h_max: int = 60
     h_min: int = 8
     w_energy: float = 0.1
     w_jerk: float = 0.1
-    w_terminal: float = 50.0
-    w_terminal_tie: float = 0.01
-    cull_sigmas: float = 10.0
+    w_terminal: float = 10.0
+    cull_sigmas: float = 14.0
     work_budget: float = 8.0e5
     max_wall_time: float = 3.0
     max_iter: int = 100
     tol: float = 1e-4
 
     def check(self) -> None:
-        for name in ("w_sub", "w_search", "w_samp", "w_energy", "w_jerk", "w_terminal", "w_terminal_tie"):
+        for name in ("w_sub", "w_search", "w_samp", "w_energy", "w_jerk", "w_terminal"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ParamError(f"local_planner.{name} must be a non-negative number, got {getattr(self, name)}")
         for name in ("gamma_d", "gamma_a", "epsilon", "eta_down", "lambda_samp", "d_floor", "cull_sigmas",
@@ -165,8 +164,8 @@ class GlobalPlannerParams:
         T_local = c ||e_next|| (Tab. I: 6).  ``t_local_min``: floor on T_local when v_next is
         (almost) under the vehicle.
     HasReached
-        The vehicle has reached v_next when ``||p - v_next|| <= max(reach_radius_factor *
-        half_size, reach_min_radius)``.
+        The vehicle has reached v_next when it enters its region: ``max(|dx|, |dy|) <=
+        max(reach_radius_factor * half_size, reach_min_radius)`` (dx, dy = p - v_next).
     ILS (SolveOP)
         ``grasp_starts`` randomised greedy constructions (the first one pure greedy), each with
         a restricted candidate list of the ``grasp_rcl_size`` best reward / insertion-cost
@@ -188,7 +187,7 @@ class GlobalPlannerParams:
     # GP
     gp_length_scale: float = 4.0
     gp_signal_variance: float = 0.25
-    gp_prior_mean: float = 0.5
+    gp_prior_mean: float = 0.0
     gp_jitter: float = 1e-8
     # reward / OP (Tab. I)
     beta: float = 0.6

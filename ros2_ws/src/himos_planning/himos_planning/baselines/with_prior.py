@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from himos_planning.global_planner import Directive, MultiResolutionGraph, PlanStats, solve_op
+from himos_planning.global_planner import Directive, MultiResolutionGraph, PlanStats, has_reached, solve_op
 from himos_planning.global_planner.node_stats import aggregate_node_stats
 from himos_planning.global_planner.op_solver import path_length
 from himos_planning.global_planner.reward import calc_info_reward
@@ -247,10 +247,7 @@ class RouteFollower:
             stats=_stats(t_remaining / p.c, 0.0, 0.0), over_budget=False, reach_radius=self.reach_radius(half))
 
     def has_reached(self, pose: np.ndarray, directive: Directive) -> bool:
-        if directive.exhausted:
-            return False
-        xy = np.asarray(pose, dtype=float)[:2]
-        return bool(np.hypot(*(xy - directive.v_next)) <= directive.reach_radius + 1e-9)
+        return has_reached(pose, directive)
 
     def mark_visited(self, node_id: int, position=None) -> None:
         """Leave v_next if ``node_id`` is it; idempotent (HimosPlanner passes every visit each call)."""

@@ -19,7 +19,8 @@ With A = sigma(l_s) and B = sigma(l_c), exact Bayes over that joint gives
 (with no FLC evidence, l_c = logit(pi) and P(s=1 | z) reduces to A).  ``substrate_prob`` is the
 substrate belief B^S the global planner aggregates; ``target_prob`` is the target probability
 P(c_i = 1) that the local planner thresholds at delta for sampling candidates.  The local
-planner's Lambda states start from |l_s| and |l_c| (Sec. V-B).
+planner's Lambda states start from |logit B^S| (FLS) and |logit P(c=1 | z)| (FLC, ``target_logodds``;
+Sec. V-B, V-D).
 """
 from __future__ import annotations
 
@@ -81,23 +82,42 @@ class Belief:
         self.t = sensors.dlc.t
 
     # -- derived layers ----------------------------------------------------------------------
-    def substrate_logodds(self) -> np.ndarray:
-        """logit P(s=1 | all evidence) = l_s + log(1 - pi) + softplus(l_c) (module docstring)."""
-        l_c = self.l_c.astype(np.float64)
-        return self.l_s.astype(np.float64) + self._log1m_pi + np.logaddexp(0.0, l_c)
+    # Each takes an optional ``window`` (row0, row1, col0, col1) and then returns that window of
+    # the layer as a 2-D array, so the local planner's snapshot costs the same on any map size.
+    def _layers(self, window) -> tuple[np.ndarray, np.ndarray]:
+        if window is None:
+            return self.l_s, self.l_c
+        r0, r1, c0, c1 = window
+        shape = self.grid.shape
+        return self.l_s.reshape(shape)[r0:r1, c0:c1], self.l_c.reshape(shape)[r0:r1, c0:c1]
 
-    def substrate_prob(self) -> np.ndarray:
-        """B^S: P(s_i = 1 | z), flat float64."""
-        return _sigmoid(self.substrate_logodds())
+    def substrate_logodds(self, window=None) -> np.ndarray:
+        """logit P(s=1 | all evidence) = l_s + log(1 - pi) + softplus(l_c) (module docstring)."""
+        l_s, l_c = self._layers(window)
+        return l_s.astype(np.float64) + self._log1m_pi + np.logaddexp(0.0, l_c.astype(np.float64))
+
+    def substrate_prob(self, window=None) -> np.ndarray:
+        """B^S: P(s_i = 1 | z), float64."""
+        return _sigmoid(self.substrate_logodds(window))
 
     def substrate_variance(self) -> np.ndarray:
         """Bernoulli variance B^S (1 - B^S) per cell, for the global planner's node statistics."""
         p = self.substrate_prob()
         return p * (1.0 - p)
 
-    def target_prob(self) -> np.ndarray:
-        """P(c_i = 1 | z) = sigma(l_c) * P(s_i = 1 | z), flat float64."""
-        return _sigmoid(self.l_c.astype(np.float64)) * self.substrate_prob()
+    def target_prob(self, window=None) -> np.ndarray:
+        """P(c_i = 1 | z) = sigma(l_c) * P(s_i = 1 | z), float64."""
+        _, l_c = self._layers(window)
+        return _sigmoid(l_c.astype(np.float64)) * self.substrate_prob(window)
+
+    def target_logodds(self, window=None) -> np.ndarray:
+        """logit P(c_i = 1 | z), float64: the log-odds of the belief the candidate map
+        thresholds (Sec. V-A), so Lambda_0^FLC = |.| knows confirmed sand as well as seen coral."""
+        _, l_c = self._layers(window)
+        log_c = -np.logaddexp(0.0, -l_c.astype(np.float64))                # log sigma(l_c)
+        log_s = -np.logaddexp(0.0, -self.substrate_logodds(window))        # log P(s=1 | z)
+        log_p = log_c + log_s
+        return log_p - np.log(-np.expm1(np.minimum(log_p, -1e-300)))        # log p - log(1 - p)
 
     def copy(self) -> "Belief":
         other = Belief.__new__(Belief)

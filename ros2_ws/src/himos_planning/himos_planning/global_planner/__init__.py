@@ -14,11 +14,11 @@ from himos_planning.global_planner.node_stats import NodeStats, aggregate_node_s
 from himos_planning.global_planner.op_solver import (OPResult, path_length, solve_op, solve_op_brute_force,
                                                      solve_op_exact)
 from himos_planning.global_planner.params import GlobalPlannerParams, ParamError, global_params_from_dict
-from himos_planning.global_planner.planner import Directive, GlobalPlanner, PlanStats
+from himos_planning.global_planner.planner import Directive, GlobalPlanner, PlanStats, has_reached
 from himos_planning.global_planner.reward import area_weight, calc_info_reward
 
 __all__ = [
-    "GlobalPlanner", "Directive", "PlanStats", "GlobalPlannerParams", "global_params_from_dict", "ParamError",
+    "GlobalPlanner", "Directive", "PlanStats", "has_reached", "GlobalPlannerParams", "global_params_from_dict", "ParamError",
     "MultiResolutionGraph", "Node", "MACRO", "MICRO", "NodeStats", "aggregate_node_stats", "belief_layers",
     "GPModel", "train_gp", "sq_exp_kernel", "calc_info_reward", "area_weight",
     "OPResult", "solve_op", "solve_op_brute_force", "solve_op_exact", "path_length",

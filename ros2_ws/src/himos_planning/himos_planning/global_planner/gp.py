@@ -21,10 +21,12 @@ would cost an optimisation over ~600 points and make the reward field jump betwe
   (0.88 at 2 m).
 * ``s_f^2 = 0.25``: the variance of a Bernoulli(0.5) - the prior belief B^S = 0.5 - and the
   largest variance a density in [0, 1] can have, so an unobserved node gets sigma = 0.5.
-* **Prior mean m0 = 0.5** (the belief prior, ``belief.prior``), subtracted from rho and added
-  back, so a node far from any data reverts to the belief's uninformative prior rather than to
-  0 (which would make unexplored regions look like sand).  With no micro nodes (start of a
-  mission) the posterior is the prior: mu = m0, sigma^2 = s_f^2.
+* **Prior mean m0 = 0** (the paper's mu = k^T (K + R)^-1 rho of Sec. IV-B; ``gp_prior_mean``).
+  A node far from any data gets mu = 0 and sigma^2 = s_f^2, so unexplored regions are drawn by
+  the UCB term beta sigma of Eq. (5), not by an assumed density.  (A prior mean of 0.5, the
+  belief prior, was the earlier default: it made an unexplored macro node worth 2.84 instead of
+  1.07 in one measured case and turned the first routes into a lawnmower over equal-valued
+  macro nodes, issue 15.)  The parameter keeps m0 general: mu = m0 + k^T (K + R)^-1 (rho - m0).
 * **Jitter** ``1e-8`` (= 4e-8 s_f^2) on the diagonal of K + R: nu^2 can be ~0 for regions whose
   cells are saturated at the belief bounds and two micro nodes 2 m apart give nearly collinear
   kernel rows; the jitter keeps the Cholesky factorisation positive definite and changes mu,

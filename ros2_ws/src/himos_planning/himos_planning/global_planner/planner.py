@@ -23,11 +23,13 @@ exploit.  If the reach point is unknown (``mark_visited`` without a position and
 caller lists are taken literally, so a restarted planner given the persisted macro *and* micro
 ids reproduces the visited set exactly.
 
-**HasReached.** ``||p - v_next|| <= max(reach_radius_factor * half_size, reach_min_radius)``:
-with the default factor 1 the vehicle must be inside the disc inscribed in the region's square
-(within 2 m of a macro centre, 1 m of a micro centre; ``half_size`` is half the shorter side for
-a partial region at the map edge), i.e. really inside the region rather than clipping a corner;
-the 0.5 m floor (half the DLC footprint) keeps tiny partial regions reachable.
+**HasReached.**  The vehicle *enters the region* of v_next (Sec. III: it "reaches the region"):
+``max(|x - x_v|, |y - y_v|) <= max(reach_radius_factor * half_size, reach_min_radius)``, the
+region's own square with the default factor 1 (``half_size`` is half the shorter side, so a
+partial region at the map edge uses the square of its shorter side around its centroid); the
+0.5 m floor (half the DLC footprint) keeps tiny partial regions reachable.  :func:`has_reached`
+is the one implementation; the hierarchy, this planner and the With Prior follower call it.
+(Before issue 15 the vehicle had to be inside the disc inscribed in the square.)
 
 **Edge cases.**
 
@@ -107,6 +109,15 @@ class Directive:
     stats: PlanStats
     over_budget: bool = False   # v_next lies beyond D_rem (nearest rewarding node)
     reach_radius: float = 0.0   # HasReached radius for v_next [m]
+
+
+def has_reached(pose, directive: Directive) -> bool:
+    """HasReached: the position of ``pose`` ([x, y] or [x, y, theta]) lies in v_next's region,
+    the square of half side ``directive.reach_radius`` around v_next (module docstring)."""
+    if directive.exhausted:
+        return False
+    xy = np.asarray(pose, dtype=np.float64).ravel()[:2]
+    return bool(np.max(np.abs(xy - directive.v_next)) <= directive.reach_radius + 1e-9)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -212,11 +223,9 @@ class GlobalPlanner:
         return max(p.reach_radius_factor * half_size, p.reach_min_radius)
 
     def has_reached(self, pose: np.ndarray, directive: Directive) -> bool:
-        """HasReached: the vehicle is within the reach radius of v_next (module docstring)."""
-        if directive.exhausted:
-            return False
+        """HasReached (module docstring); remembers the reach point for :meth:`mark_visited`."""
         xy = self._position(pose)
-        reached = bool(np.hypot(*(xy - directive.v_next)) <= directive.reach_radius + 1e-9)
+        reached = has_reached(xy, directive)
         if reached:
             self._last_reach = (int(directive.v_next_id), xy)
         return reached

@@ -10,6 +10,7 @@
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +44,7 @@ class Snapshot:
 
     act_xy: np.ndarray        # (N, 2) centres of the pooled active cells [m]
     lam0_fls: np.ndarray      # (N,) Lambda_0^FLS = mean |l^S| over each pooled cell
-    lam0_flc: np.ndarray      # (N,) Lambda_0^FLC = mean |l^C|
+    lam0_flc: np.ndarray      # (N,) Lambda_0^FLC = mean |logit P(c=1)|
     cand_xy: np.ndarray       # (M,) x 2 centres of the candidate cells (fine grid)
     cand_flat: np.ndarray     # (M,) their flat indices
     pool_size: float          # side of a pooled cell [m]
@@ -63,33 +64,59 @@ def pool_mean(values: np.ndarray, shape: tuple[int, int], factor: int) -> np.nda
     return s / n
 
 
+def _block_window(grid, pool_factor: int, centre, radius) -> tuple[int, int, int, int]:
+    """Block-aligned fine-cell window (row0, row1, col0, col1) holding every pooled block and
+    every fine cell whose centre lies within ``radius`` of ``centre`` (the whole map if None)."""
+    f = pool_factor
+    rows, cols = grid.shape
+    pr, pc = -(-rows // f), -(-cols // f)
+    if centre is None or radius is None:
+        return 0, rows, 0, cols
+    size = grid.resolution * f
+    c0 = min(max(int(math.floor((centre[0] - radius - grid.origin_x) / size)), 0), pc)
+    c1 = min(max(int(math.floor((centre[0] + radius - grid.origin_x) / size)) + 1, 0), pc)
+    r0 = min(max(int(math.floor((centre[1] - radius - grid.origin_y) / size)), 0), pr)
+    r1 = min(max(int(math.floor((centre[1] + radius - grid.origin_y) / size)) + 1, 0), pr)
+    return r0 * f, min(r1 * f, rows), c0 * f, min(c1 * f, cols)
+
+
 def snapshot(belief: Belief, delta: float, pool_factor: int, centre: np.ndarray | None = None,
              radius: float | None = None) -> Snapshot:
     """Snapshot the belief for one cycle; keep only cells within ``radius`` of ``centre`` if given.
 
-    Lambda_0 uses the coupled substrate log-odds (logit B^S) for the FLS and l^C for the FLC, so
-    a cell the DLC has proven counts as known to both.
+    Lambda_0 uses the coupled substrate log-odds (logit B^S) for the FLS and the log-odds of
+    P(c=1 | z) - the belief that the candidate map thresholds (Sec. V-A) - for the FLC.  So a
+    cell the DLC has proven counts as known to both, and confirmed sand (P(s=1) ~ 0, hence
+    P(c=1) ~ 0) earns no FLC scouting reward, whereas |l^C| of P(c=1 | s=1) would still call it
+    unknown (issue 15).
+
+    Only the block-aligned window around ``centre`` is read, so the cost does not grow with the
+    map (a 200 m map has 16x the cells of a 50 m one); the result equals pooling the whole map
+    and then cutting the disc, in the same order.
     """
     g = belief.grid
-    l_s = np.abs(belief.substrate_logodds())
-    l_c = np.abs(belief.l_c.astype(np.float64))
-    lam_s = pool_mean(l_s, g.shape, pool_factor)
-    lam_c = pool_mean(l_c, g.shape, pool_factor)
-    size = g.resolution * pool_factor
+    f = pool_factor
+    r0, r1, c0, c1 = window = _block_window(g, f, centre, radius)
+    sub_shape = (r1 - r0, c1 - c0)
+    lam_s = pool_mean(np.abs(belief.substrate_logodds(window)).ravel(), sub_shape, f)
+    lam_c = pool_mean(np.abs(belief.target_logodds(window)).ravel(), sub_shape, f)
+    size = g.resolution * f
     pr, pc = lam_s.shape
     rr, cc = np.mgrid[0:pr, 0:pc]
+    rr, cc = rr + r0 // f, cc + c0 // f
     # Centre of each (possibly partial) pooled block = centre of the fine cells it covers.
-    f = pool_factor
     x0 = g.origin_x + g.resolution * (cc * f + np.minimum((cc + 1) * f, g.width)) / 2.0
     y0 = g.origin_y + g.resolution * (rr * f + np.minimum((rr + 1) * f, g.height)) / 2.0
     act_xy = np.stack([x0.ravel(), y0.ravel()], axis=1)
     lam_s, lam_c = lam_s.ravel(), lam_c.ravel()
 
-    cand = (belief.target_prob() > delta) & ~belief.dlc_covered
-    cand_flat = np.flatnonzero(cand)
-    rows, cols = np.divmod(cand_flat, g.width)
+    covered = belief.dlc_covered.reshape(g.shape)[r0:r1, c0:c1]
+    cand = (belief.target_prob(window) > delta) & ~covered
+    rows, cols = np.nonzero(cand)
+    rows, cols = rows + r0, cols + c0
+    cand_flat = rows * g.width + cols
     cx, cy = g.centre_of(rows, cols)
-    cand_xy = np.stack([cx, cy], axis=1)
+    cand_xy = np.stack([cx, cy], axis=1).reshape(-1, 2)
 
     if centre is not None and radius is not None:
         keep = np.hypot(act_xy[:, 0] - centre[0], act_xy[:, 1] - centre[1]) <= radius

@@ -3,7 +3,7 @@
 Structure, as one would write it in rockit::
 
     variables    X = [x_0 .. x_H]  (3 x H+1),  U = [u_0 .. u_{H-1}]  (3 x H)
-    parameters   x_init, v_next, u_prev, r_allow, terminal_on
+    parameters   x_init, v_next, u_prev, e_1..e_H (the terminal step selector)
     minimise     J_info(x_1..x_H) + J_reg(U, x_H)          J_info = J_scout + J_samp (objective.py)
     subject to   x_0 = x_init
                  x_{k+1} = f(x_k, u_k)                       (the vehicle's kinematics, vehicle.step)
@@ -11,10 +11,16 @@ Structure, as one would write it in rockit::
                  p_k inside the map
 
 J_reg = w_energy sum ||u_k||^2 + w_jerk sum ||u_{k+1} - 2 u_k + u_{k-1}||^2 (u_{-1} = last command)
-        + terminal_on [ w_terminal hinge(||p_H - v_next|| - r_allow)^2 + w_terminal_tie ||p_H - v_next||^2 ],
-where r_allow is the distance the vehicle can still cover after the horizon within T_local (plus
-the radius at which v_next counts as reached): the planner is free to deviate for information
-as long as it can still reach v_next in its local time budget.
+        + w_terminal sum_k e_k ||p_k - v_next||^2,
+the paper's "terminal cost to guide the robot toward the global waypoint v_next" (Sec. V-E): it
+always pulls, so the information terms trade a detour against the distance still left to
+v_next when T_local runs out.  e is one-hot at k_T = min(H, floor(T_local,remaining / dt)), the
+step at which T_local ends (planner.py), or all zero without a v_next.  Usually k_T = H, since
+H = floor(T_local,remaining / dt); but below h_min steps of T_local the horizon stays at h_min,
+and a pull on p_H would let every replan postpone the arrival past the deadline (in the demo
+mission 15 of 90 directives timed out hovering 1-10 cm outside the region that way).  (Before issue 15 it was a hinge that
+was zero while v_next could still be reached within T_local; 26 of 70 directives of a 600 s
+mission on hard_04 then ran out of T_local short of v_next.)
 
 What is built once per horizon length H and reused every cycle: the symbolic problem, the
 IPOPT instance, and the callbacks.  What changes per cycle: the parameter vector and the belief
@@ -34,7 +40,7 @@ import numpy as np
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 
-N_P = 10  # x_init (3), v_next (2), u_prev (3), r_allow, terminal_on
+N_FIXED = 8  # x_init (3), v_next (2), u_prev (3); then the terminal selector e_1..e_H
 
 
 def dynamics(x, u, dt: float):
@@ -195,9 +201,10 @@ class LocalNlp:
         lp, veh = params.local_planner, params.vehicle
         X = ca.MX.sym("X", 3, H + 1)
         U = ca.MX.sym("U", 3, H)
-        p = ca.MX.sym("p", N_P)
+        self.n_p = N_FIXED + H
+        p = ca.MX.sym("p", self.n_p)
         # p[0:3] = x_init enters through the bounds on x_0 (cheaper than an equality constraint).
-        v_next, u_prev, r_allow, terminal_on = p[3:5], p[5:8], p[8], p[9]
+        v_next, u_prev, e_term = p[3:5], p[5:8], p[N_FIXED:N_FIXED + H]
         w = ca.vertcat(ca.vec(X), ca.vec(U))
         self.n_w = w.shape[0]
 
@@ -209,11 +216,8 @@ class LocalNlp:
 
         prev = ca.horzcat(u_prev, U)
         jerk = prev[:, 2:] - 2 * prev[:, 1:-1] + prev[:, :-2] if H >= 2 else ca.MX.zeros(3, 0)
-        dist = ca.sqrt(ca.sumsqr(X[0:2, H] - v_next) + 1e-4)
-        excess = dist - r_allow
-        hinge = 0.5 * (excess + ca.sqrt(excess ** 2 + 1e-2))
         j_reg = (lp.w_energy * ca.sumsqr(U) + lp.w_jerk * ca.sumsqr(jerk)
-                 + terminal_on * (lp.w_terminal * hinge ** 2 + lp.w_terminal_tie * dist ** 2))
+                 + lp.w_terminal * ca.dot(e_term, ca.sum1((X[0:2, 1:] - ca.repmat(v_next, 1, H)) ** 2).T))
         self.j_reg = ca.Function("j_reg", [w, p], [j_reg])
 
         self.info = _Info(H)
@@ -263,7 +267,7 @@ class LocalNlp:
         self.ubx = np.concatenate([ubx_x, ubx_u])
 
     def _stop_callback(self, budget: float, n_g: int) -> _WorkStop:
-        self._cb_stop = _WorkStop(self.info, self.n_w, n_g, N_P, budget)   # CasADi keeps no reference
+        self._cb_stop = _WorkStop(self.info, self.n_w, n_g, self.n_p, budget)   # CasADi keeps no reference
         return self._cb_stop
 
     @staticmethod

@@ -22,7 +22,7 @@ import numpy as np
 
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import snapshot
-from himos_planning.local_planner.nlp import N_P, LocalNlp, NlpSolution, candidate_tour, clip_plan, rollout, straight_line
+from himos_planning.local_planner.nlp import N_FIXED, LocalNlp, NlpSolution, candidate_tour, clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 from himos_sim.world.grid import GridSpec
@@ -84,6 +84,12 @@ class LocalPlanner:
         h = int(math.floor(max(t_local_remaining, 0.0) / self.params.vehicle.dt + 1e-9))
         return min(max(h, lp.h_min), lp.h_max)
 
+    def terminal_step(self, t_local_remaining: float, horizon: int) -> int:
+        """k_T = min(H, floor(T_local,remaining / dt)), at least 1: the step at which T_local runs
+        out, where the terminal cost pulls towards v_next (nlp.py)."""
+        k = int(math.floor(max(t_local_remaining, 0.0) / self.params.vehicle.dt + 1e-9))
+        return min(max(k, 1), horizon)
+
     def reset(self) -> None:
         self._prev = None
 
@@ -97,8 +103,7 @@ class LocalPlanner:
         return np.vstack([rest, fill[len(rest):horizon]])
 
     def plan(self, pose: np.ndarray, belief: Belief, v_next: np.ndarray | None, t_local_remaining: float,
-             reach_radius: float = 0.0, u_prev: np.ndarray | None = None,
-             deadline: float | None = None) -> LocalPlan:
+             u_prev: np.ndarray | None = None, deadline: float | None = None) -> LocalPlan:
         """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget;
         ``deadline``: monotonic time by which the plan is needed (real time only, module docstring)."""
         t_start = time.perf_counter()
@@ -114,15 +119,12 @@ class LocalPlanner:
         self.last_snapshot = snap
         objective = InfoObjective(snap, x0, H, params)
         u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
-        # Aim at half the reach radius: the hinge is zero on its boundary, HasReached needs inside.
-        r_allow = veh.v_max * max(0.0, t_local_remaining - H * veh.dt) + 0.5 * reach_radius
-        p = np.zeros(N_P)
+        p = np.zeros(nlp.n_p)
         p[0:3] = x0
         if v_next is not None:
             p[3:5] = v_next
-            p[9] = 1.0
+            p[N_FIXED + self.terminal_step(t_local_remaining, H) - 1] = 1.0
         p[5:8] = u_prev
-        p[8] = r_allow
 
         straight = straight_line(x0, v_next, H, veh.v_max, veh.omega_max, veh.dt)
         candidates = {"straight": straight}

@@ -35,12 +35,12 @@ global_planner:
   split_threshold: 0.10     # chosen: IsBlockObserved = mean Bernoulli variance B^S(1-B^S) over the region < 0.10 (0.4 x prior 0.25), i.e. ~3/4 of its cells had one reliable FLS look
   gp_length_scale: 4.0      # chosen: SE kernel length scale = macro size; empirical correlation length of 2 m substrate density on the reef maps is 2-8 m
   gp_signal_variance: 0.25  # chosen: variance of the prior B^S = 0.5 (Bernoulli), the largest a density in [0, 1] can have
-  gp_prior_mean: 0.5        # chosen: the belief prior P(s=1); unexplored regions revert to it, not to 0 (sand)
+  gp_prior_mean: 0.0        # the paper (Eq. 5's mu = k^T (K + R)^-1 rho): zero prior mean; unexplored regions earn reward through sigma (beta), not through an assumed density
   gp_jitter: 1.0e-8         # chosen: diagonal jitter on K + R for a safe Cholesky when nu^2 ~ 0; O(1e-8) effect on mu, sigma
   beta: 0.6                 # Tab. I: UCB exploration weight in r_i = (mu_i + beta sigma_i) lambda_i I(not visited)
   c: 6.0                    # Tab. I: time-allocation factor, D_rem = T_rem / c, T_local = c ||e_next||
   t_local_min: 12.0         # chosen: floor on T_local = c x micro size, for a v_next (almost) under the vehicle
-  reach_radius_factor: 1.0  # chosen: HasReached when ||p - v_next|| <= 1.0 x half-size (disc inscribed in the region)
+  reach_radius_factor: 1.0  # HasReached = entering the region (Sec. III): max(|dx|, |dy|) <= 1.0 x half-size, the region's square
   reach_min_radius: 0.5     # chosen: reach radius floor = half the DLC footprint, keeps thin edge regions reachable
   grasp_starts: 2           # chosen: randomised greedy constructions (first pure greedy); more rarely improves after ILS
   grasp_rcl_size: 3         # chosen: restricted candidate list = the 3 best reward/insertion-cost ratios
@@ -78,23 +78,28 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # chosen: distance floor [m] in eta(d), as sqrt(d^2 + d_floor^2) (Eq. 6 diverges at d = 0 where
   # P_FP = 0); one fine cell.
   d_floor: 0.25
-  # chosen: horizon cap 24 steps (12 s, 6 m at v_max): T_local = c ||e_next|| reaches 100 s, and a
-  # longer horizon only adds cells the receding horizon replans anyway; floor = 2 x n_exec.
-  h_max: 24
+  # H = floor(T_local,remaining / dt) (Sec. V-E) within [h_min, h_max].  chosen: cap 60 steps (30 s,
+  # 15 m at v_max), so T_local = c ||e_next|| of every hop up to 5 m (all micro and most macro hops)
+  # fits in one horizon; floor = 2 x n_exec, so a plan always reaches past what it executes.
+  h_max: 60
   h_min: 8
   # chosen: regulariser weights. Energy and jerk are small against J_scout/J_samp (order 1-10
   # per step) so they only smooth: a 90 deg turn at v_max costs ~1 in jerk at w_jerk = 0.1, less
-  # than one sampled candidate (w_samp = 5); the terminal weight [1/m^2] applies only to the distance that
-  # cannot be covered any more in the remaining T_local (see nlp.py), so it is large: it acts as
-  # a soft constraint "still able to reach v_next in time"; plus a weak tie-breaker pull.
+  # than one sampled candidate (w_samp = 5).  The terminal cost w_terminal ||p_H - v_next||^2 [1/m^2]
+  # always pulls (Sec. V-E, nlp.py); H ends at the end of T_local whenever it fits, so the weight
+  # prices arriving late, not detours.  chosen 10 (ending 0.7 m short costs one sampled candidate)
+  # for the issue-15 goal of < 10 % directives timed out: 300 s on the tuning map
+  # paper_tune_hard_01, start 0, timed out 16 / 40 directives at w = 1, 10 / 39 at 3, 2 / 50 at 10.
   w_energy: 0.1
   w_jerk: 0.1
-  w_terminal: 50.0
-  w_terminal_tie: 0.01
+  w_terminal: 10.0
   # chosen: culling margin in units of the sigmoid width: cells and candidates farther than
-  # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-10) = 5e-5;
-  # measured on a mission snapshot: J changes by 3e-8 relative (limit 1e-6, test_local_planner).
-  cull_sigmas: 10.0
+  # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-14) = 8e-7.
+  # Since Lambda_0^FLC is |logit P(c=1)| (1.1 for an unseen cell, where dH/dLambda != 0) the tail
+  # is first order in J: on three mission snapshots J changed by up to 4.9e-6 (H = 24) and 9.2e-6
+  # (H = 60) relative at 10 sigmas, 3.3e-6 at 12, 1.3e-6 at 13, <= 3e-7 at 14 (limit 1e-6,
+  # test_local_planner); 14 costs ~12 % more pairs than 10 at H = 60.
+  cull_sigmas: 14.0
   # chosen: the anytime cut of a solve, in (step, cell) pair evaluations of J_info (nlp.py), not in
   # seconds, so a truncated solve stops at the same iterate on any machine and under any load (the
   # batch runner and the node graph fly the same mission).  8e5 = what 0.45 s buys: on hard_01 the
