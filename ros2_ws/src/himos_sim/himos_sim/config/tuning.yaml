@@ -15,14 +15,14 @@ runs:
   # chosen: half the protocol budget; the budget binds on these maps at 1000 s (t_sweep 1086-1474 s),
   # so settings that waste time show, at half the cost of 2000 s runs.
   budget_s: 1000.0
-# chosen: 2 x 2 grids over the two open values with the most evidence of mattering; the same
-# count (4) for every planner that has open values.
+# chosen: 4 candidates for every planner that has open values (MCTS and With Prior: 2 x 2 grids
+# over the two open values with the most evidence of mattering).
 planners:
-  himos:
-    - {}
-    - {global_planner.split_threshold: 0.05}
-    - {local_planner.w_terminal: 10.0}
-    - {global_planner.split_threshold: 0.05, local_planner.w_terminal: 10.0}
+  himos:                    # issue 15: the terminal weight (the paper gives none; 600 s probes on
+    - {}                    # paper_tune_hard_01 sampled 497 / 440 / 414 targets at w = 1 / 3 / 10,
+    - {local_planner.w_terminal: 3.0}   # with 35 / 33 / 11 % of directives timed out), and the
+    - {local_planner.w_terminal: 1.0}   # GP prior mean of the code before issue 15 against the
+    - {global_planner.gp_prior_mean: 0.5}   # paper's zero
   mcts:                     # the faithful 600 simulations; the earlier 80-simulation sweep hinted at both
     - {}
     - {mcts.c_uct: 0.5}
