@@ -112,6 +112,28 @@ def test_jets_equal_finite_differences():
             assert np.allclose(full[r], jet.hess[idx[key]], atol=1e-5, rtol=1e-4)
 
 
+def test_fused_scout_jet_equals_the_product_of_jets():
+    """scout_jet (the objective's fast path) = sector_alpha * linear_eta, value, gradient, Hessian."""
+    from himos_planning.local_planner.soft_fov import scout_jet
+
+    rng = np.random.default_rng(8)
+    n = 400
+    poses = np.column_stack([rng.uniform(0, 4, n), rng.uniform(0, 4, n), rng.uniform(-3, 3, n)])
+    cells = rng.uniform(-5, 9, size=(n, 2))
+    for s in (P.sensors.fls, P.sensors.flc):
+        for derivatives in (True, False):
+            geo = geometry(poses, cells, derivatives=derivatives)
+            ref = sector_alpha(geo, s.range, s.half_fov, LP.gamma_d, LP.gamma_a) * linear_eta(
+                geo.dist, s.range, s.error_slope, LP.gamma_d, LP.d_floor)
+            got = scout_jet(geo, s.range, s.half_fov, s.error_slope, LP.gamma_d, LP.gamma_a, LP.d_floor)
+            assert np.allclose(got.val, ref.val, rtol=1e-12, atol=1e-14)
+            if derivatives:
+                assert np.allclose(got.grad, ref.grad, rtol=1e-10, atol=1e-12)
+                assert np.allclose(got.hess, ref.hess, rtol=1e-10, atol=1e-12)
+            else:
+                assert got.grad is None
+
+
 # -- belief dynamics (Sec. V-B) ----------------------------------------------------------------
 def test_eta_against_hand_computed_values():
     s = P.sensors.fls

@@ -36,8 +36,7 @@ from himos_planning.local_planner.soft_fov import (
     Jet,
     dlc_alpha,
     geometry,
-    linear_eta,
-    sector_alpha,
+    scout_jet,
 )
 from himos_sim.params import Params
 
@@ -50,6 +49,10 @@ class _Pairs:
     k: np.ndarray     # step index 0..H-1 into the future poses x_1..x_H
     i: np.ndarray     # cell index into the snapshot arrays
     n_cells: int
+    xy: np.ndarray    # (P, 2) the pairs' cell centres, gathered once per cycle
+
+    def subset(self, keep: np.ndarray) -> "_Pairs":
+        return _Pairs(self.k[keep], self.i[keep], self.n_cells, self.xy[keep])
 
 
 def _pairs(cells_xy: np.ndarray, p0: np.ndarray, horizon: int, step_reach: float, sensor_reach: float,
@@ -60,8 +63,8 @@ def _pairs(cells_xy: np.ndarray, p0: np.ndarray, horizon: int, step_reach: float
         keep = np.flatnonzero(r <= step_reach * (k + 1) + sensor_reach) if cull else np.arange(len(r))
         ks.append(np.full(keep.size, k, dtype=np.int64))
         is_.append(keep)
-    return _Pairs(np.concatenate(ks) if ks else np.zeros(0, np.int64),
-                  np.concatenate(is_) if is_ else np.zeros(0, np.int64), len(r))
+    i = np.concatenate(is_) if is_ else np.zeros(0, np.int64)
+    return _Pairs(np.concatenate(ks) if ks else np.zeros(0, np.int64), i, len(r), cells_xy[i])
 
 
 @dataclass
@@ -107,12 +110,12 @@ class InfoObjective:
         return self._scout_jet(poses, pairs, self.fls if which == "fls" else self.flc, derivatives)
 
     def _scout_jet(self, poses: np.ndarray, pairs: _Pairs, sensor, derivatives: bool) -> Jet:
-        geo = geometry(poses[pairs.k], self.snap.act_xy[pairs.i], derivatives=derivatives)
-        alpha = sector_alpha(geo, sensor.range, sensor.half_fov, self.p.gamma_d, self.p.gamma_a)
-        return alpha * linear_eta(geo.dist, sensor.range, sensor.error_slope, self.p.gamma_d, self.p.d_floor)
+        geo = geometry(poses, pairs.xy, derivatives=derivatives, step=pairs.k)
+        return scout_jet(geo, sensor.range, sensor.half_fov, sensor.error_slope, self.p.gamma_d, self.p.gamma_a,
+                         self.p.d_floor)
 
     def _dlc_jet(self, poses: np.ndarray, pairs: _Pairs, derivatives: bool) -> Jet:
-        geo = geometry(poses[pairs.k], self.snap.cand_xy[pairs.i], derivatives=derivatives)
+        geo = geometry(poses, pairs.xy, derivatives=derivatives, step=pairs.k)
         return dlc_alpha(geo, self.side, self.p.epsilon).scale(self.p.eta_down)
 
     def _phi(self, which: str, lam: np.ndarray):
@@ -145,7 +148,7 @@ class InfoObjective:
             phi, d1, d2 = self._phi(which, lam)
             if derivatives:
                 keep = jet.val > DERIV_THRESHOLD
-                pairs = _Pairs(pairs.k[keep], pairs.i[keep], pairs.n_cells)
+                pairs = pairs.subset(keep)
                 jet = self._jet(which, poses, pairs, derivatives=True) if pairs.k.size else None
             yield which, float(phi.sum()), jet, (d1, d2), pairs
 

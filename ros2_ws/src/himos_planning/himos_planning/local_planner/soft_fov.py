@@ -93,11 +93,19 @@ class Geometry:
     cos_bearing: Jet  # lon / dist
 
 
-def geometry(poses: np.ndarray, cells: np.ndarray, d0: float = BEARING_FLOOR, derivatives: bool = True) -> Geometry:
-    """Geometry of pairs: ``poses`` (P, 3) and ``cells`` (P, 2) row-aligned."""
-    dx = cells[:, 0] - poses[:, 0]
-    dy = cells[:, 1] - poses[:, 1]
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+def geometry(poses: np.ndarray, cells: np.ndarray, d0: float = BEARING_FLOOR, derivatives: bool = True,
+             step: np.ndarray | None = None) -> Geometry:
+    """Geometry of pairs: ``poses`` (P, 3) and ``cells`` (P, 2) row-aligned; or, with ``step``
+    (P,), ``poses`` are the horizon's (H, 3) and pair p uses pose ``step[p]`` (the trigonometry
+    is then done once per pose, not once per pair)."""
+    if step is None:
+        px, py = poses[:, 0], poses[:, 1]
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    else:
+        px, py = poses[step, 0], poses[step, 1]
+        c, s = np.cos(poses[:, 2])[step], np.sin(poses[:, 2])[step]
+    dx = cells[:, 0] - px
+    dy = cells[:, 1] - py
     d = np.sqrt(dx * dx + dy * dy + d0 * d0)
     lon_v = dx * c + dy * s
     lat_v = -dx * s + dy * c
@@ -164,6 +172,69 @@ def linear_eta(dist: Jet, range_m: float, error_slope: float, gain: float, floor
     f = np.log1p(-q) - np.log(q)
     # d/dd: -k/(1-q) - k/q ;  d2/dd2: -k^2/(1-q)^2 + k^2/q^2
     return compose(f, lambda: -k / (1.0 - q) - k / q, lambda: -(k * k) / (1.0 - q) ** 2 + (k * k) / (q * q), dist)
+
+
+def _sigmoid3(x: np.ndarray, gain: float, offset: float, derivatives: bool):
+    """sigma(gain (x - offset)) and (if asked) its first two derivatives in x."""
+    s = 0.5 * (1.0 + np.tanh(0.5 * gain * (x - offset)))
+    if not derivatives:
+        return s, None, None
+    d1 = gain * s * (1.0 - s)
+    return s, d1, gain * d1 * (1.0 - 2.0 * s)
+
+
+def _range_eta3(d: np.ndarray, range_m: float, error_slope: float, gain: float, floor: float, derivatives: bool):
+    """F(d) = sigma(gamma_d (R - d)) eta(d) of :func:`sector_alpha` and :func:`linear_eta`, as
+    one scalar function of the raw distance, with (if asked) F' and F'' by the chain rule
+    through the floor, the soft clamp and the log of Eq. (6)."""
+    r = np.sqrt(d * d + floor * floor) if floor > 0.0 else d
+    z = gain * (range_m - r)
+    c = range_m - np.logaddexp(0.0, z) / gain
+    k = error_slope / range_m
+    q = k * c
+    e = np.log1p(-q) - np.log(q)
+    a, a1, a2 = _sigmoid3(d, -gain, range_m, derivatives)
+    if not derivatives:
+        return a * e, None, None
+    r1, r2 = (d / r, floor * floor / (r * r * r)) if floor > 0.0 else (1.0, 0.0)
+    c1 = 0.5 * (1.0 + np.tanh(0.5 * z))
+    c2 = -gain * c1 * (1.0 - c1)
+    f1 = -k / (1.0 - q) - k / q
+    f2 = k * k * (1.0 / (q * q) - 1.0 / ((1.0 - q) * (1.0 - q)))
+    u1 = c1 * r1
+    e1, e2 = f1 * u1, f2 * u1 * u1 + f1 * (c2 * r1 * r1 + c1 * r2)
+    return a * e, a1 * e + a * e1, a2 * e + 2.0 * a1 * e1 + a * e2
+
+
+def scout_jet(geo: Geometry, range_m: float, half_fov: float, error_slope: float, gamma_d: float,
+              gamma_a: float, floor: float) -> Jet:
+    """alpha(x) eta(d) of a sector sensor (Eqs. 6, 7): ``sector_alpha(geo) * linear_eta(geo.dist)``.
+
+    The same function, written as F(d) B(cos phi) with F, B scalar functions whose derivatives
+    are plain arrays, then one two-variable chain rule into the pose jet, using that d does not
+    depend on theta (grad d and hess d vanish in the theta entries); a test checks equality with
+    the Jet form.
+    """
+    derivatives = geo.dist.grad is not None
+    F, F1, F2 = _range_eta3(geo.dist.val, range_m, error_slope, gamma_d, floor, derivatives)
+    B, B1, B2 = _sigmoid3(geo.cos_bearing.val, gamma_a, float(np.cos(half_fov)), derivatives)
+    if not derivatives:
+        return Jet(F * B)
+    gd, gc, hd, hc = geo.dist.grad, geo.cos_bearing.grad, geo.dist.hess, geo.cos_bearing.hess
+    wdd, wdc, wcc, wd, wc = F2 * B, F1 * B1, F * B2, F1 * B, F * B1
+    grad = np.empty_like(gc)
+    grad[0] = gd[0] * wd + gc[0] * wc
+    grad[1] = gd[1] * wd + gc[1] * wc
+    grad[2] = gc[2] * wc
+    hess = np.empty_like(hc)
+    for e, (i, j) in enumerate(HESS_INDEX):
+        h = gc[i] * gc[j] * wcc + hc[e] * wc
+        if j < 2:                         # both spatial: every term
+            h += gd[i] * gd[j] * wdd + (gd[i] * gc[j] + gc[i] * gd[j]) * wdc + hd[e] * wd
+        elif i < 2:                       # (spatial, theta): d has no theta derivative
+            h += gd[i] * gc[j] * wdc
+        hess[e] = h
+    return Jet(F * B, grad, hess)
 
 
 def dlc_alpha(geo: Geometry, side: float, eps: float) -> Jet:
