@@ -7,7 +7,7 @@ benchmark reports how many solves the work cut and the wall-time safety net stop
 should never bind on the reference machine).  One-time costs
 (building an NLP for a horizon length, ~0.05 s each, cached per shape) are reported separately.
 
-    .venv/bin/python benchmarks/bench_local_planner.py [--map hard_01] [--budget 2000]
+    .venv/bin/python benchmarks/bench_local_planner.py [--map paper_hard_01] [--budget 2000] [--no-save]
 
 Prints the distribution and writes benchmarks/results/local_planner.json (median, p95, max,
 iterations, statuses, fallbacks, and the global planner's calls of the same mission).
@@ -32,18 +32,19 @@ from himos_planning.local_planner.planner import LocalPlanner  # noqa: E402
 from himos_planning.runner.mission import run_mission  # noqa: E402
 from himos_sim.params import load_params  # noqa: E402
 from himos_sim.world.map_io import load_map  # noqa: E402
-from himos_sim.world.suite import suite_dir, suite_start_poses  # noqa: E402
+from himos_sim.world.suite import resolve_map_path, suite_start_poses  # noqa: E402
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map", default="hard_01")
+    ap.add_argument("--map", default="paper_hard_01", help="a suite map name (any suite) or a map file")
     ap.add_argument("--start", type=int, default=0, help="index of the suite start pose")
     ap.add_argument("--budget", type=float, default=2000.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-save", action="store_true", help="print only (e.g. for another tree's code)")
     args = ap.parse_args()
     params = load_params()
-    world = load_map(suite_dir() / args.map / f"{args.map}.yaml")
+    world = load_map(resolve_map_path(args.map))
     start = np.array(suite_start_poses(args.map)[args.start])
 
     builds: list[float] = []
@@ -104,12 +105,15 @@ def main() -> int:
                   "executed": dict(executed), "failures": planner.local.stats.failures,
                   "fallbacks": planner.local.stats.fallbacks},
         "local_cpu": summary(cpu_s),
+        "horizon": {"median": float(np.median([p.horizon for p in plans])),
+                    "p90": float(np.percentile([p.horizon for p in plans], 90)),
+                    "max": int(max(p.horizon for p in plans))},
         "nlp_builds": {"count": len(builds), "total_s": float(np.sum(builds)), **summary(builds)},
         "global": summary(result.global_solve_s),
         "local_timeouts": planner.local_timeouts,
         "directives": len(planner.directives),
     }
-    path = save("local_planner", record)
+    path = None if args.no_save else save("local_planner", record)
     loc = record["local"]
     print(f"local planner on {args.map}, {args.budget:.0f} s: {loc['n']} solves; median {loc['median_s']:.3f} s, "
           f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s; cut by work {loc['cut_by_work']}, by the "
@@ -121,7 +125,8 @@ def main() -> int:
     print(f"one-time NLP builds: {len(builds)} shapes, {np.sum(builds):.2f} s in all")
     print(f"global planner: {record['global']['n']} calls, median {record['global']['median_s']:.3f} s; "
           f"local timeouts {planner.local_timeouts}; ratio {result.ratio:.3f}")
-    print(f"wrote {path}")
+    if path is not None:
+        print(f"wrote {path}")
     return 0
 
 

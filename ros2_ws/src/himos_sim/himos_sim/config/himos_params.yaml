@@ -88,8 +88,9 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # than one sampled candidate (w_samp = 5).  The terminal cost w_terminal ||p_H - v_next||^2 [1/m^2]
   # always pulls (Sec. V-E, nlp.py); H ends at the end of T_local whenever it fits, so the weight
   # prices arriving late, not detours.  chosen 10 (ending 0.7 m short costs one sampled candidate)
-  # for the issue-15 goal of < 10 % directives timed out: 300 s on the tuning map
-  # paper_tune_hard_01, start 0, timed out 16 / 40 directives at w = 1, 10 / 39 at 3, 2 / 50 at 10.
+  # for the issue-15 goal of < 10 % directives timed out; 600 s, start 0, w = 1 / 3 / 10: targets
+  # 497 / 440 / 414 on paper_tune_hard_01, 411 / 359 / 313 on _hard_02, 292 / 332 / 339 on
+  # _medium_01; directives timed out 29-37 % / 20-33 % / 5-11 %.  `himos tune` decides (tuning.yaml).
   w_energy: 0.1
   w_jerk: 0.1
   w_terminal: 10.0
