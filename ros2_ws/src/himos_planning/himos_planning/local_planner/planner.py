@@ -32,6 +32,9 @@ MIN_SOLVE_S = 0.05
 SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE, FALLBACK_TOUR = 0, 1, 2, 3, 4  # = himos_msgs/LocalPlan STATUS_*
 
 
+_NLP_CACHE: dict[tuple, LocalNlp] = {}
+
+
 @dataclass
 class LocalPlan:
     """One cycle's result: the plan to execute and how it was obtained."""
@@ -64,7 +67,6 @@ class LocalPlanner:
     def __init__(self, grid: GridSpec, params: Params):
         self.grid = grid
         self.params = params
-        self._nlps: dict[int, LocalNlp] = {}
         self._prev: LocalPlan | None = None
         self.stats = LocalStats()
         # When a list, every cycle's problem is appended (snapshot, pose, parameters, warm starts)
@@ -73,10 +75,17 @@ class LocalPlanner:
         self.last_snapshot = None
 
     def nlp(self, horizon: int) -> LocalNlp:
-        """The NLP for a horizon length, built on first use and cached (one per shape)."""
-        if horizon not in self._nlps:
-            self._nlps[horizon] = LocalNlp(horizon, self.params, self.grid.extent)
-        return self._nlps[horizon]
+        """The NLP for a horizon length, built on first use and cached (one per shape).
+
+        The cache is per process, keyed by everything the NLP is built from (horizon, local
+        planner and vehicle parameters, map extent): building one costs ~0.15 s and a mission
+        with H in [8, 60] uses ~40 shapes, so a batch worker flying many missions builds them
+        once.  A solve keeps no state between calls (nlp.py), so reuse does not change results.
+        """
+        key = (horizon, self.params.local_planner, self.params.vehicle, tuple(self.grid.extent))
+        if key not in _NLP_CACHE:
+            _NLP_CACHE[key] = LocalNlp(horizon, self.params, self.grid.extent)
+        return _NLP_CACHE[key]
 
     def horizon_for(self, t_local_remaining: float) -> int:
         """H = floor(T_local / dt), clamped to [h_min, h_max] (parameter file)."""
