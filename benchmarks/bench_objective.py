@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save  # noqa: E402
 
 from himos_planning.hierarchy import HimosPlanner  # noqa: E402
-from himos_planning.local_planner.nlp import rollout, straight_line  # noqa: E402
+from himos_planning.local_planner.warm_starts import rollout, straight_line  # noqa: E402
 from himos_planning.local_planner.objective import InfoObjective  # noqa: E402
 from himos_planning.runner.mission import run_mission  # noqa: E402
 from himos_sim.params import load_params  # noqa: E402

@@ -9,7 +9,7 @@ import pytest
 
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import h_proxy, p_samp, pool_mean, snapshot
-from himos_planning.local_planner.nlp import clip_plan, rollout, straight_line
+from himos_planning.local_planner.warm_starts import clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_planning.local_planner.planner import FALLBACK_STRAIGHT, LocalPlanner
 from himos_planning.local_planner.soft_fov import Jet, dlc_alpha, geometry, linear_eta, sector_alpha

@@ -3,7 +3,7 @@
 Structure, as one would write it in rockit::
 
     variables    X = [x_0 .. x_H]  (3 x H+1),  U = [u_0 .. u_{H-1}]  (3 x H)
-    parameters   x_init, v_next, u_prev, e_1..e_H (the terminal step selector)
+    parameters   x_init, v_next, u_prev, e_terminal = e_1..e_H   (by name: LocalNlp.parameters)
     minimise     J_info(x_1..x_H) + J_reg(U, x_H)          J_info = J_scout + J_samp (objective.py)
     subject to   x_0 = x_init
                  x_{k+1} = f(x_k, u_k)                       (the vehicle's kinematics, vehicle.step)
@@ -37,146 +37,20 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from himos_planning.local_planner.callbacks import DerivCallback, InfoState, ValueCallback, WorkStop
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 
-N_FIXED = 8  # x_init (3), v_next (2), u_prev (3); then the terminal selector e_1..e_H
+def parameter_slices(horizon: int) -> dict[str, slice]:
+    """Where each named NLP parameter sits in the parameter vector p (see :meth:`LocalNlp.parameters`)."""
+    return {"x_init": slice(0, 3), "v_next": slice(3, 5), "u_prev": slice(5, 8),
+            "e_terminal": slice(8, 8 + horizon)}
 
 
 def dynamics(x, u, dt: float):
     """x_{k+1} = f(x_k, u_k): the same Euler step as himos_sim.vehicle.step, in CasADi."""
     c, s = ca.cos(x[2]), ca.sin(x[2])
     return ca.vertcat(x[0] + dt * (c * u[0] - s * u[1]), x[1] + dt * (s * u[0] + c * u[1]), x[2] + dt * u[2])
-
-
-class _Info:
-    """Holds the current cycle's objective, memoises its derivatives by iterate, counts work.
-
-    ``work`` counts (step, cell) pair evaluations of J_info in the current solve: the cost that
-    dominates an iteration (objective.py), and a count that does not depend on the machine.
-    """
-
-    def __init__(self, horizon: int):
-        self.horizon = horizon
-        self.objective: InfoObjective | None = None
-        self._key = None
-        self._deriv = None
-        self.work = 0
-        self.deadline = math.inf     # monotonic time at which to stop (real time only, runner/realtime.py)
-        self.deadline_hit = False
-
-    def reset(self) -> None:
-        """A new solve: a new objective, so no memoised derivatives, and no work used yet."""
-        self._key, self._deriv = None, None
-        self.work = 0
-        self.deadline, self.deadline_hit = math.inf, False
-
-    def value(self, flat: np.ndarray) -> float:
-        self.work += self.objective.n_pairs
-        return self.objective.value(flat.reshape(self.horizon, 3))
-
-    def derivatives(self, flat: np.ndarray):
-        key = flat.tobytes()
-        if key != self._key:
-            self._key, self._deriv = key, self.objective.derivatives(flat.reshape(self.horizon, 3))
-            self.work += self.objective.n_pairs
-        return self._deriv
-
-
-class _WorkStop(ca.Callback):
-    """IPOPT iteration callback: stop once the solve has used ``budget`` pair evaluations.
-
-    The anytime cut of the local planner (Sec. V: a plan every 0.5 s) expressed as work rather
-    than wall time, so that a truncated solve truncates at the same iterate on every machine
-    and under any load: the batch runner and the node graph then fly the same mission.
-    """
-
-    def __init__(self, info: _Info, n_x: int, n_g: int, n_p: int, budget: float):
-        ca.Callback.__init__(self)
-        self.info, self.budget = info, float(budget)
-        self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
-        self.construct(f"work_stop_{info.horizon}", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "stop"
-
-    def get_sparsity_in(self, i):
-        n = self._sizes.get(ca.nlpsol_out(i), 0)
-        return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        if self.info.work >= self.budget:
-            return [1]
-        if time.monotonic() >= self.info.deadline:  # real time only: the plan is needed now
-            self.info.deadline_hit = True
-            return [1]
-        return [0]
-
-
-class _ValueCallback(ca.Callback):
-    def __init__(self, info: _Info):
-        ca.Callback.__init__(self)
-        self.info = info
-        self.construct(f"j_info_{info.horizon}", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(3 * self.info.horizon, 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(1, 1)
-
-    def eval(self, arg):
-        return [self.info.value(np.asarray(arg[0]).ravel())]
-
-    # First-order derivative for CasADi's own bookkeeping (IPOPT's final multipliers); the
-    # solver's iterations use the grad_f / hess_lag functions built in LocalNlp.
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        x = ca.MX.sym("x", 3 * self.info.horizon)
-        out = ca.MX.sym("out", 1)
-        grad = self.deriv(x)[1]
-        return ca.Function(name, [x, out], [grad.T], inames, onames, opts)
-
-
-class _DerivCallback(ca.Callback):
-    def __init__(self, info: _Info):
-        ca.Callback.__init__(self)
-        self.info = info
-        self.construct(f"j_info_derivs_{info.horizon}", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
-        return 3
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(3 * self.info.horizon, 1)
-
-    def get_sparsity_out(self, i):
-        n = 3 * self.info.horizon
-        return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(n, 1), ca.Sparsity.dense(n, n)][i]
-
-    def eval(self, arg):
-        j, g, h = self.info.derivatives(np.asarray(arg[0]).ravel())
-        return [j, g.ravel(), h]
 
 
 @dataclass
@@ -187,7 +61,7 @@ class NlpSolution:
     success: bool
     iterations: int
     solve_time: float
-    work: int = 0            # pair evaluations used (see _Info)
+    work: int = 0            # pair evaluations used (see callbacks.InfoState)
     deadline_hit: bool = False  # stopped by the real-time deadline
 
 
@@ -201,10 +75,11 @@ class LocalNlp:
         lp, veh = params.local_planner, params.vehicle
         X = ca.MX.sym("X", 3, H + 1)
         U = ca.MX.sym("U", 3, H)
-        self.n_p = N_FIXED + H
+        self.slices = parameter_slices(H)
+        self.n_p = self.slices["e_terminal"].stop
         p = ca.MX.sym("p", self.n_p)
-        # p[0:3] = x_init enters through the bounds on x_0 (cheaper than an equality constraint).
-        v_next, u_prev, e_term = p[3:5], p[5:8], p[N_FIXED:N_FIXED + H]
+        # x_init enters through the bounds on x_0 (cheaper than an equality constraint).
+        v_next, u_prev, e_term = (p[self.slices[k]] for k in ("v_next", "u_prev", "e_terminal"))
         w = ca.vertcat(ca.vec(X), ca.vec(U))
         self.n_w = w.shape[0]
 
@@ -220,9 +95,9 @@ class LocalNlp:
                  + lp.w_terminal * ca.dot(e_term, ca.sum1((X[0:2, 1:] - ca.repmat(v_next, 1, H)) ** 2).T))
         self.j_reg = ca.Function("j_reg", [w, p], [j_reg])
 
-        self.info = _Info(H)
-        self._cb_deriv = _DerivCallback(self.info)
-        self._cb_value = _ValueCallback(self.info)
+        self.info = InfoState(H)
+        self._cb_deriv = DerivCallback(self.info)
+        self._cb_value = ValueCallback(self.info)
         self._cb_value.deriv = self._cb_deriv
         future = ca.vec(X[:, 1:])
         f = self._cb_value(future) + j_reg
@@ -266,8 +141,23 @@ class LocalNlp:
         self.lbx = np.concatenate([lbx_x, lbx_u])
         self.ubx = np.concatenate([ubx_x, ubx_u])
 
-    def _stop_callback(self, budget: float, n_g: int) -> _WorkStop:
-        self._cb_stop = _WorkStop(self.info, self.n_w, n_g, self.n_p, budget)   # CasADi keeps no reference
+    def parameters(self, x_init: np.ndarray, v_next: np.ndarray | None, u_prev: np.ndarray,
+                   k_terminal: int) -> np.ndarray:
+        """The parameter vector p by name: the pose the plan starts from, the target v_next
+        (None: no terminal cost), the last executed command, and the step 1..H at which the
+        terminal cost pulls towards v_next."""
+        p = np.zeros(self.n_p)
+        p[self.slices["x_init"]] = x_init
+        p[self.slices["u_prev"]] = u_prev
+        if v_next is not None:
+            if not 1 <= k_terminal <= self.horizon:
+                raise ValueError(f"k_terminal must be in 1..{self.horizon}, got {k_terminal}")
+            p[self.slices["v_next"]] = v_next
+            p[self.slices["e_terminal"].start + k_terminal - 1] = 1.0
+        return p
+
+    def _stop_callback(self, budget: float, n_g: int) -> WorkStop:
+        self._cb_stop = WorkStop(self.info, self.n_w, n_g, self.n_p, budget)   # CasADi keeps no reference
         return self._cb_stop
 
     @staticmethod
@@ -290,10 +180,11 @@ class LocalNlp:
         self.info.reset()
         self.info.deadline = deadline
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
-        lbx[0:3] = ubx[0:3] = p[0:3]
+        x_init = p[self.slices["x_init"]]
+        lbx[0:3] = ubx[0:3] = x_init
         x_guess = x_guess.copy()
         x_guess[:, :2] = np.clip(x_guess[:, :2], self.lbx[0:2], self.ubx[0:2])
-        x_guess[0] = p[0:3]
+        x_guess[0] = x_init
         t0 = time.perf_counter()
         res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         elapsed = time.perf_counter() - t0
@@ -304,87 +195,3 @@ class LocalNlp:
                            success=status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
                            iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
                            work=int(self.info.work), deadline_hit=self.info.deadline_hit)
-
-
-def rollout(x0: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    """States x_0..x_H of controls u (H, 3) from x0, with the vehicle's own step function."""
-    from himos_sim.vehicle import step
-
-    xs = [np.asarray(x0, dtype=float)]
-    for uk in u:
-        xs.append(step(xs[-1], uk, dt))
-    return np.asarray(xs)
-
-
-def clip_plan(u: np.ndarray, v_max: float, omega_max: float) -> np.ndarray:
-    """Project every control of a plan onto the admissible set (removes solver round-off)."""
-    u = np.array(u, dtype=float)
-    speed = np.hypot(u[:, 0], u[:, 1])
-    scale = np.where(speed > v_max, v_max / np.maximum(speed, 1e-12), 1.0)
-    u[:, :2] *= scale[:, None]
-    u[:, 2] = np.clip(u[:, 2], -omega_max, omega_max)
-    return u
-
-
-def _towards(x: np.ndarray, target: np.ndarray, v_max: float, omega_max: float, dt: float) -> np.ndarray:
-    """One admissible control moving straight at v_max towards ``target`` (landing on it) while
-    the heading turns towards it at most omega_max."""
-    from himos_sim.vehicle import wrap
-
-    delta = np.asarray(target, dtype=float) - x[:2]
-    dist = math.hypot(delta[0], delta[1])
-    if dist < 1e-6:
-        return np.zeros(3)
-    speed = min(v_max, dist / dt)
-    err = wrap(math.atan2(delta[1], delta[0]) - x[2])
-    c, s = math.cos(x[2]), math.sin(x[2])
-    vx, vy = speed * delta[0] / dist, speed * delta[1] / dist
-    return np.array([c * vx + s * vy, -s * vx + c * vy, max(-omega_max, min(omega_max, err / dt))])
-
-
-def straight_line(x0: np.ndarray, target: np.ndarray | None, horizon: int, v_max: float, omega_max: float,
-                  dt: float) -> np.ndarray:
-    """Fallback controls: head for ``target`` at v_max (landing on it), turning at <= omega_max.
-
-    Without a target the vehicle keeps its heading at v_max.
-    """
-    from himos_sim.vehicle import step
-
-    u = np.zeros((horizon, 3))
-    x = np.asarray(x0, dtype=float).copy()
-    for k in range(horizon):
-        u[k] = [v_max, 0.0, 0.0] if target is None else _towards(x, target, v_max, omega_max, dt)
-        x = step(x, u[k], dt)
-    return u
-
-
-def candidate_tour(x0: np.ndarray, cand_xy: np.ndarray, target: np.ndarray | None, horizon: int, v_max: float,
-                   omega_max: float, dt: float, footprint_half: float) -> np.ndarray | None:
-    """Warm-start controls visiting the sampling candidates greedily (nearest first), then ``target``.
-
-    A gradient method only feels a candidate within the DLC proxy's boundary band (~0.5 m), so a
-    start that already flies over the nearby candidates lets IPOPT refine a sampling tour rather
-    than discover one.  Returns None when no candidate is within reach of the horizon.
-    """
-    from himos_sim.vehicle import step
-
-    reach = v_max * horizon * dt
-    d0 = np.hypot(cand_xy[:, 0] - x0[0], cand_xy[:, 1] - x0[1]) if len(cand_xy) else np.zeros(0)
-    left = cand_xy[d0 <= reach]
-    if len(left) == 0:
-        return None
-    u = np.zeros((horizon, 3))
-    x = np.asarray(x0, dtype=float).copy()
-    for k in range(horizon):
-        # Candidates under the footprint now count as visited.
-        if len(left):
-            near = np.hypot(left[:, 0] - x[0], left[:, 1] - x[1])
-            left = left[near > footprint_half * 0.7]
-        if len(left):
-            near = np.hypot(left[:, 0] - x[0], left[:, 1] - x[1])
-            goal = left[int(np.argmin(near))]
-        else:
-            goal = target
-        u[k] = [v_max, 0.0, 0.0] if goal is None else _towards(x, goal, v_max, omega_max, dt)
-        x = step(x, u[k], dt)
-    return u

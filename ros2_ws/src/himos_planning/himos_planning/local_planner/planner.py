@@ -22,7 +22,8 @@ import numpy as np
 
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import snapshot
-from himos_planning.local_planner.nlp import N_FIXED, LocalNlp, NlpSolution, candidate_tour, clip_plan, rollout, straight_line
+from himos_planning.local_planner.nlp import LocalNlp, NlpSolution
+from himos_planning.local_planner.warm_starts import candidate_tour, clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_sim.params import Params
 from himos_sim.world.grid import GridSpec
@@ -128,12 +129,8 @@ class LocalPlanner:
         self.last_snapshot = snap
         objective = InfoObjective(snap, x0, H, params)
         u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
-        p = np.zeros(nlp.n_p)
-        p[0:3] = x0
-        if v_next is not None:
-            p[3:5] = v_next
-            p[N_FIXED + self.terminal_step(t_local_remaining, H) - 1] = 1.0
-        p[5:8] = u_prev
+        p = nlp.parameters(x_init=x0, v_next=v_next, u_prev=u_prev,
+                           k_terminal=self.terminal_step(t_local_remaining, H))
 
         straight = straight_line(x0, v_next, H, veh.v_max, veh.omega_max, veh.dt)
         candidates = {"straight": straight}

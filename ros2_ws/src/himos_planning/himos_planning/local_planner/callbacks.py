@@ -1,0 +1,145 @@
+"""CasADi callbacks that hand the numpy objective (objective.py) to IPOPT (HIMoS Sec. V-E).
+
+* :class:`InfoState` - the current cycle's objective, its derivatives memoised by iterate, and
+  the count of (step, cell) pair evaluations that the anytime cut is measured in;
+* :class:`ValueCallback` - J_info(x_1..x_H), for the line search;
+* :class:`DerivCallback` - J_info, its gradient and its exact Hessian, for IPOPT's ``grad_f`` and
+  ``hess_lag`` functions;
+* :class:`WorkStop` - IPOPT's iteration callback: stop once the work budget is used.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+class InfoState:
+    """Holds the current cycle's objective, memoises its derivatives by iterate, counts work.
+
+    ``work`` counts (step, cell) pair evaluations of J_info in the current solve: the cost that
+    dominates an iteration (objective.py), and a count that does not depend on the machine.
+    """
+
+    def __init__(self, horizon: int):
+        self.horizon = horizon
+        self.objective: InfoObjective | None = None
+        self._key = None
+        self._deriv = None
+        self.work = 0
+        self.deadline = math.inf     # monotonic time at which to stop (real time only, runner/realtime.py)
+        self.deadline_hit = False
+
+    def reset(self) -> None:
+        """A new solve: a new objective, so no memoised derivatives, and no work used yet."""
+        self._key, self._deriv = None, None
+        self.work = 0
+        self.deadline, self.deadline_hit = math.inf, False
+
+    def value(self, flat: np.ndarray) -> float:
+        self.work += self.objective.n_pairs
+        return self.objective.value(flat.reshape(self.horizon, 3))
+
+    def derivatives(self, flat: np.ndarray):
+        key = flat.tobytes()
+        if key != self._key:
+            self._key, self._deriv = key, self.objective.derivatives(flat.reshape(self.horizon, 3))
+            self.work += self.objective.n_pairs
+        return self._deriv
+
+
+class WorkStop(ca.Callback):
+    """IPOPT iteration callback: stop once the solve has used ``budget`` pair evaluations.
+
+    The anytime cut of the local planner (Sec. V: a plan every 0.5 s) expressed as work rather
+    than wall time, so that a truncated solve truncates at the same iterate on every machine
+    and under any load: the batch runner and the node graph then fly the same mission.
+    """
+
+    def __init__(self, info: InfoState, n_x: int, n_g: int, n_p: int, budget: float):
+        ca.Callback.__init__(self)
+        self.info, self.budget = info, float(budget)
+        self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
+        self.construct(f"work_stop_{info.horizon}", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        n = self._sizes.get(ca.nlpsol_out(i), 0)
+        return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        if self.info.work >= self.budget:
+            return [1]
+        if time.monotonic() >= self.info.deadline:  # real time only: the plan is needed now
+            self.info.deadline_hit = True
+            return [1]
+        return [0]
+
+
+class ValueCallback(ca.Callback):
+    def __init__(self, info: InfoState):
+        ca.Callback.__init__(self)
+        self.info = info
+        self.construct(f"j_info_{info.horizon}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(3 * self.info.horizon, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
+
+    def eval(self, arg):
+        return [self.info.value(np.asarray(arg[0]).ravel())]
+
+    # First-order derivative for CasADi's own bookkeeping (IPOPT's final multipliers); the
+    # solver's iterations use the grad_f / hess_lag functions built in LocalNlp.
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        x = ca.MX.sym("x", 3 * self.info.horizon)
+        out = ca.MX.sym("out", 1)
+        grad = self.deriv(x)[1]
+        return ca.Function(name, [x, out], [grad.T], inames, onames, opts)
+
+
+class DerivCallback(ca.Callback):
+    def __init__(self, info: InfoState):
+        ca.Callback.__init__(self)
+        self.info = info
+        self.construct(f"j_info_derivs_{info.horizon}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 3
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(3 * self.info.horizon, 1)
+
+    def get_sparsity_out(self, i):
+        n = 3 * self.info.horizon
+        return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(n, 1), ca.Sparsity.dense(n, n)][i]
+
+    def eval(self, arg):
+        j, g, h = self.info.derivatives(np.asarray(arg[0]).ravel())
+        return [j, g.ravel(), h]
