@@ -39,6 +39,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
+from himos_sim.nodes import topics as T  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -222,7 +223,7 @@ def run_realtime(args, load: LoadSampler) -> dict:
         rec["late_plans"], rec["steps"] = int(m.group(1)), int(m.group(2))
     if proc.returncode == 0:
         with AnyReader([bag]) as reader:
-            conns = [c for c in reader.connections if c.topic == "/himos/local/plan"]
+            conns = [c for c in reader.connections if c.topic == T.LOCAL_PLAN.name]
             plans = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
         rec["local_plans"] = len(plans)
         rec["degraded_plans"] = sum(bool(p.degraded) for p in plans)

@@ -7,6 +7,8 @@ import time
 
 import pytest
 
+from himos_sim.nodes import topics as T
+
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
@@ -67,8 +69,8 @@ def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
         ex = SingleThreadedExecutor(context=context)
         for n in nodes:
             ex.add_node(n)
-        pub = client_node.create_publisher(BeliefState, "/himos/belief/state", LATEST)
-        cli = client_node.create_client(PlanGlobal, "/himos/plan_global", qos_profile=RELIABLE)  # 21 replies
+        pub = client_node.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
+        cli = client_node.create_client(PlanGlobal, T.PLAN_GLOBAL.name, qos_profile=RELIABLE)  # 21 replies
         belief = Belief(grid, params.belief, fls_model(params), flc_model(params))
 
         def publish(t: float) -> None:

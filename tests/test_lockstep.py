@@ -18,6 +18,7 @@ from himos_sim.nodes.lockstep import start_blockers, who_is_late  # noqa: E402
 from himos_sim.params import load_params  # noqa: E402
 from himos_sim.world.map_io import load_map  # noqa: E402
 from himos_sim.world.suite import resolve_map_path  # noqa: E402
+from himos_sim.nodes import topics as T  # noqa: E402
 
 START = [3.0, 3.0, 0.7853981633974483]
 
@@ -32,22 +33,22 @@ def _state(node, subscribes=(), publishes=(), matched=(), running_at=None, detai
 
 
 def test_start_waits_for_every_named_node_and_every_writer_matched_on_its_side():
-    mapper = _state("belief_mapper", ["/himos/dlc"], ["/himos/belief/state"], [1])
-    planner = _state("local_planner", ["/himos/belief/state"], ["/himos/cmd_vel"], [1])
-    recorder = _state("himos_recorder", ["/himos/cmd_vel", "/himos/dlc"])
-    own = {"/himos/dlc": 2}
+    mapper = _state("belief_mapper", [T.DLC.name], [T.BELIEF_STATE.name], [1])
+    planner = _state("local_planner", [T.BELIEF_STATE.name], [T.CMD_VEL.name], [1])
+    recorder = _state("himos_recorder", [T.CMD_VEL.name, T.DLC.name])
+    own = {T.DLC.name: 2}
     states = {"belief_mapper": mapper, "local_planner": planner}
     waits = ["belief_mapper", "local_planner", "himos_recorder"]
-    assert start_blockers(states, waits, ["/himos/cmd_vel"], own, "himos_sim") == ["himos_recorder has not announced"]
+    assert start_blockers(states, waits, [T.CMD_VEL.name], own, "himos_sim") == ["himos_recorder has not announced"]
     states["himos_recorder"] = recorder
     # The recorder's reader of /himos/cmd_vel is not matched on the local planner's side yet
     # (the race that cost the bag its first 8 commands).
-    assert start_blockers(states, waits, ["/himos/cmd_vel"], own, "himos_sim") == [
-        "/himos/cmd_vel: local_planner matched 1 of 2 readers"]
-    states["local_planner"] = _state("local_planner", ["/himos/belief/state"], ["/himos/cmd_vel"], [2])
-    assert start_blockers(states, waits, ["/himos/cmd_vel"], own, "himos_sim") == []
-    assert start_blockers(states, waits, ["/himos/cmd_vel"], {"/himos/dlc": 1}, "himos_sim") == [
-        "/himos/dlc: himos_sim matched 1 of 2 readers"]
+    assert start_blockers(states, waits, [T.CMD_VEL.name], own, "himos_sim") == [
+        f"{T.CMD_VEL.name}: local_planner matched 1 of 2 readers"]
+    states["local_planner"] = _state("local_planner", [T.BELIEF_STATE.name], [T.CMD_VEL.name], [2])
+    assert start_blockers(states, waits, [T.CMD_VEL.name], own, "himos_sim") == []
+    assert start_blockers(states, waits, [T.CMD_VEL.name], {T.DLC.name: 1}, "himos_sim") == [
+        f"{T.DLC.name}: himos_sim matched 1 of 2 readers"]
 
 
 def test_who_is_late_names_the_first_node_of_the_chain_that_has_not_answered():
@@ -89,10 +90,10 @@ def test_a_lost_observation_and_a_lost_command_are_resent_and_the_mission_equals
 
         # Subscriptions hold the bound method: swap the callbacks where the executor finds them.
         for sub in mapper.subscriptions:
-            if sub.topic_name == "/himos/observations/fls":
+            if sub.topic_name == T.OBS_FLS.name:
                 sub.callback = lossy_scout
         for sub in sim.subscriptions:
-            if sub.topic_name == "/himos/cmd_vel":
+            if sub.topic_name == T.CMD_VEL.name:
                 sub.callback = lossy_cmd
 
     out = run_composed("easy_01", START, 15.0, 0, planner="boustrophedon", timeout=200,
@@ -112,7 +113,7 @@ class _StatusProbe:
 
         self.node = Node("status_probe", context=context)
         self.messages: list[str] = []
-        self.node.create_subscription(MissionStatus, "/himos/mission/status",
+        self.node.create_subscription(MissionStatus, T.MISSION_STATUS.name,
                                       lambda m: self.messages.append(m.message), RELIABLE)
 
 
@@ -166,9 +167,9 @@ def test_realtime_mission_counts_late_plans_in_its_summary_and_its_bag(tmp_path)
     m = re.search(r"late plans: (\d+) of 30 steps", proc.stdout)
     assert m, proc.stdout
     with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/himos/mission/status"]
+        conns = [c for c in reader.connections if c.topic == T.MISSION_STATUS.name]
         statuses = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
-        plans = [c for c in reader.connections if c.topic == "/himos/local/plan"]
+        plans = [c for c in reader.connections if c.topic == T.LOCAL_PLAN.name]
         n_plans = sum(1 for _ in reader.messages(connections=plans))
     final = [s for s in statuses if s.state == 1][-1]
     assert final.late_plans == int(m.group(1)) and final.elapsed == 15.0

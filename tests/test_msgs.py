@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import pytest
 
+from himos_sim.nodes import topics as T
+
 pytestmark = pytest.mark.ros
 
 
@@ -47,8 +49,8 @@ def test_plan_global_round_trip_in_process_executor(ros_context):
         response.directive.t_local = 6.0 * 4.0
         return response
 
-    server.create_service(PlanGlobal, "/himos/plan_global", handle)
-    client = client_node.create_client(PlanGlobal, "/himos/plan_global")
+    server.create_service(PlanGlobal, T.PLAN_GLOBAL.name, handle)
+    client = client_node.create_client(PlanGlobal, T.PLAN_GLOBAL.name)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(server)
     executor.add_node(client_node)

@@ -25,6 +25,7 @@ from himos_planning.runner.mission import run_mission  # noqa: E402
 from himos_sim.params import load_params  # noqa: E402
 from himos_sim.world.map_io import load_map  # noqa: E402
 from himos_sim.world.suite import resolve_map_path  # noqa: E402
+from himos_sim.nodes import topics as T  # noqa: E402
 
 START = [3.0, 3.0, 0.7853981633974483]
 HIMOS = Path(sys.executable).parent / "himos"
@@ -66,12 +67,12 @@ class _Probe:
 
         self.node = Node("probe", context=context)
         self.grids, self.status, self.directives, self.plans = {}, [], [], []
-        for topic in ("/himos/belief/substrate", "/himos/belief/coral", "/himos/belief/entropy"):
+        for topic in (T.BELIEF_SUBSTRATE.name, T.BELIEF_CORAL.name, T.BELIEF_ENTROPY.name):
             self.node.create_subscription(OccupancyGrid, topic, lambda m, t=topic: self.grids.setdefault(t, []).append(m),
                                           LATEST)
-        self.node.create_subscription(MissionStatus, "/himos/mission/status", self.status.append, RELIABLE)
-        self.node.create_subscription(GlobalDirective, "/himos/global/directive", self.directives.append, LATEST)
-        self.node.create_subscription(LocalPlan, "/himos/local/plan", self.plans.append, RELIABLE)
+        self.node.create_subscription(MissionStatus, T.MISSION_STATUS.name, self.status.append, RELIABLE)
+        self.node.create_subscription(GlobalDirective, T.GLOBAL_DIRECTIVE.name, self.directives.append, LATEST)
+        self.node.create_subscription(LocalPlan, T.LOCAL_PLAN.name, self.plans.append, RELIABLE)
 
 
 @pytest.mark.timeout(300)
@@ -96,7 +97,7 @@ def test_topics_grid_conventions_service_and_status(deterministic_params):
     assert len(probe.grids) == 3
     # Substrate belief grows towards 100 where the FLS looked at hard substrate (row-major from
     # the origin cell: index = row * width + col).
-    sub = np.asarray(probe.grids["/himos/belief/substrate"][-1].data, dtype=np.int16)
+    sub = np.asarray(probe.grids[T.BELIEF_SUBSTRATE.name][-1].data, dtype=np.int16)
     belief = out["local_planner"]  # the graph's own belief reached the planner
     assert belief.steps == 40
     assert sub.max() > 90 and sub.min() < 10
@@ -137,9 +138,9 @@ def test_malformed_messages_are_rejected_without_crashing():
         ex = SingleThreadedExecutor(context=context)
         for n in nodes:
             ex.add_node(n)
-        cmd = client_node.create_publisher(TwistStamped, "/himos/cmd_vel", RELIABLE)
-        obs = client_node.create_publisher(ScoutingObservation, "/himos/observations/fls", RELIABLE)
-        cli = client_node.create_client(PlanGlobal, "/himos/plan_global")
+        cmd = client_node.create_publisher(TwistStamped, T.CMD_VEL.name, RELIABLE)
+        obs = client_node.create_publisher(ScoutingObservation, T.OBS_FLS.name, RELIABLE)
+        cli = client_node.create_client(PlanGlobal, T.PLAN_GLOBAL.name)
         deadline = time.monotonic() + 20
         while (sim.sim.steps == 0 and not sim.timeline) and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
@@ -263,9 +264,9 @@ def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
 
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert counts["/himos/dlc"] == 241 and counts["/himos/odom"] == 241 and counts["/himos/cmd_vel"] == 240
-    assert counts["/himos/observations/fls"] == 241 and counts["/himos/truth/substrate"] == 1
-    assert counts["/himos/belief/substrate"] >= 20
+    assert counts[T.DLC.name] == 241 and counts[T.ODOM.name] == 241 and counts[T.CMD_VEL.name] == 240
+    assert counts[T.OBS_FLS.name] == 241 and counts[T.TRUTH_SUBSTRATE.name] == 1
+    assert counts[T.BELIEF_SUBSTRATE.name] >= 20
 
     from mcap.reader import make_reader
 
@@ -273,7 +274,7 @@ def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
         summary = make_reader(fh).get_summary()
         topics = {ch.topic for ch in summary.channels.values()}
         schemas = {s.name for s in summary.schemas.values()}
-    assert {"/himos/dlc", "/himos/mission/status", "/himos/observations/flc"} <= topics
+    assert {T.DLC.name, T.MISSION_STATUS.name, T.OBS_FLC.name} <= topics
     assert "himos_msgs/msg/ScoutingObservation" in schemas
     assert (tmp_path / "m.png").stat().st_size > 10_000
 
@@ -301,7 +302,7 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     try:
         deadline = time.monotonic() + 120
         victim = _launcher_child(proc, bag.parent / "bag.logs", "belief_mapper", deadline)
-        while _recorded(bag, "/himos/dlc") < 6 and time.monotonic() < deadline:  # let the mission run a little
+        while _recorded(bag, T.DLC.name) < 6 and time.monotonic() < deadline:  # let the mission run a little
             time.sleep(0.5)
         seen = _descendants(proc)
         victim.send_signal(signal.SIGKILL)
@@ -326,7 +327,7 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     proc = _long_realtime_mission(bag)
     try:
         deadline = time.monotonic() + 120
-        while _recorded(bag, "/himos/dlc") < 20 and time.monotonic() < deadline:
+        while _recorded(bag, T.DLC.name) < 20 and time.monotonic() < deadline:
             time.sleep(0.5)
         victim = _launcher_child(proc, bag.parent / "bag.logs", "himos_recorder", deadline)
         seen = _descendants(proc)
@@ -337,7 +338,7 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"]["complete"] == "false"
     msgs = list(read_messages(bag))
-    assert len(msgs) > 20 and {"/himos/dlc", "/himos/odom"} <= {m[0] for m in msgs}
+    assert len(msgs) > 20 and {T.DLC.name, T.ODOM.name} <= {m[0] for m in msgs}
     _no_leftovers(bag.parent / "bag.logs", seen)
 
 
@@ -348,7 +349,7 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
-        while _recorded(bag, "/himos/global/directive") < 1 and time.monotonic() < deadline:
+        while _recorded(bag, T.GLOBAL_DIRECTIVE.name) < 1 and time.monotonic() < deadline:
             time.sleep(0.5)
         victim = _launcher_child(proc, bag.parent / "bag.logs", "global_planner", deadline)
         seen = _descendants(proc)
@@ -364,7 +365,7 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     s = evaluate_bag(bag)
     assert s["final_time_s"] == 80.0 and s["matches_live_run"]
     assert s["updates"] == 161       # one per stamp; an update the simulator resent is in the bag twice
-    assert s["messages"]["/himos/dlc"] == 161 + s["resent_updates"]
+    assert s["messages"][T.DLC.name] == 161 + s["resent_updates"]
     restarted = json.loads((bag.parent / "bag.logs" / "pids.json").read_text())["children"]["global_planner"]
     assert restarted != victim.pid          # the launcher wrote the restarted planner's pid
     _no_leftovers(bag.parent / "bag.logs", seen)
@@ -398,9 +399,9 @@ def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
 
     bag = tmp_path / "bag"
     writer = BagWriter(bag)
-    writer.add_topic("/himos/mission/status", "himos_msgs/msg/MissionStatus")
+    writer.add_topic(T.MISSION_STATUS.name, "himos_msgs/msg/MissionStatus")
     for k in range(5):  # one message per 0.5 s of mission time
-        writer.write("/himos/mission/status", 1_000_000_000 + k * 500_000_000,
+        writer.write(T.MISSION_STATUS.name, 1_000_000_000 + k * 500_000_000,
                      serialize_message(MissionStatus(elapsed=0.5 * k, sampled=k)))
     writer.close()
 
@@ -410,7 +411,7 @@ def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
         node = Node("replayer", context=context)
         listener = Node("listener", context=context)
         got = []
-        listener.create_subscription(MissionStatus, "/himos/mission/status",
+        listener.create_subscription(MissionStatus, T.MISSION_STATUS.name,
                                      lambda m: got.append((time.monotonic(), m.sampled)), RELIABLE)
         ex = SingleThreadedExecutor(context=context)
         ex.add_node(listener)

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from himos_sim.ros_env import apply_discovery_defaults
+from himos_sim.nodes import topics as T
 
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
@@ -214,10 +215,10 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
     rclpy.init(context=context)
     node = Node(FOLLOWER, context=context)
     last: list = [None]
-    node.create_subscription(MissionStatus, "/himos/mission/status", lambda m: last.__setitem__(0, m), RELIABLE)
-    graph = GraphMember(node, ["/himos/mission/status"], {})
+    node.create_subscription(MissionStatus, T.MISSION_STATUS.name, lambda m: last.__setitem__(0, m), RELIABLE)
+    graph = GraphMember(node, [T.MISSION_STATUS.name], {})
     stall_seen = ""
-    pub = node.create_publisher(MissionStatus, "/himos/mission/status", RELIABLE)
+    pub = node.create_publisher(MissionStatus, T.MISSION_STATUS.name, RELIABLE)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     t0 = time.monotonic()

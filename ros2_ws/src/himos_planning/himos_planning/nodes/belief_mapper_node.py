@@ -37,6 +37,7 @@ from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.sensors import flc_model, fls_model
 from himos_sim.world.map_io import load_map
+from himos_sim.nodes import topics as T
 
 
 class BeliefMapperNode(Node):
@@ -57,16 +58,16 @@ class BeliefMapperNode(Node):
         self.rejected = 0
         self.updates = 0
 
-        self.pub_state = self.create_publisher(BeliefState, "/himos/belief/state", LATEST)
-        self.pub_sub = self.create_publisher(OccupancyGrid, "/himos/belief/substrate", LATEST)
-        self.pub_coral = self.create_publisher(OccupancyGrid, "/himos/belief/coral", LATEST)
-        self.pub_entropy = self.create_publisher(OccupancyGrid, "/himos/belief/entropy", LATEST)
-        self.create_subscription(ScoutingObservation, "/himos/observations/fls", self.on_scout, RELIABLE)
-        self.create_subscription(ScoutingObservation, "/himos/observations/flc", self.on_scout, RELIABLE)
-        self.create_subscription(DlcSample, "/himos/dlc", self.on_dlc, RELIABLE)
-        self.graph = GraphMember(self, ["/himos/observations/fls", "/himos/observations/flc", "/himos/dlc"],
-                                 {"/himos/belief/state": self.pub_state, "/himos/belief/substrate": self.pub_sub,
-                                  "/himos/belief/coral": self.pub_coral, "/himos/belief/entropy": self.pub_entropy})
+        self.pub_state = self.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
+        self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.name, LATEST)
+        self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.name, LATEST)
+        self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.name, LATEST)
+        self.create_subscription(ScoutingObservation, T.OBS_FLS.name, self.on_scout, RELIABLE)
+        self.create_subscription(ScoutingObservation, T.OBS_FLC.name, self.on_scout, RELIABLE)
+        self.create_subscription(DlcSample, T.DLC.name, self.on_dlc, RELIABLE)
+        self.graph = GraphMember(self, [T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name],
+                                 {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
+                                  T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy})
         self.fused_t: float | None = None
         self.publish_grids(0.0)
 

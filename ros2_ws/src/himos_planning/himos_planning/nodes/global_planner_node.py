@@ -41,6 +41,7 @@ from himos_sim.nodes.convert import MessageError, from_pose, from_time
 from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
+from himos_sim.nodes import topics as T
 
 KEEP = 8
 
@@ -62,11 +63,11 @@ class GlobalPlannerNode(Node):
         # A request may wait for the belief it names, so beliefs arrive on a helper node with an
         # executor of its own (common.BackgroundSpin says why not a multi-threaded executor).
         self._belief_spin = BackgroundSpin(Node("global_planner_belief", context=self.context))
-        self._belief_spin.node.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
+        self._belief_spin.node.create_subscription(BeliefState, T.BELIEF_STATE.name, self.on_belief, LATEST)
         # A deep request queue: with the services' default depth of 10, a burst of bad requests
         # would push a good one out unanswered.
-        self.create_service(PlanGlobal, "/himos/plan_global", self.on_request, qos_profile=RELIABLE)
-        self.graph = GraphMember(self, ["/himos/belief/state", "/himos/plan_global"], {})
+        self.create_service(PlanGlobal, T.PLAN_GLOBAL.name, self.on_request, qos_profile=RELIABLE)
+        self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.PLAN_GLOBAL.name], {})
         self.get_logger().info("ready: /himos/plan_global")
 
     def destroy_node(self) -> None:

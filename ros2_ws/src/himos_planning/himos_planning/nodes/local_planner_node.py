@@ -51,6 +51,7 @@ from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, t
 from himos_sim.nodes.lockstep import GraphMember
 from himos_sim.params import load_params
 from himos_sim.world.map_io import load_map
+from himos_sim.nodes import topics as T
 
 
 def unavailable_directive(pose: np.ndarray) -> Directive:
@@ -151,19 +152,19 @@ class LocalPlannerNode(Node):
         # The control callback waits for the global planner's reply, so the client lives on a
         # helper node whose own executor receives it (common.BackgroundSpin says why not threads).
         self._client_spin = BackgroundSpin(Node("local_planner_global_client", context=self.context))
-        self.client = self._client_spin.node.create_client(PlanGlobal, "/himos/plan_global")
-        self.create_subscription(BeliefState, "/himos/belief/state", self.on_belief, LATEST)
-        self.create_subscription(Odometry, "/himos/odom", self.on_odom, LATEST)
-        self.pub_cmd = self.create_publisher(TwistStamped, "/himos/cmd_vel", RELIABLE)
-        self.pub_plan = self.create_publisher(LocalPlan, "/himos/local/plan", RELIABLE)
-        self.pub_path = self.create_publisher(Path, "/himos/local/path", RELIABLE)
-        self.pub_directive = self.create_publisher(GlobalDirective, "/himos/global/directive", LATEST)
-        self.pub_markers = self.create_publisher(MarkerArray, "/himos/markers", RELIABLE)
-        writers = {"/himos/cmd_vel": self.pub_cmd, "/himos/local/plan": self.pub_plan, "/himos/local/path": self.pub_path,
-                   "/himos/global/directive": self.pub_directive, "/himos/markers": self.pub_markers}
+        self.client = self._client_spin.node.create_client(PlanGlobal, T.PLAN_GLOBAL.name)
+        self.create_subscription(BeliefState, T.BELIEF_STATE.name, self.on_belief, LATEST)
+        self.create_subscription(Odometry, T.ODOM.name, self.on_odom, LATEST)
+        self.pub_cmd = self.create_publisher(TwistStamped, T.CMD_VEL.name, RELIABLE)
+        self.pub_plan = self.create_publisher(LocalPlan, T.LOCAL_PLAN.name, RELIABLE)
+        self.pub_path = self.create_publisher(Path, T.LOCAL_PATH.name, RELIABLE)
+        self.pub_directive = self.create_publisher(GlobalDirective, T.GLOBAL_DIRECTIVE.name, LATEST)
+        self.pub_markers = self.create_publisher(MarkerArray, T.MARKERS.name, RELIABLE)
+        writers = {T.CMD_VEL.name: self.pub_cmd, T.LOCAL_PLAN.name: self.pub_plan, T.LOCAL_PATH.name: self.pub_path,
+                   T.GLOBAL_DIRECTIVE.name: self.pub_directive, T.MARKERS.name: self.pub_markers}
         if name == "himos":
-            writers["/himos/plan_global"] = self.client
-        self.graph = GraphMember(self, ["/himos/belief/state", "/himos/odom"], writers)
+            writers[T.PLAN_GLOBAL.name] = self.client
+        self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.ODOM.name], writers)
         self.get_logger().info(f"planner {name} on {self.world.name}, budget {self.budget:.0f} s")
 
     def destroy_node(self) -> None:

@@ -2,7 +2,7 @@
 
 Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
 
-Start-up handshake: the recorder announces every topic it records on /himos/graph/state
+Start-up handshake: the recorder announces every topic it records on the graph-state topic
 (nodes/lockstep.py); the simulator starts the mission only once every writer of those topics has
 matched the recorder's reader, so the first commands and observations of a mission are never
 missing from the bag.
@@ -22,38 +22,19 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from himos_planning.recording.bag import BagWriter
 from himos_sim.nodes.common import ParameterError, run_node
+from himos_sim.nodes import topics as T
 from himos_sim.nodes.lockstep import GraphMember
 
-RECORDED = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/himos/odom": "nav_msgs/msg/Odometry",
-    "/himos/cmd_vel": "geometry_msgs/msg/TwistStamped",
-    "/himos/observations/fls": "himos_msgs/msg/ScoutingObservation",
-    "/himos/observations/flc": "himos_msgs/msg/ScoutingObservation",
-    "/himos/dlc": "himos_msgs/msg/DlcSample",
-    "/himos/mission/status": "himos_msgs/msg/MissionStatus",
-    "/himos/truth/substrate": "nav_msgs/msg/OccupancyGrid",
-    "/himos/truth/coral": "nav_msgs/msg/OccupancyGrid",
-    "/himos/belief/substrate": "nav_msgs/msg/OccupancyGrid",
-    "/himos/belief/coral": "nav_msgs/msg/OccupancyGrid",
-    "/himos/belief/entropy": "nav_msgs/msg/OccupancyGrid",
-    "/himos/global/directive": "himos_msgs/msg/GlobalDirective",
-    "/himos/local/plan": "himos_msgs/msg/LocalPlan",
-    "/himos/local/path": "nav_msgs/msg/Path",
-    "/himos/markers": "visualization_msgs/msg/MarkerArray",
-}
-OPTIONAL = {"/himos/belief/state": "himos_msgs/msg/BeliefState"}
-STATUS_TOPIC = "/himos/mission/status"
+# Name -> type of what a bag holds by default, and of what it may hold on request (nodes/topics.py).
+RECORDED = {t.name: t.type for t in T.TOPICS if t.recorded}
+OPTIONAL = {T.BELIEF_STATE.name: T.BELIEF_STATE.type}
 # Topics published transient-local (state and display layers); the rest is volatile, and a
 # subscription must not ask for more durability than the publisher offers.
-_LATCHED_TOPICS = {"/himos/odom", "/himos/truth/substrate", "/himos/truth/coral", "/himos/belief/substrate",
-                   "/himos/belief/coral", "/himos/belief/entropy", "/himos/global/directive", "/himos/belief/state"}
+_LATCHED_TOPICS = {t.name for t in T.TOPICS if t.transient_local}
 _UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray"}
 
 
-def _import(msgtype: str):
-    pkg, _, name = msgtype.split("/")
-    return getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
+_import = T.import_type
 
 
 class RecorderNode(Node):
@@ -107,7 +88,7 @@ class RecorderNode(Node):
                 stamp_ns = sec * 1_000_000_000 + nsec
                 self.mission_ns = max(self.mission_ns, stamp_ns)
             self.writer.write(topic, self.epoch_ns + stamp_ns, data)
-            if topic == STATUS_TOPIC and not self.graph.running:
+            if topic == T.MISSION_STATUS.name and not self.graph.running:
                 self.graph.answered(stamp_ns * 1e-9)   # the mission runs: no more announcements
 
         return write

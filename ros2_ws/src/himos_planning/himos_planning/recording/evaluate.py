@@ -16,9 +16,11 @@ import numpy as np
 
 from himos_planning.recording.bag import read_messages, typestore
 from himos_planning.runner.mission import MissionResult
+from himos_sim.nodes import topics as T
 from himos_sim.world.grid import GridSpec, SeabedWorld
 
-TOPICS = {"/himos/mission/status", "/himos/dlc", "/himos/odom", "/himos/truth/substrate", "/himos/truth/coral"}
+TOPICS = {T.MISSION_STATUS.name, T.DLC.name, T.ODOM.name, T.TRUTH_SUBSTRATE.name, T.TRUTH_CORAL.name}
+_TRUTH = {t.name for t in T.TRUTH_TOPICS}
 
 
 def _t(stamp) -> float:
@@ -43,16 +45,16 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     for topic, msgtype, _, raw in read_messages(bag, TOPICS):
         msg = store.deserialize_cdr(raw, msgtype)
         counts[topic] = counts.get(topic, 0) + 1
-        if topic == "/himos/mission/status":
+        if topic == T.MISSION_STATUS.name:
             if msg.state != 2 or status is None:  # a FAILED report from the launcher keeps the numbers
                 status = msg
-        elif topic == "/himos/dlc":
+        elif topic == T.DLC.name:
             dlc[_t(msg.header.stamp)] = (_t(msg.header.stamp), int(msg.newly_sampled), int(msg.sampled_total))
-        elif topic == "/himos/odom":
+        elif topic == T.ODOM.name:
             q = msg.pose.pose.orientation
             odom[_t(msg.header.stamp)] = [_t(msg.header.stamp), msg.pose.pose.position.x, msg.pose.pose.position.y,
                                           2.0 * math.atan2(q.z, q.w)]
-        elif topic.startswith("/himos/truth/") and topic not in truth:
+        elif topic in _TRUTH and topic not in truth:
             truth[topic] = _grid(msg)
     if not dlc:
         raise ValueError(f"{bag}: no /himos/dlc messages: not a HIMoS mission bag, or empty")
@@ -60,8 +62,8 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     sampled = np.cumsum([n for _, n, _ in dlc])
     timeline = [[t, int(s)] for (t, _, _), s in zip(dlc, sampled)]
     total = int(status.total_targets) if status is not None else None
-    if "/himos/truth/coral" in truth:
-        total = int((truth["/himos/truth/coral"][1] > 50).sum())
+    if T.TRUTH_CORAL.name in truth:
+        total = int((truth[T.TRUTH_CORAL.name][1] > 50).sum())
     recomputed = int(sampled[-1])
     reported = int(status.sampled) if status is not None else None
     custom = {}
@@ -89,10 +91,10 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     if json_out:
         result.to_json(json_out)
     if plot:
-        if "/himos/truth/substrate" not in truth or "/himos/truth/coral" not in truth:
+        if T.TRUTH_SUBSTRATE.name not in truth or T.TRUTH_CORAL.name not in truth:
             raise ValueError(f"{bag}: the ground-truth layers are not in the bag; cannot draw it")
-        g, sub = truth["/himos/truth/substrate"]
-        _, coral = truth["/himos/truth/coral"]
+        g, sub = truth[T.TRUTH_SUBSTRATE.name]
+        _, coral = truth[T.TRUTH_CORAL.name]
         world = SeabedWorld(g, sub > 50, coral > 50, name=bag.name)
         from himos_planning.runner.plot import render_mission
 

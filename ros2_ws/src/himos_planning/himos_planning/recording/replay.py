@@ -27,6 +27,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
     from rclpy.node import Node
 
     from himos_planning.nodes.recorder_node import OPTIONAL, RECORDED, _import
+    from himos_sim.nodes import topics as T
     from himos_sim.nodes.common import LATCHED, RELIABLE
 
     if not rate > 0:
@@ -45,7 +46,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
     try:
         for topic, msgtype, log_ns, data in read_messages(bag, topics):
             if topic not in publishers:
-                qos = LATCHED if topic.startswith("/himos/truth/") else RELIABLE
+                qos = LATCHED if topic in {t.name for t in T.TRUTH_TOPICS} else RELIABLE
                 publishers[topic] = node.create_publisher(_import(known.get(topic, msgtype)), topic, qos)
             if t_first is None:
                 t_first = log_ns

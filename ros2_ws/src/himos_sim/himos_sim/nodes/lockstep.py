@@ -20,8 +20,8 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from himos_msgs.msg import NodeState
+from himos_sim.nodes import topics as T
 
-GRAPH_TOPIC = "/himos/graph/state"
 # Reliable, and transient local per writer, so a member that starts late gets every
 # announcement; depth 1 per member is enough, each node has its own writer.
 GRAPH_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
@@ -48,7 +48,7 @@ class GraphMember:
         self.publishes = dict(publishes)
         self.running = False
         self.last_t = -1.0
-        self._pub = node.create_publisher(NodeState, GRAPH_TOPIC, GRAPH_QOS)
+        self._pub = node.create_publisher(NodeState, T.GRAPH_STATE.name, GRAPH_QOS)
         self._timer = node.create_timer(ANNOUNCE_PERIOD, self.announce)
         self.announce()
 

@@ -50,13 +50,13 @@ from rosgraph_msgs.msg import Clock
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
 from himos_sim.nodes.common import LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path, run_node
 from himos_sim.nodes.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
-from himos_sim.nodes.lockstep import GRAPH_QOS, GRAPH_TOPIC, start_blockers, who_is_late
+from himos_sim.nodes.lockstep import GRAPH_QOS, start_blockers, who_is_late
 from himos_sim.params import load_params
 from himos_sim.simulator import Simulator
 from himos_sim.world.map_io import load_map
+from himos_sim.nodes import topics as T
 
-OBSERVATION_TOPICS = ("/himos/observations/fls", "/himos/observations/flc", "/himos/dlc")
-CMD_TOPIC = "/himos/cmd_vel"
+OBSERVATION_TOPICS = (T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name)
 # The order an update flows through the graph: who has to answer before the next command.
 UPDATE_CHAIN = ("belief_mapper", "local_planner")
 
@@ -114,20 +114,20 @@ class SimNode(Node):
         self._reported_at = 0.0
         self._stall = ""
 
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.pub_odom = self.create_publisher(Odometry, "/himos/odom", LATEST)
-        self.pub_fls = self.create_publisher(ScoutingObservation, "/himos/observations/fls", RELIABLE)
-        self.pub_flc = self.create_publisher(ScoutingObservation, "/himos/observations/flc", RELIABLE)
-        self.pub_dlc = self.create_publisher(DlcSample, "/himos/dlc", RELIABLE)
-        self.pub_status = self.create_publisher(MissionStatus, "/himos/mission/status", RELIABLE)
-        self.pub_truth_s = self.create_publisher(OccupancyGrid, "/himos/truth/substrate", LATCHED)
-        self.pub_truth_c = self.create_publisher(OccupancyGrid, "/himos/truth/coral", LATCHED)
-        self._own_writers = {"/clock": self.pub_clock, "/himos/odom": self.pub_odom,
-                             "/himos/observations/fls": self.pub_fls, "/himos/observations/flc": self.pub_flc,
-                             "/himos/dlc": self.pub_dlc, "/himos/mission/status": self.pub_status,
-                             "/himos/truth/substrate": self.pub_truth_s, "/himos/truth/coral": self.pub_truth_c}
-        self.create_subscription(TwistStamped, CMD_TOPIC, self.on_cmd, RELIABLE)
-        self.create_subscription(NodeState, GRAPH_TOPIC, self.on_graph_state, GRAPH_QOS)
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK.name, 10)
+        self.pub_odom = self.create_publisher(Odometry, T.ODOM.name, LATEST)
+        self.pub_fls = self.create_publisher(ScoutingObservation, T.OBS_FLS.name, RELIABLE)
+        self.pub_flc = self.create_publisher(ScoutingObservation, T.OBS_FLC.name, RELIABLE)
+        self.pub_dlc = self.create_publisher(DlcSample, T.DLC.name, RELIABLE)
+        self.pub_status = self.create_publisher(MissionStatus, T.MISSION_STATUS.name, RELIABLE)
+        self.pub_truth_s = self.create_publisher(OccupancyGrid, T.TRUTH_SUBSTRATE.name, LATCHED)
+        self.pub_truth_c = self.create_publisher(OccupancyGrid, T.TRUTH_CORAL.name, LATCHED)
+        self._own_writers = {T.CLOCK.name: self.pub_clock, T.ODOM.name: self.pub_odom,
+                             T.OBS_FLS.name: self.pub_fls, T.OBS_FLC.name: self.pub_flc,
+                             T.DLC.name: self.pub_dlc, T.MISSION_STATUS.name: self.pub_status,
+                             T.TRUTH_SUBSTRATE.name: self.pub_truth_s, T.TRUTH_CORAL.name: self.pub_truth_c}
+        self.create_subscription(TwistStamped, T.CMD_VEL.name, self.on_cmd, RELIABLE)
+        self.create_subscription(NodeState, T.GRAPH_STATE.name, self.on_graph_state, GRAPH_QOS)
 
         stamp = to_time(0.0)
         g = self.world.grid
@@ -149,7 +149,7 @@ class SimNode(Node):
     def start_blockers(self) -> list[str]:
         """What still keeps t = 0 from starting (nodes/lockstep.py); [] once all is matched."""
         own = {t: int(p.get_subscription_count()) for t, p in self._own_writers.items()}
-        return start_blockers(self._graph, self.wait_for, [CMD_TOPIC], own, self.get_name())
+        return start_blockers(self._graph, self.wait_for, [T.CMD_VEL.name], own, self.get_name())
 
     def _first_update(self) -> None:
         blockers = self.start_blockers()
