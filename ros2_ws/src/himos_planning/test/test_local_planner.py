@@ -425,19 +425,15 @@ class _FixedDirectives:
         self.issued = 0
 
     def plan(self, pose, belief, t_remaining, visits):
-        from himos_planning.global_planner import Directive
-        from himos_planning.baselines.with_prior import _stats
+        from himos_planning.global_planner import Directive, PlanStats
 
         if self.issued >= len(self.targets):
-            return Directive(exhausted=True, v_next=np.asarray(pose[:2], float), v_next_id=-1, v_next_level="none",
-                             v_next_half_size=0.0, t_local=0.0, route=np.zeros((0, 2)), route_ids=np.zeros(0, int),
-                             stats=_stats(0.0, 0.0, 0.0))
+            return Directive.none_left(pose, PlanStats.unsolved())
         v = np.asarray(self.targets[self.issued], float)
         self.issued += 1
-        return Directive(exhausted=False, v_next=v, v_next_id=self.issued, v_next_level="micro",
-                         v_next_half_size=self.half, t_local=self.t_local_of(float(np.hypot(*(v - pose[:2])))),
-                         route=np.zeros((0, 2)), route_ids=np.zeros(0, int), stats=_stats(0.0, 0.0, 0.0),
-                         reach_radius=self.half)
+        return Directive.to_region(P.global_planner, v, self.issued, "micro", self.half,
+                                   self.t_local_of(float(np.hypot(*(v - pose[:2])))), np.zeros((0, 2)),
+                                   np.zeros(0, int), PlanStats.unsolved())
 
 
 def test_directives_a_few_metres_away_are_reached_not_timed_out():

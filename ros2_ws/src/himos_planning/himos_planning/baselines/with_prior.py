@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from himos_planning.global_planner import Directive, MultiResolutionGraph, PlanStats, has_reached, solve_op
+from himos_planning.global_planner.planner import reach_radius, t_local_of
 from himos_planning.global_planner.node_stats import aggregate_node_stats
 from himos_planning.global_planner.op_solver import path_length
 from himos_planning.global_planner.reward import calc_info_reward
@@ -209,12 +210,6 @@ def plan_prior_route(graph: MultiResolutionGraph, truth: SeabedWorld, params: Pa
                       solve_s=solve_s, solver=solver, ils_reward=float(ils.reward), ortools_reward=rew)
 
 
-def _stats(d_rem: float, reward: float, length: float) -> PlanStats:
-    return PlanStats(solve_time=0.0, gp_time=0.0, op_time=0.0, graph_time=0.0, n_nodes=0, n_macro=0, n_micro=0,
-                     n_visited=0, n_candidates=0, n_split=0, d_rem=d_rem, route_reward=reward,
-                     route_length=length, iterations=0)
-
-
 class RouteFollower:
     """GlobalPlanner's interface (plan / has_reached / mark_visited) over a fixed route."""
 
@@ -226,25 +221,20 @@ class RouteFollower:
         self.marked: list[int] = []               # node ids, in the order they were left
 
     def reach_radius(self, half_size: float) -> float:
-        p = self.params
-        return max(p.reach_radius_factor * half_size, p.reach_min_radius)
+        return reach_radius(self.params, half_size)
 
     def plan(self, pose: np.ndarray, belief, t_remaining: float) -> Directive:
         xy = np.asarray(pose, dtype=float)[:2]
         p = self.params
         if self.i >= len(self.route.ids):
-            return Directive(True, xy.copy(), -1, "none", 0.0, 0.0, np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
-                             _stats(t_remaining / p.c, 0.0, 0.0), False, 0.0)
+            return Directive.none_left(xy, PlanStats.unsolved(t_remaining / p.c))
         v = int(self.route.ids[self.i])
         centre = self.graph.centre[v]
         e = float(np.hypot(*(centre - xy)))
-        t_local = min(max(p.c * e, p.t_local_min), max(float(t_remaining), 0.0))
         rest = self.route.ids[self.i + 1:]
-        half = float(self.graph.half_size[v])
-        return Directive(
-            exhausted=False, v_next=centre.copy(), v_next_id=v, v_next_level="micro", v_next_half_size=half,
-            t_local=float(t_local), route=self.graph.centre[rest].reshape(-1, 2), route_ids=rest.copy(),
-            stats=_stats(t_remaining / p.c, 0.0, 0.0), over_budget=False, reach_radius=self.reach_radius(half))
+        return Directive.to_region(p, centre, v, "micro", float(self.graph.half_size[v]),
+                                   t_local_of(p, e, t_remaining), self.graph.centre[rest], rest,
+                                   PlanStats.unsolved(t_remaining / p.c))
 
     def has_reached(self, pose: np.ndarray, directive: Directive) -> bool:
         return has_reached(pose, directive)

@@ -93,6 +93,13 @@ class PlanStats:
     route_length: float    # length of pi* from the vehicle position
     iterations: int        # ILS iterations
 
+    @classmethod
+    def unsolved(cls, d_rem: float = 0.0, route_reward: float = 0.0, route_length: float = 0.0) -> "PlanStats":
+        """The stats of a directive that no solve produced (a fixed route, a stand-in): zeros."""
+        return cls(solve_time=0.0, gp_time=0.0, op_time=0.0, graph_time=0.0, n_nodes=0, n_macro=0, n_micro=0,
+                   n_visited=0, n_candidates=0, n_split=0, d_rem=float(d_rem), route_reward=float(route_reward),
+                   route_length=float(route_length), iterations=0)
+
 
 @dataclass(frozen=True)
 class Directive:
@@ -108,7 +115,35 @@ class Directive:
     route_ids: np.ndarray       # (K,) its node ids
     stats: PlanStats
     over_budget: bool = False   # v_next lies beyond D_rem (nearest rewarding node)
-    reach_radius: float = 0.0   # HasReached radius for v_next [m]
+    reach_radius: float = 0.0   # HasReached: half side of v_next's region square [m]
+
+    @classmethod
+    def none_left(cls, xy, stats: PlanStats) -> "Directive":
+        """No reward left: 'exhausted', v_next = the vehicle position, id -1 (module docstring)."""
+        return cls(True, _frozen(np.asarray(xy, dtype=float)[:2]), -1, "none", 0.0, 0.0, _frozen(np.zeros((0, 2))),
+                   _frozen(np.zeros(0, dtype=np.int64)), stats, False, 0.0)
+
+    @classmethod
+    def to_region(cls, params, v_next, v_next_id: int, level: str, half_size: float, t_local: float,
+                  route, route_ids, stats: PlanStats, over_budget: bool = False) -> "Directive":
+        """A directive towards the region of ``v_next``; its HasReached radius from ``params``."""
+        return cls(exhausted=False, v_next=_frozen(np.asarray(v_next, dtype=float)), v_next_id=int(v_next_id),
+                   v_next_level=level, v_next_half_size=float(half_size), t_local=float(t_local),
+                   route=_frozen(np.asarray(route, dtype=float).reshape(-1, 2)),
+                   route_ids=_frozen(np.asarray(route_ids, dtype=np.int64)), stats=stats,
+                   over_budget=bool(over_budget), reach_radius=reach_radius(params, half_size))
+
+
+def t_local_of(params, e_next: float, t_remaining: float) -> float:
+    """T_local = c ||e_next|| (Alg. 1 line 13), at least ``t_local_min`` and at most T_rem
+    (module docstring, Edge cases)."""
+    return float(min(max(params.c * float(e_next), params.t_local_min), max(float(t_remaining), 0.0)))
+
+
+def reach_radius(params, half_size: float) -> float:
+    """Half side of the square in which HasReached holds: ``reach_radius_factor`` x the region's
+    half size, at least ``reach_min_radius``."""
+    return float(max(params.reach_radius_factor * float(half_size), params.reach_min_radius))
 
 
 def has_reached(pose, directive: Directive) -> bool:
@@ -219,8 +254,7 @@ class GlobalPlanner:
 
     # -- HasReached -----------------------------------------------------------------------
     def reach_radius(self, half_size: float) -> float:
-        p = self.params
-        return max(p.reach_radius_factor * half_size, p.reach_min_radius)
+        return reach_radius(self.params, half_size)
 
     def has_reached(self, pose: np.ndarray, directive: Directive) -> bool:
         """HasReached (module docstring); remembers the reach point for :meth:`mark_visited`."""
@@ -333,26 +367,14 @@ class GlobalPlanner:
                 iterations=int(res.iterations))
 
         if route_local.size == 0:
-            return Directive(True, _frozen(xy), -1, "none", 0.0, 0.0, _frozen(np.zeros((0, 2))),
-                             _frozen(np.zeros(0, dtype=np.int64)), stats(0.0, 0.0), False, 0.0)
+            return Directive.none_left(xy, stats(0.0, 0.0))
 
         # 4. v_next <- pi*.pop(), T_local = c ||e_next|| (lines 12-13)
         first = int(route_local[0])
         v_id = int(ids[first])
         e_next = float(start_dist[first])
-        t_local = min(max(p.c * e_next, p.t_local_min), t_rem)
         rest = ids[route_local[1:]]
         route_len = float(res.length) if not over_budget else e_next
-        return Directive(
-            exhausted=False,
-            v_next=_frozen(g.centre[v_id]),
-            v_next_id=v_id,
-            v_next_level=MACRO if v_id < g.n_macro else MICRO,
-            v_next_half_size=float(g.half_size[v_id]),
-            t_local=float(t_local),
-            route=_frozen(g.centre[rest].reshape(-1, 2)),
-            route_ids=_frozen(rest.astype(np.int64)),
-            stats=stats(float(reward[route_local].sum()), route_len),
-            over_budget=over_budget,
-            reach_radius=self.reach_radius(float(g.half_size[v_id])),
-        )
+        return Directive.to_region(p, g.centre[v_id], v_id, MACRO if v_id < g.n_macro else MICRO,
+                                   float(g.half_size[v_id]), t_local_of(p, e_next, t_rem), g.centre[rest], rest,
+                                   stats(float(reward[route_local].sum()), route_len), over_budget=over_budget)

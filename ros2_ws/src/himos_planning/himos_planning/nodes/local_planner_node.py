@@ -56,10 +56,7 @@ from himos_sim.nodes import topics as T
 
 def unavailable_directive(pose: np.ndarray) -> Directive:
     """Stands in when the global planner cannot be reached: behaves like 'exhausted'."""
-    stats = PlanStats(0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0)
-    return Directive(exhausted=True, v_next=np.array(pose[:2], dtype=float), v_next_id=-1, v_next_level="none",
-                     v_next_half_size=0.0, t_local=0.0, route=np.zeros((0, 2)), route_ids=np.zeros(0, dtype=int),
-                     stats=stats)
+    return Directive.none_left(pose, PlanStats.unsolved())
 
 
 class ServiceGlobal:
