@@ -372,6 +372,20 @@ def _build(default: Any, data: Any, where: str) -> Any:
     return dataclasses.replace(default, **kwargs)
 
 
+def section_from_dict(section: str, data: Any) -> Any:
+    """Validate one block of the parameter file (``global_planner``, ``mcts``, ...) into its
+    dataclass; missing keys take the defaults.  ``data`` is the block's mapping, or a whole parsed
+    file with that top-level key (its other keys are then ignored)."""
+    default = getattr(Params(), section)
+    if data is None:
+        data = {}
+    if isinstance(data, Mapping) and section in data:
+        data = data[section] if data[section] is not None else {}
+    out = _build(default, data, section)
+    out.check()
+    return out
+
+
 def params_from_dict(data: Mapping[str, Any]) -> Params:
     """Validate ``data`` (the parsed YAML) into :class:`Params`; missing keys take Tab. I defaults."""
     params = _build(Params(), data, "")

@@ -68,7 +68,6 @@ from himos_planning.global_planner.node_stats import aggregate_node_stats, belie
 from himos_planning.global_planner.op_solver import solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, global_params_from_dict
 from himos_planning.global_planner.reward import calc_info_reward
-from himos_sim.params import Params
 from himos_sim.world.grid import GridSpec
 
 __all__ = ["Directive", "PlanStats", "GlobalPlanner"]
@@ -163,8 +162,8 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 def _resolve_params(params) -> GlobalPlannerParams:
     """GlobalPlannerParams from: None (defaults), GlobalPlannerParams, a mapping (the YAML block),
-    or a parameter object with a ``global_planner`` attribute (himos_sim Params once the block is
-    merged; any dataclass with these field names works, it is re-validated here)."""
+    or a parameter object with a ``global_planner`` attribute (himos_sim Params; any dataclass
+    with these field names works, it is re-validated here)."""
     if params is None:
         return GlobalPlannerParams()
     if isinstance(params, GlobalPlannerParams):
@@ -173,8 +172,6 @@ def _resolve_params(params) -> GlobalPlannerParams:
     if isinstance(params, Mapping):
         return global_params_from_dict(params)
     if not hasattr(params, "global_planner"):
-        if isinstance(params, Params):      # the shared file before the block is merged: defaults
-            return GlobalPlannerParams()
         raise TypeError(f"params must be GlobalPlannerParams, a mapping or Params, got {type(params).__name__}")
     inner = params.global_planner
     if inner is None:
