@@ -38,17 +38,34 @@ def test_dockerfile_installs_the_core_requirements_with_those_pins():
 
 
 def test_launch_file_starts_existing_entry_points_with_declared_parameters():
-    """No launch runtime is installable here (not on PyPI), so check the file against the code."""
+    """No launch runtime is installable here (not on PyPI), so check the file against the code:
+    it builds its nodes from the one graph description, whose entry points exist and whose
+    node parameters are what the nodes declare."""
     import ast
+
+    from himos_planning.mission_graph import mission_graph
 
     path = ROOT / "ros2_ws/src/himos_planning/launch/himos_mission.launch.py"
     tree = ast.parse(path.read_text())
-    executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
-                   for kw in node.keywords if kw.arg == "executable"}
+    calls = {node.func.id for node in ast.walk(tree) if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)}
+    assert {"mission_graph", "OpaqueFunction", "Node"} <= calls
+    args = {node.value for node in ast.walk(tree) if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+    assert {"planner", "map", "start", "budget", "seed", "params_file", "mode", "bag"} <= args
+    graph = mission_graph(planner="himos", map_path="easy_01", start=[3.0, 3.0, 0.0], budget=10.0, seed=0,
+                          bag="/tmp/b")
+    executables = {spec.executable for spec in graph}
     scripts = set()
     for pkg in ("himos_sim", "himos_planning"):
         setup = (ROOT / f"ros2_ws/src/{pkg}/setup.py").read_text()
         scripts |= set(re.findall(r'"(\w+) = ', setup))
     assert executables == {"himos_recorder", "himos_sim_node", "belief_mapper", "global_planner", "local_planner"}
     assert executables <= scripts
+    # every parameter the description passes is one the node declares
+    for spec in graph:
+        source = {"himos_sim_node": "himos_sim/himos_sim/nodes/sim_node.py",
+                  "himos_recorder": "himos_planning/himos_planning/nodes/recorder_node.py"}.get(
+            spec.executable, f"himos_planning/himos_planning/nodes/{spec.executable}_node.py")
+        text = (ROOT / "ros2_ws/src" / source).read_text()
+        for key in spec.params:
+            assert f'declare_parameter("{key}"' in text, (spec.executable, key)
     assert "launch/himos_mission.launch.py" in (ROOT / "ros2_ws/src/himos_planning/setup.py").read_text()

@@ -31,8 +31,9 @@ import sys
 import time
 from pathlib import Path
 
-from himos_sim.ros_env import apply_discovery_defaults
+from himos_planning.mission_graph import mission_graph
 from himos_sim.nodes import topics as T
+from himos_sim.ros_env import apply_discovery_defaults
 
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
@@ -135,8 +136,6 @@ def add_subcommand(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from himos_sim.world.map_io import MapError, load_map
     from himos_sim.world.suite import resolve_map_path
 
@@ -156,22 +155,13 @@ def main(args: argparse.Namespace) -> int:
         print("himos mission: --plot draws from the bag; give --bag too", file=sys.stderr)
         return 2
     mission = Mission(args)
-    common = {"map": str(resolve_map_path(args.map)), "params_file": args.params}
+    graph = mission_graph(planner=args.planner, map_path=str(resolve_map_path(args.map)), start=args.start,
+                          budget=args.budget, seed=args.seed, mode=args.mode, params_file=args.params or "",
+                          bag=str(args.bag) if args.bag else None, extra_waits=[FOLLOWER])
     status = None
     try:
-        if args.bag:
-            mission.start("himos_recorder", {"bag": str(args.bag), "planner": args.planner,
-                                             "map": common["map"]})
-        waits = ["belief_mapper", "local_planner", FOLLOWER] + (["global_planner"] if args.planner == "himos" else []) \
-            + (["himos_recorder"] if args.bag else [])
-        mission.start("himos_sim_node", {**common, "start": list(np.asarray(args.start, dtype=float)),
-                                         "budget": args.budget, "seed": args.seed, "mode": args.mode,
-                                         "wait_for_nodes": waits})
-        mission.start("belief_mapper", common)
-        if args.planner == "himos":
-            mission.start("global_planner", {**common, "seed": args.seed})
-        mission.start("local_planner", {**common, "planner": args.planner, "budget": args.budget,
-                                        "seed": args.seed, "mode": args.mode})
+        for spec in graph:
+            mission.start(spec.executable, spec.params)
         status = _follow(mission, args)
     except KeyboardInterrupt:
         print("himos mission: interrupted", file=sys.stderr)

@@ -11,11 +11,18 @@ import time
 import rclpy
 from rclpy.parameter import Parameter
 
+from himos_planning.mission_graph import mission_graph
 from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
 from himos_planning.nodes.global_planner_node import GlobalPlannerNode
 from himos_planning.nodes.local_planner_node import LocalPlannerNode
 from himos_sim.nodes.common import BackgroundSpin
 from himos_sim.nodes.sim_node import SimNode
+
+
+#: The node class of each entry point of the mission graph (mission_graph.py); no recorder here
+#: (``extra_nodes`` adds one where a test wants it).
+NODE_CLASSES = {"himos_sim_node": SimNode, "belief_mapper": BeliefMapperNode, "global_planner": GlobalPlannerNode,
+                "local_planner": LocalPlannerNode}
 
 
 def _params(**values) -> list[Parameter]:
@@ -36,18 +43,12 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
     nodes = []
     spins: list[BackgroundSpin] = []
     try:
-        common = dict(map=map_name, params_file=params_file)
-        waits = ["belief_mapper", "local_planner"] + (["global_planner"] if planner == "himos" else [])
-        sim = SimNode(context=context, parameter_overrides=_params(
-            start=[float(v) for v in start], budget=float(budget), seed=int(seed), wait_for_nodes=waits, mode=mode,
-            **(sim_params or {}), **common))
-        nodes.append(sim)
-        nodes.append(BeliefMapperNode(context=context, parameter_overrides=_params(**common)))
-        if planner == "himos":
-            nodes.append(GlobalPlannerNode(context=context, parameter_overrides=_params(seed=int(seed), **common)))
-        local = LocalPlannerNode(context=context, parameter_overrides=_params(
-            planner=planner, budget=float(budget), seed=int(seed), mode=mode, **common))
-        nodes.append(local)
+        graph = mission_graph(planner=planner, map_path=map_name, start=start, budget=budget, seed=seed,
+                              mode=mode, params_file=params_file, sim_params=sim_params)
+        for spec in graph:
+            nodes.append(NODE_CLASSES[spec.executable](context=context, parameter_overrides=_params(**spec.params)))
+        by_exe = {spec.executable: node for spec, node in zip(graph, nodes)}
+        sim, local = by_exe["himos_sim_node"], by_exe["local_planner"]
         for factory in extra_nodes:
             nodes.append(factory(context))
         if before_start is not None:
