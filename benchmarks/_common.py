@@ -23,7 +23,7 @@ def summary(samples_s) -> dict:
 
 
 def machine() -> dict:
-    from himos_planning.experiments.bench import code_version
+    from himos_planning.experiments.records import code_version
 
     code = code_version()
     commit = (code["commit"] or "")[:7] + ("+dirty" if code["dirty"] else "")

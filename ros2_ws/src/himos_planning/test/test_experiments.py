@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from himos_planning.cli import main as himos
-from himos_planning.experiments import bench, report
+from himos_planning.experiments import bench, executors, report
 from himos_planning.planners import PLANNERS
 
 MAPS = "easy_01,hard_04"
@@ -176,13 +176,13 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(spec)
 
-    monkeypatch.setattr(bench, "execute_run", interrupted)
+    monkeypatch.setattr(executors, "execute_run", interrupted)   # where the inline executor calls it
     (tmp_path / f".{specs[2].key}.json.999.tmp").write_text("{half a fi")   # a killed writer's leftover
     s = bench.run_bench(specs, tmp_path, workers=1, stream=io.StringIO())
     assert s.interrupted and s.ran == 1
     assert [p.name for p in tmp_path.glob("*.json")] == [f"{specs[0].key}.json"]
     done = _files(tmp_path)
-    monkeypatch.setattr(bench, "execute_run", real)
+    monkeypatch.setattr(executors, "execute_run", real)
     (tmp_path / f"{specs[2].key}.json").write_text("not json")     # not a run record: redone
     log = io.StringIO()
     s = bench.run_bench(specs, tmp_path, workers=1, stream=log)

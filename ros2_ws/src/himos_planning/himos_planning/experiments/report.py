@@ -36,8 +36,9 @@ from typing import Sequence
 from himos_planning.experiments import claims as C
 from himos_planning.experiments import stats as S
 from himos_planning.experiments import figures as F
-from himos_planning.experiments.bench import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
-                                              hardest_maps, load_records, records_suite)
+from himos_planning.experiments.protocol import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
+                                                 hardest_maps, records_suite)
+from himos_planning.experiments.records import load_records
 
 MCTS_NAMES = S.MCTS_NAMES
 REPORT_NAME = "report.md"
