@@ -92,24 +92,11 @@ the ``mcts_cheap`` planner, or, with ``sims = 0``, batches until ``time_budget_s
 have passed (the paper's 0.5 s per decision; machine-dependent).  Each decision's wall time goes
 to ``timings.local_solve_s``; ``sims_done`` keeps the simulation counts.
 
-**Speed** (``benchmarks/bench_mcts.py --batches``, ``benchmarks/results/mcts.json``).  The
-sequential search cost ~0.85 ms per depth-12 simulation (~70 us per simulated step, mostly numpy
-call overhead on arrays of 16-450 cells).  Batches of 20 in float32 cut the CPU time of a
-600-simulation decision from 0.56 s to 0.24 s (2.3x; batch 50: 0.22 s) on paper_hard_01, old
-and new code measured one after the other at load ~3; whole 400 s missions took 1.8x less wall
-time (262 s against 471 s median over 6 missions each, interleaved).  ``batch = 1`` runs the padded tables one
-simulation at a time and is ~4x slower than the old sequential code: reference only.  What the
-batch costs in search quality (a batch's virtual losses spread it over siblings that a
-sequential search would not all have visited) was measured on the tuning maps, paired with the
-sequential search (parameter file, ``mcts.batch``): at 600 simulations the batched search ended
-+0.025 [-0.015, +0.064] higher in final ratio over 6 pairs, so it is not shown weaker.
-
-**Parameters and how they were chosen** (``mcts:`` block of the parameter file, which holds the
-sweep numbers): sims = 600 (what 0.5 s buys, above), sims_cheap = 120 (1/5), depth = 12,
-discount = 0.95, c_uct = 1.0, info_weight = 0.1, fls_weight = 0.1 (= w_sub / w_search of
-Tab. I), rollout_forward = 0.5, heading_bins = 72, batch = 20.  Depth, info weight,
-c_uct and the rollout policy were compared at 80 simulations on medium_01 and hard_01 (300 s
-and 400 s missions); this setting was the best on the hard map.
+**Speed and parameters.**  ``benchmarks/bench_mcts.py --batches`` measures the cost per decision
+(``benchmarks/results/mcts.json``); the ``mcts:`` block of the parameter file holds every value,
+with the measurements that chose it (simulations per decision, the batch and its paired check
+against sequential UCT, depth, discount, c_uct, the information weights, the rollout policy),
+and ``tuning.yaml`` the candidates ``himos tune`` compares.
 """
 from __future__ import annotations
 
@@ -118,6 +105,8 @@ import time
 
 import numpy as np
 
+from himos_planning.baselines.mcts_tables import (_F, _SUB, _SUB_DLC, _binary_entropy, _footprint_tables,
+                                                  _sector_tables, _tables_index)
 from himos_planning.runner.mission import MissionContext, PlannerTimings
 from himos_sim.sensors import flc_model, fls_model
 
@@ -139,90 +128,6 @@ N_ACTIONS = len(ACTIONS)
 _ACTIONS_T = [tuple(float(v) for v in a) for a in ACTIONS]
 _TWO_PI = 2.0 * math.pi
 FORWARD = 0
-_SUB = 2            # sub-cell position bins per axis of the FLS / FLC tables (0.125 m)
-_SUB_DLC = 4        # and of the DLC footprint tables (0.0625 m)
-#: Float type of the simulated windows and tables.  float32 halves the memory traffic and makes
-#: numpy's log ~5x cheaper; l stays within [l_min, l_max] = +-6.9, so exp(+-l) spans 1e-3..1e3 and
-#: the 7 digits of float32 are ample for a Monte-Carlo estimate (the real belief stays float64).
-_F = np.float32
-
-
-def _binary_entropy(p: np.ndarray) -> np.ndarray:
-    return -(p * np.log(p) + (1.0 - p) * np.log1p(-p))
-
-
-def _tables_index(si, sj, hb, hbins: int, sub: int = _SUB):
-    """Row of the stacked tables for sub-cell bin (si, sj) of ``sub`` x ``sub`` and heading bin
-    ``hb`` (ints or integer arrays): the order in which the table builders append them."""
-    return (si * sub + sj) * hbins + hb
-
-
-def _sector_tables(sensor, res: float, hbins: int, width: int, sign: float) -> dict[str, np.ndarray]:
-    """A sector FOV (SectorFov's hard test) at every (sub-cell bin, heading bin), stacked.
-
-    Row ``t`` (:func:`_tables_index`) holds the window-flat cell offsets ``off`` and, per cell,
-    ``fp``, ``dq = P_TP - P_FP`` (predictive P(z=1) = fp + p dq), ``h_fp`` and ``dh = H(P_TP) -
-    H(P_FP)`` (I(x; z) = H(fp + p dq) - h_fp - p dh), and the multiplicative log-odds updates
-    ``f1``, ``f0`` = exp(+-Eq. 3 increment) for z = 1, 0 in the exp-space window (``_window``).
-    Rows are padded to the longest with offset ``width**2`` (base + offset then lands at or beyond
-    the window's sink cell, see :meth:`MctsPlanner._sense`), and with terms that neither reward
-    nor update: dq = dh = 0, f1 = f0 = 1.
-    """
-    n = int(math.ceil(sensor.range / res)) + 2
-    dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
-    dr, dc = dr.ravel(), dc.ravel()
-    cos_half = math.cos(sensor.half_fov)
-    rows = []
-    for si in range(_SUB):
-        for sj in range(_SUB):
-            px, py = (sj + 0.5) / _SUB * res, (si + 0.5) / _SUB * res
-            dx, dy = (dc + 0.5) * res - px, (dr + 0.5) * res - py
-            d = np.hypot(dx, dy)
-            for h in range(hbins):
-                th = 2.0 * math.pi * h / hbins
-                fwd = dx * math.cos(th) + dy * math.sin(th)
-                seen = (d <= sensor.range) & (d > 1e-9) & (fwd >= d * cos_half)
-                rows.append(((dr[seen] * width + dc[seen]).astype(np.intp), d[seen]))
-    k = max(o.size for o, _ in rows)
-    pad = width * width
-    shape = (len(rows), k)
-    out = {"off": np.full(shape, pad, dtype=np.intp), "fp": np.full(shape, 0.5, dtype=_F),
-           "dq": np.zeros(shape, dtype=_F), "h_fp": np.full(shape, math.log(2.0), dtype=_F),
-           "dh": np.zeros(shape, dtype=_F), "f1": np.ones(shape, dtype=_F), "f0": np.ones(shape, dtype=_F)}
-    for t, (off, dd) in enumerate(rows):
-        tp, fp = sensor.p_tp(dd), sensor.p_fp(dd)
-        m = off.size
-        out["off"][t, :m] = off
-        out["fp"][t, :m], out["dq"][t, :m] = fp, tp - fp
-        out["h_fp"][t, :m] = _binary_entropy(fp)
-        out["dh"][t, :m] = _binary_entropy(tp) - _binary_entropy(fp)
-        out["f1"][t, :m] = np.exp(sign * (np.log(tp) - np.log(fp)))
-        out["f0"][t, :m] = np.exp(sign * (np.log1p(-tp) - np.log1p(-fp)))
-    return out
-
-
-def _footprint_tables(side: float, res: float, hbins: int, width: int) -> np.ndarray:
-    """DLC footprint cells (window-flat offsets) per (sub-cell bin, heading bin), _SUB_DLC bins,
-    stacked and padded with offset ``width**2`` (see :func:`_sector_tables`)."""
-    k = int(math.ceil(side / math.sqrt(2.0) / res)) + 1
-    dr, dc = np.mgrid[-k:k + 1, -k:k + 1]
-    dr, dc = dr.ravel(), dc.ravel()
-    h, eps = side / 2.0, 1e-9
-    rows = []
-    for si in range(_SUB_DLC):
-        for sj in range(_SUB_DLC):
-            px, py = (sj + 0.5) / _SUB_DLC * res, (si + 0.5) / _SUB_DLC * res
-            dx, dy = (dc + 0.5) * res - px, (dr + 0.5) * res - py
-            for b in range(hbins):
-                th = 2.0 * math.pi * b / hbins
-                c, s = math.cos(th), math.sin(th)
-                lon, lat = c * dx + s * dy, -s * dx + c * dy
-                inside = (lon >= -h - eps) & (lon < h - eps) & (lat >= -h - eps) & (lat < h - eps)
-                rows.append((dr[inside] * width + dc[inside]).astype(np.intp))
-    out = np.full((len(rows), dr.size), width * width, dtype=np.intp)
-    for t, off in enumerate(rows):
-        out[t, :off.size] = off
-    return out
 
 
 class _Node:
