@@ -4,15 +4,15 @@
 * :mod:`.node_stats` AggregateNodeStats: rho_i, nu_i^2 of the micro nodes (line 6)
 * :mod:`.gp`         heteroscedastic GP, TrainGP and the posterior mu_i, sigma_i^2 (line 7)
 * :mod:`.reward`     CalcInfoReward, Eq. (5) (lines 8-9)
-* :mod:`.op_solver`  SolveOP: ILS with GRASP construction; exact solvers for tests (line 11)
+* :mod:`.op_solver`  SolveOP: ILS with GRASP construction (line 11); :mod:`.op_exact` the exact solvers of the tests
 * :mod:`.planner`    GlobalPlanner.plan -> Directive(v_next, T_local, ...) (lines 10-13)
 * :mod:`.params`     GlobalPlannerParams and its validating loader
 """
 from himos_planning.global_planner.gp import GPModel, sq_exp_kernel, train_gp
 from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph, Node
 from himos_planning.global_planner.node_stats import NodeStats, aggregate_node_stats, belief_layers
-from himos_planning.global_planner.op_solver import (OPResult, path_length, solve_op, solve_op_brute_force,
-                                                     solve_op_exact)
+from himos_planning.global_planner.op_exact import solve_op_brute_force, solve_op_exact
+from himos_planning.global_planner.op_solver import OPResult, path_length, solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, ParamError, global_params_from_dict
 from himos_planning.global_planner.planner import Directive, GlobalPlanner, PlanStats, has_reached
 from himos_planning.global_planner.reward import area_weight, calc_info_reward

@@ -27,9 +27,7 @@ open path is a path s -> ... -> T and every move is written once for the interio
 All randomness comes from the ``numpy.random.Generator`` passed in, so runs repeat exactly
 (as long as the wall-clock cap ``time_cap`` does not bind).
 
-:func:`solve_op_brute_force` enumerates every feasible open path (depth-first, pruned by the
-budget and by an optimistic reward bound) and :func:`solve_op_exact` is a subset dynamic
-programme; both are exact, for the tests and for small instances.
+The exact solvers for the tests and for small instances are in :mod:`.op_exact`.
 """
 from __future__ import annotations
 
@@ -40,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
-__all__ = ["OPResult", "solve_op", "solve_op_brute_force", "solve_op_exact", "path_length"]
+__all__ = ["OPResult", "solve_op", "path_length"]
 
 _EPS = 1e-9          # length tolerance [m]: a route may exceed the budget by rounding only
 _GAIN = 1e-12        # minimum reward / length improvement that counts
@@ -413,96 +411,3 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
     route = cand[best_seq[1:-1]]
     return OPResult(route, float(rewards[route].sum()), path_length(start, points, route), it,
                     int(cand.size), int(search.work))
-
-
-def solve_op_brute_force(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget: float,
-                         *, dist: np.ndarray | None = None, start_dist: np.ndarray | None = None) -> OPResult:
-    """Exact OP by depth-first enumeration of every feasible open path (small instances).
-
-    Pruned by the budget and by an optimistic bound (current reward + every remaining node that
-    is still within the remaining budget of the current node); ties in reward go to the
-    shorter path.
-    """
-    rewards = np.asarray(rewards, dtype=np.float64).ravel()
-    points, dist, start_dist = _distances(start, points, dist, start_dist)
-    cand = _candidates(rewards, start_dist, budget)
-    if cand.size > 12:
-        raise ValueError(f"brute force is for at most 12 rewarding nodes, got {cand.size}")
-    d = dist[np.ix_(cand, cand)].tolist()
-    ds = start_dist[cand].tolist()
-    r = rewards[cand].tolist()
-    n = len(r)
-    best = [0.0, 0.0, ()]
-
-    def visit(last: int, used: int, length: float, reward: float, path: tuple) -> None:
-        if reward > best[0] + _GAIN or (abs(reward - best[0]) <= _GAIN and length < best[1] - 1e-10):
-            best[0], best[1], best[2] = reward, length, path
-        row = ds if last < 0 else d[last]
-        left = budget - length + _EPS
-        nxt = [j for j in range(n) if not used >> j & 1 and row[j] <= left]
-        if not nxt or reward + sum(r[j] for j in nxt) < best[0] - _GAIN:
-            return
-        for j in nxt:
-            visit(j, used | 1 << j, length + row[j], reward + r[j], path + (j,))
-
-    visit(-1, 0, 0.0, 0.0, ())
-    route = cand[list(best[2])] if best[2] else np.zeros(0, dtype=np.int64)
-    return OPResult(np.asarray(route, dtype=np.int64), float(rewards[route].sum()),
-                    path_length(start, points, route), 0, int(cand.size))
-
-
-def solve_op_exact(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget: float,
-                   *, dist: np.ndarray | None = None, start_dist: np.ndarray | None = None) -> OPResult:
-    """Exact OP by dynamic programming over node subsets (Held-Karp for open paths).
-
-    L[S, j] = shortest path from the start visiting exactly the set S and ending at j; the answer
-    is the most rewarding S with min_j L[S, j] <= budget.  O(2^n n^2), for n <= 16.
-    """
-    rewards = np.asarray(rewards, dtype=np.float64).ravel()
-    points, dist, start_dist = _distances(start, points, dist, start_dist)
-    cand = _candidates(rewards, start_dist, budget)
-    n = cand.size
-    if n > 16:
-        raise ValueError(f"the subset DP is for at most 16 rewarding nodes, got {n}")
-    if n == 0:
-        return OPResult(np.zeros(0, dtype=np.int64), 0.0, 0.0, 0, 0)
-    d = dist[np.ix_(cand, cand)]
-    r = rewards[cand]
-    full = 1 << n
-    L = np.full((full, n), np.inf)
-    back = np.full((full, n), -1, dtype=np.int64)
-    for j in range(n):
-        L[1 << j, j] = start_dist[cand[j]]
-    bits = np.array([[m >> j & 1 for j in range(n)] for m in range(full)], dtype=bool)
-    for m in range(1, full):
-        row = L[m]
-        if not np.isfinite(row).any():
-            continue
-        # extend by every k not in m
-        tot = row[:, None] + d                          # from j to k
-        k_best = np.argmin(tot, axis=0)
-        val = tot[k_best, np.arange(n)]
-        for k in np.flatnonzero(~bits[m] & (val <= budget + _EPS)):
-            nm = m | 1 << k
-            if val[k] < L[nm, k]:
-                L[nm, k] = val[k]
-                back[nm, k] = k_best[k]
-    shortest = L.min(axis=1)
-    feasible = shortest <= budget + _EPS
-    feasible[0] = True
-    reward_of = bits.astype(np.float64) @ r
-    score = np.where(feasible, reward_of, -np.inf)
-    top = score.max()
-    ties = np.flatnonzero(score >= top - _GAIN)
-    m = int(ties[np.argmin(np.where(ties == 0, 0.0, shortest[ties]))])
-    path = []
-    if m:
-        j = int(np.argmin(L[m]))
-        while m:
-            path.append(j)
-            pj = int(back[m, j])
-            m ^= 1 << j
-            j = pj
-    route = cand[path[::-1]]
-    return OPResult(np.asarray(route, dtype=np.int64), float(rewards[route].sum()),
-                    path_length(start, points, route), 0, int(n))
