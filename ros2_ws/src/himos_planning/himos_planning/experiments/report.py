@@ -251,23 +251,8 @@ def write_runs_csv(recs: Sequence[dict], path: Path) -> Path:
     return path
 
 
-def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path:
-    """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path."""
-    from himos_sim.params import load_params
-
-    root = Path(results_dir)
-    recs = load_records(root)
-    try:
-        params = load_params()
-    except Exception:
-        params = None
-    ok = [r for r in recs if not r.get("error")]
-    failed = [r for r in recs if r.get("error")]
-    budget = protocol_budget(ok, budget_s)
-    planners = F.ordered_planners({r["planner"] for r in recs})
-    expected = [p for p in PROTOCOL_PLANNERS if p not in ("mcts",)] + (
-        [] if any(r["planner"] in MCTS_NAMES for r in recs) else ["mcts"])
-    sweep_maps = swept_maps(ok)
+def _header_lines(root: Path, recs, ok, failed, planners, expected, params) -> list[str]:
+    """Title, folder, planners, maps, machines, provenance, missing protocol planners."""
     md: list[str] = ["# HIMoS benchmark report", ""]
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     md.append(f"Results folder `{root}`: {len(recs)} run files, {len(ok)} finished, {len(failed)} failed "
@@ -290,14 +275,14 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
     if missing:
         md.append(f"Protocol planners with no runs here: {', '.join(f'`{p}`' for p in missing)}.")
     md.append("")
+    return md
 
-    # 1-2: performance curves; the ablations have a section of their own.
-    compared = [r for r in ok if not is_ablation(r["planner"])]
-    main = [r for r in compared if budget is not None and float(r["budget_s"]) == budget]
-    sweep = [r for r in compared if r["map"] in sweep_maps]
+
+def _performance_lines(root: Path, compared, main, sweep, budget, sweep_maps, expected) -> list[str]:
+    """fig:performance_curves, the final-ratio tables and the paired statistics."""
     png1, notes1 = F.performance_curves(main, sweep, budget or PROTOCOL_BUDGET_S, sweep_maps,
                                         root / PNG_NAMES[0], expected_planners=expected)
-    md += ["## Confirmation ratio against mission time and budget (fig:performance_curves)", "",
+    md = ["## Confirmation ratio against mission time and budget (fig:performance_curves)", "",
            f"![performance curves]({png1.name})", "",
            f"(a-c) Confirmation ratio (sampled / total targets) against mission time under a fixed "
            f"{(budget or PROTOCOL_BUDGET_S):g} s budget per difficulty class: mean over the runs (line), "
@@ -325,9 +310,12 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         md += C.md_table(header, rows) + [""]
     md += C.statistics_lines(compared, main, sweep, budget, F.ordered_planners(
         {r["planner"] for r in compared} | set(expected)), sweep_maps)
+    return md
 
-    # 3: trajectory snapshots
-    md += ["## Trajectory evolution (fig:trajectory_analysis, left)", ""]
+
+def _trajectory_lines(root: Path, ok) -> list[str]:
+    """fig:trajectory_analysis (left): HIMoS and MCTS snapshots on one map."""
+    md = ["## Trajectory evolution (fig:trajectory_analysis, left)", ""]
     pick = pick_trajectory_runs(ok)
     png3 = root / PNG_NAMES[1]
     if pick is None:
@@ -369,13 +357,16 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         md += [f"![trajectory snapshots]({png3.name})", "", caption + " The sampled marks are recomputed "
                "from the recorded trajectory (every 2.5 s, interpolated), the counts in the titles are the "
                "simulator's.", ""]
+    return md
 
-    # 4: computation cost
+
+def _cost_lines(root: Path, ok, compared, planners, params) -> list[str]:
+    """fig:computation_cost: local and global solve times."""
     gp = "himos" if any(r["planner"] == "himos" for r in ok) else next(
         (p for p in planners if p.startswith("himos")), "himos")
     horizon = params.local_planner.n_exec * params.vehicle.dt if params is not None else None
     png4, notes4, cost = F.computation_cost(compared, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
-    md += ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
+    md = ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
            "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
            "N_exec steps; MCTS: one tree search per step), all runs of the compared planners (not the ablations). (b) Wall time of every "
            f"global-planner call of {F.planner_label(gp)}; (c) the same against the number of active nodes "
@@ -390,9 +381,12 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
                   f"{g['mean']:.3f} s, 95th percentile {g['p95']:.3f} s, max {g['max']:.3f} s; "
                   f"{100 * g['frac_le_1_5']:.1f} % of the calls finish within 1.5 s (paper: 95 %).")
     md.append("")
+    return md
 
-    md += _ablation_lines(ok, root)
 
+def _failed_lines(failed) -> list[str]:
+    """The failed runs and how to rerun them."""
+    md: list[str] = []
     if failed:
         md += [f"## Failed runs ({len(failed)})", "",
                "Rerun them with `himos bench ... --retry-failed` (same selection options).", ""]
@@ -401,6 +395,36 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
         if len(failed) > 50:
             md.append(f"- ... and {len(failed) - 50} more")
         md.append("")
+    return md
+
+
+def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path:
+    """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path."""
+    from himos_sim.params import load_params
+
+    root = Path(results_dir)
+    recs = load_records(root)
+    try:
+        params = load_params()
+    except Exception:
+        params = None
+    ok = [r for r in recs if not r.get("error")]
+    failed = [r for r in recs if r.get("error")]
+    budget = protocol_budget(ok, budget_s)
+    planners = F.ordered_planners({r["planner"] for r in recs})
+    expected = [p for p in PROTOCOL_PLANNERS if p not in ("mcts",)] + (
+        [] if any(r["planner"] in MCTS_NAMES for r in recs) else ["mcts"])
+    sweep_maps = swept_maps(ok)
+    # the ablations have a section of their own
+    compared = [r for r in ok if not is_ablation(r["planner"])]
+    main = [r for r in compared if budget is not None and float(r["budget_s"]) == budget]
+    sweep = [r for r in compared if r["map"] in sweep_maps]
+    md = (_header_lines(root, recs, ok, failed, planners, expected, params)
+          + _performance_lines(root, compared, main, sweep, budget, sweep_maps, expected)
+          + _trajectory_lines(root, ok)
+          + _cost_lines(root, ok, compared, planners, params)
+          + _ablation_lines(ok, root)
+          + _failed_lines(failed))
     write_runs_csv(recs, root / RUNS_CSV)
     out = root / REPORT_NAME
     out.write_text("\n".join(md))
