@@ -62,6 +62,8 @@ class HimosPlanner:
         self.timings = PlannerTimings()
         self.local_timeouts = 0
         self.directives = []
+        self.plans = []
+        self.local = None
         self._backend_factory = backend_factory
         self.deadline: float | None = None
 

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Sequence
 
 from himos_planning.experiments.protocol import RECORD_VERSION, RunSpec
+from himos_planning.runner.mission import HierarchicalPlanner
 
 # --------------------------------------------------------------------------------------------
 # One run (in a worker)
@@ -88,25 +89,17 @@ def _apply_overrides(params, overrides: Sequence[tuple[str, float]]):
 
 
 def _global_calls(planner) -> list[list[float]] | None:
-    directives = getattr(planner, "directives", None)
-    if directives is None:
+    if not isinstance(planner, HierarchicalPlanner):
         return None
-    calls = []
-    for t, d in directives:
-        st = getattr(d, "stats", None)
-        if st is None:
-            continue
-        calls.append([float(t), int(getattr(st, "n_nodes", 0)), round(float(getattr(st, "d_rem", 0.0)), 3),
-                      round(float(getattr(st, "solve_time", 0.0)), 6)])
-    return calls
+    return [[float(t), int(d.stats.n_nodes), round(float(d.stats.d_rem), 3), round(float(d.stats.solve_time), 6)]
+            for t, d in planner.directives]
 
 
 def _wall_time_cuts(planner) -> int | None:
     """Local solves stopped by IPOPT's wall-time safety net (then the run depends on the machine)."""
-    plans = getattr(planner, "plans", None)
-    if plans is None:
+    if not isinstance(planner, HierarchicalPlanner):
         return None
-    return sum(getattr(p, "solver_status", "") == "Maximum_WallTime_Exceeded" for _, p in plans)
+    return sum(p.solver_status == "Maximum_WallTime_Exceeded" for _, p in planner.plans)
 
 
 def _base_record(spec: RunSpec) -> dict:

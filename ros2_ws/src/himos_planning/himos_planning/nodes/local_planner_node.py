@@ -44,7 +44,7 @@ from himos_planning.global_planner import Directive, PlanStats
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
 from himos_planning.planners import PLANNERS, make_planner
-from himos_planning.runner.mission import MissionContext
+from himos_planning.runner.mission import HierarchicalPlanner, MissionContext
 from himos_planning.runner.realtime import AheadDriver, step_fn
 from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
 from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
@@ -203,7 +203,7 @@ class LocalPlannerNode(Node):
             self._send(t, np.zeros(3))
             return
         if not self._started:
-            truth = self.world if getattr(self.planner, "needs_ground_truth", False) else None
+            truth = self.world if self.planner.needs_ground_truth else None
             self.planner.reset(MissionContext(self.world.grid, self.params, pose, self.budget, self.seed, truth=truth))
             self._started = True
         if self.mode == "realtime":
@@ -243,12 +243,13 @@ class LocalPlannerNode(Node):
 
     # -- outputs -----------------------------------------------------------------------------
     def _publish_planner_state(self, t: float, pose: np.ndarray) -> None:
-        plans = getattr(self.planner, "plans", None)
-        directives = getattr(self.planner, "directives", None)
-        if directives is not None and len(directives) > self._n_directives:
+        if not isinstance(self.planner, HierarchicalPlanner):
+            return
+        plans, directives = self.planner.plans, self.planner.directives
+        if len(directives) > self._n_directives:
             self._n_directives = len(directives)
             self.pub_directive.publish(directive_to_msg(directives[-1][1], t))
-        if plans is not None and len(plans) > self._n_plans:
+        if len(plans) > self._n_plans:
             self._n_plans = len(plans)
             plan = plans[-1][1]
             msg, path = local_plan_to_msgs(plan, t, self.params.local_planner.n_exec, self.params.vehicle.dt)
@@ -285,7 +286,7 @@ class LocalPlannerNode(Node):
         corners = [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]
         m.points = [Point(x=pose[0] + c * a - sn * b, y=pose[1] + sn * a + c * b) for a, b in corners]
         out.markers.append(m)
-        directives = getattr(self.planner, "directives", None)
+        directives = self.planner.directives if isinstance(self.planner, HierarchicalPlanner) else []
         if directives:
             d = directives[-1][1]
             route = marker(3, "global_route", Marker.LINE_STRIP, _color(0.9, 0.1, 0.1, 0.8), 0.08)
@@ -296,8 +297,8 @@ class LocalPlannerNode(Node):
                 star = marker(4, "v_next", Marker.SPHERE, _color(1.0, 0.0, 0.0), 0.6)
                 star.pose.position.x, star.pose.position.y = float(d.v_next[0]), float(d.v_next[1])
                 out.markers.append(star)
-        local = getattr(self.planner, "local", None)
-        snap = getattr(local, "last_snapshot", None)
+        local = self.planner.local if isinstance(self.planner, HierarchicalPlanner) else None
+        snap = local.last_snapshot if local is not None else None
         if snap is not None:
             cand = marker(5, "candidates", Marker.POINTS, _color(0.0, 1.0, 1.0), 0.2)
             cand.points = [Point(x=float(x), y=float(y)) for x, y in snap.cand_xy]

@@ -17,7 +17,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -65,6 +65,31 @@ class Planner(Protocol):
 
     def control(self, t: float, pose: np.ndarray, belief: Belief) -> np.ndarray:
         """The body-frame command [v_x, v_y, omega] for the step starting at time ``t``."""
+
+
+@runtime_checkable
+class TakesDeadline(Protocol):
+    """A planner whose solves can be cut by a deadline: the real-time driver (runner/realtime.py)
+    sets ``deadline`` (monotonic s, or None) before each call of ``control``."""
+
+    deadline: float | None
+
+
+@runtime_checkable
+class HierarchicalPlanner(Planner, Protocol):
+    """A planner with a global and a local layer (HIMoS, its ablations, With Prior): what the
+    nodes, the real-time driver and the bench read of it besides :class:`Planner`."""
+
+    plans: list                 # (t, LocalPlan) of every local solve, in order
+    directives: list            # (t, Directive) of every global directive, in order
+    local: Any                  # the LocalPlanner: ``last_snapshot`` (candidates), ``stats``
+    deadline: float | None      # set by the real-time driver: a local solve started now ends by then
+
+    def directive_log(self) -> list[dict]:
+        """One record per directive: issue time, v_next, level, T_local, outcome."""
+
+    def local_solve_log(self) -> list[list]:
+        """``[t, H, iterations, solve_time, solver_status]`` per local solve."""
 
 
 @dataclass
@@ -115,7 +140,7 @@ def run_mission(
     sim = Simulator(world, start, params, seed)
     belief = Belief(world.grid, params.belief, fls_model(params), flc_model(params))
     ctx = MissionContext(world.grid, params, sim.pose, float(budget), seed,
-                         truth=world if getattr(planner, "needs_ground_truth", False) else None)
+                         truth=world if planner.needs_ground_truth else None)
     planner.reset(ctx)
 
     dt = params.vehicle.dt
@@ -156,6 +181,6 @@ def run_mission(
         clipped_commands=sim.vehicle.clipped,
         boundary_hits=sim.vehicle.boundary_hits,
         wall_s=time.perf_counter() - wall0,
-        directives=(planner.directive_log() or None) if hasattr(planner, "directive_log") else None,
-        local_solves=planner.local_solve_log() if hasattr(planner, "local_solve_log") else None,
+        directives=(planner.directive_log() or None) if isinstance(planner, HierarchicalPlanner) else None,
+        local_solves=planner.local_solve_log() if isinstance(planner, HierarchicalPlanner) else None,
     )

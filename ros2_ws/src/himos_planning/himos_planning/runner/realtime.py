@@ -28,6 +28,8 @@ from typing import Callable
 
 import numpy as np
 
+from himos_planning.runner.mission import TakesDeadline
+
 # Seconds before a step's start by which its command should be sent (delivery and the simulator's
 # timer jitter).
 DEFAULT_MARGIN = 0.1
@@ -108,7 +110,7 @@ class AheadDriver:
                     for old in [j for j in self._sent if j < k_a]:
                         del self._sent[old]
                 needed_at = wall_a + (k - k_a + 1) * self.dt - self.margin
-                if hasattr(self.planner, "deadline"):
+                if isinstance(self.planner, TakesDeadline):
                     self.planner.deadline = needed_at
                 u = np.asarray(self.planner.control(k * self.dt, pose, belief), dtype=float)
                 if self.clock() > needed_at:
