@@ -115,7 +115,7 @@ class LocalPlannerParams:
     h_min: int = 8
     w_energy: float = 0.1
     w_jerk: float = 0.1
-    w_terminal: float = 10.0
+    w_terminal: float = 1.0
     cull_sigmas: float = 14.0
     work_budget: float = 8.0e5
     max_wall_time: float = 3.0

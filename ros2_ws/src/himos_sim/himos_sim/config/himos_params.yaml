@@ -35,7 +35,10 @@ global_planner:
   split_threshold: 0.10     # chosen: IsBlockObserved = mean Bernoulli variance B^S(1-B^S) over the region < 0.10 (0.4 x prior 0.25), i.e. ~3/4 of its cells had one reliable FLS look
   gp_length_scale: 4.0      # chosen: SE kernel length scale = macro size; empirical correlation length of 2 m substrate density on the reef maps is 2-8 m
   gp_signal_variance: 0.25  # chosen: variance of the prior B^S = 0.5 (Bernoulli), the largest a density in [0, 1] can have
-  gp_prior_mean: 0.0        # the paper (Eq. 5's mu = k^T (K + R)^-1 rho): zero prior mean; unexplored regions earn reward through sigma (beta), not through an assumed density
+  # the paper (Eq. 5's mu = k^T (K + R)^-1 rho): zero prior mean; unexplored regions earn reward through
+  # sigma (beta), not through an assumed density.  Kept by tuning (results/tuning, six tuning maps,
+  # 1000 s, at w_terminal = 10): prior mean 0.5 ended +0.045 [-0.067, +0.156], 3/0/3 - not shown better.
+  gp_prior_mean: 0.0
   gp_jitter: 1.0e-8         # chosen: diagonal jitter on K + R for a safe Cholesky when nu^2 ~ 0; O(1e-8) effect on mu, sigma
   beta: 0.6                 # Tab. I: UCB exploration weight in r_i = (mu_i + beta sigma_i) lambda_i I(not visited)
   c: 6.0                    # Tab. I: time-allocation factor, D_rem = T_rem / c, T_local = c ||e_next||
@@ -87,13 +90,17 @@ local_planner:              # Sec. V; the receding-horizon NLP
   # per step) so they only smooth: a 90 deg turn at v_max costs ~1 in jerk at w_jerk = 0.1, less
   # than one sampled candidate (w_samp = 5).  The terminal cost w_terminal ||p_H - v_next||^2 [1/m^2]
   # always pulls (Sec. V-E, nlp.py); H ends at the end of T_local whenever it fits, so the weight
-  # prices arriving late, not detours.  chosen 10 (ending 0.7 m short costs one sampled candidate)
-  # for the issue-15 goal of < 10 % directives timed out; 600 s, start 0, w = 1 / 3 / 10: targets
-  # 497 / 440 / 414 on paper_tune_hard_01, 411 / 359 / 313 on _hard_02, 292 / 332 / 339 on
-  # _medium_01; directives timed out 29-37 % / 20-33 % / 5-11 %.  `himos tune` decides (tuning.yaml).
+  # prices arriving late, not detours.  Tuned (`himos tune`, tuning.yaml, results/tuning): the six
+  # tuning maps paper_tune_medium_01..03 and paper_tune_hard_01..03, start 0, 1000 s, commit 6c7b9fa.
+  # Mean final ratio, paired difference against w = 10 (95 % t CI, W/T/L), directives timed out:
+  #   w = 10: 0.520, -, 7.1 % (64 / 903)
+  #   w =  3: 0.613, +0.093 [-0.044, +0.230], 4/0/2, 22.9 %
+  #   w =  1: 0.668, +0.148 [+0.013, +0.284], 5/0/1, 35.3 %   <- chosen
+  # The weaker pull lets the local planner finish sampling the coral around it before the next
+  # region; it misses issue 15's aim of < 10 % timeouts, which only w = 10 met (README, departures).
   w_energy: 0.1
   w_jerk: 0.1
-  w_terminal: 10.0
+  w_terminal: 1.0
   # chosen: culling margin in units of the sigmoid width: cells and candidates farther than
   # range + cull_sigmas / gamma from every reachable pose contribute alpha < exp(-14) = 8e-7.
   # Since Lambda_0^FLC is |logit P(c=1)| (1.1 for an unseen cell, where dH/dLambda != 0) the tail

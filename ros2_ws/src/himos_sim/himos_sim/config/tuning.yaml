@@ -18,11 +18,15 @@ runs:
 # chosen: 4 candidates for every planner that has open values (MCTS and With Prior: 2 x 2 grids
 # over the two open values with the most evidence of mattering).
 planners:
-  himos:                    # issue 15: the terminal weight (the paper gives none; 600 s probes on
-    - {}                    # paper_tune_hard_01 sampled 497 / 440 / 414 targets at w = 1 / 3 / 10,
-    - {local_planner.w_terminal: 3.0}   # with 35 / 33 / 11 % of directives timed out), and the
-    - {local_planner.w_terminal: 1.0}   # GP prior mean of the code before issue 15 against the
-    - {global_planner.gp_prior_mean: 0.5}   # paper's zero
+  # HIMoS (issue 15): the terminal weight, which the paper does not give, and the GP prior mean of the
+  # code before issue 15 against the paper's zero.  This round ran at commit 6c7b9fa, when the
+  # parameter file (candidate 0) had w_terminal = 10; candidate 2 (w = 1) won and is the file's value
+  # since, so a new round must first change this list (its records keep their overrides).
+  himos:
+    - {}
+    - {local_planner.w_terminal: 3.0}
+    - {local_planner.w_terminal: 1.0}
+    - {global_planner.gp_prior_mean: 0.5}
   mcts:                     # the faithful 600 simulations; the earlier 80-simulation sweep hinted at both
     - {}
     - {mcts.c_uct: 0.5}
