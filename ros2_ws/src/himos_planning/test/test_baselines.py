@@ -173,9 +173,24 @@ def test_prior_route_respects_the_budget_and_uses_the_true_density():
     assert route.reward >= route.ils_reward - 1e-9 or route.solver == "ils"
 
 
-def test_with_prior_mission_visits_the_route_in_order():
+def test_with_prior_leaves_route_nodes_in_route_order_at_the_tuned_weight():
+    # At the parameter file's (tuned) terminal weight many directives end by timeout (35 % on the
+    # tuning maps, README departures); the follower must still leave the route in its order.
     world = _reef(20.0, seed=2)
     params = dataclasses.replace(PARAMS, with_prior=dataclasses.replace(PARAMS.with_prior, time_limit_s=1.0))
+    planner = WithPriorPlanner()
+    run_mission(world, planner, np.array([3.0, 3.0, 0.0]), 90.0, 0, params)
+    follower = planner.follower
+    assert follower.marked == planner.prior.ids[:len(follower.marked)].tolist() and len(follower.marked) >= 3
+
+
+def test_with_prior_mission_visits_the_route_in_order():
+    # How many route nodes are entered rather than timed out depends on the terminal weight; this
+    # test checks the follower and HasReached with the pull that makes arrival the priority
+    # (w_terminal = 10, 7 % timeouts on the tuning maps), not the tuned trade-off (w = 1).
+    world = _reef(20.0, seed=2)
+    params = dataclasses.replace(PARAMS, with_prior=dataclasses.replace(PARAMS.with_prior, time_limit_s=1.0),
+                                 local_planner=dataclasses.replace(PARAMS.local_planner, w_terminal=10.0))
     planner = WithPriorPlanner()
     assert planner.needs_ground_truth
     res = run_mission(world, planner, np.array([3.0, 3.0, 0.0]), 90.0, 0, params)
