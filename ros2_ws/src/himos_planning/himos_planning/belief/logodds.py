@@ -37,6 +37,17 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * x))
 
 
+def _target_prob(l_c: np.ndarray, l_sub: np.ndarray) -> np.ndarray:
+    """P(c=1 | z) = sigma(l_c) P(s=1 | z) from l_c and the coupled substrate log-odds."""
+    return _sigmoid(l_c) * _sigmoid(l_sub)
+
+
+def _target_logodds(l_c: np.ndarray, l_sub: np.ndarray) -> np.ndarray:
+    """logit P(c=1 | z) from the same two layers, in log space (no underflow on sand)."""
+    log_p = -np.logaddexp(0.0, -l_c) - np.logaddexp(0.0, -l_sub)       # log sigma(l_c) + log P(s=1)
+    return log_p - np.log(-np.expm1(np.minimum(log_p, -1e-300)))      # log p - log(1 - p)
+
+
 class Belief:
     """Belief state B_t = {B^S_t, B^C_t} plus the history mask, updated in place."""
 
@@ -108,16 +119,21 @@ class Belief:
     def target_prob(self, window=None) -> np.ndarray:
         """P(c_i = 1 | z) = sigma(l_c) * P(s_i = 1 | z), float64."""
         _, l_c = self._layers(window)
-        return _sigmoid(l_c.astype(np.float64)) * self.substrate_prob(window)
+        return _target_prob(l_c.astype(np.float64), self.substrate_logodds(window))
 
     def target_logodds(self, window=None) -> np.ndarray:
         """logit P(c_i = 1 | z), float64: the log-odds of the belief the candidate map
         thresholds (Sec. V-A), so Lambda_0^FLC = |.| knows confirmed sand as well as seen coral."""
         _, l_c = self._layers(window)
-        log_c = -np.logaddexp(0.0, -l_c.astype(np.float64))                # log sigma(l_c)
-        log_s = -np.logaddexp(0.0, -self.substrate_logodds(window))        # log P(s=1 | z)
-        log_p = log_c + log_s
-        return log_p - np.log(-np.expm1(np.minimum(log_p, -1e-300)))        # log p - log(1 - p)
+        return _target_logodds(l_c.astype(np.float64), self.substrate_logodds(window))
+
+    def planning_layers(self, window=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(substrate_logodds, target_prob, target_logodds) of a window, the substrate log-odds
+        computed once: what the local planner's snapshot reads every cycle."""
+        _, l_c = self._layers(window)
+        l_c = l_c.astype(np.float64)
+        l_sub = self.substrate_logodds(window)
+        return l_sub, _target_prob(l_c, l_sub), _target_logodds(l_c, l_sub)
 
     def copy(self) -> "Belief":
         other = Belief.__new__(Belief)

@@ -98,8 +98,9 @@ def snapshot(belief: Belief, delta: float, pool_factor: int, centre: np.ndarray 
     f = pool_factor
     r0, r1, c0, c1 = window = _block_window(g, f, centre, radius)
     sub_shape = (r1 - r0, c1 - c0)
-    lam_s = pool_mean(np.abs(belief.substrate_logodds(window)).ravel(), sub_shape, f)
-    lam_c = pool_mean(np.abs(belief.target_logodds(window)).ravel(), sub_shape, f)
+    l_sub, p_c, l_target = belief.planning_layers(window)
+    lam_s = pool_mean(np.abs(l_sub).ravel(), sub_shape, f)
+    lam_c = pool_mean(np.abs(l_target).ravel(), sub_shape, f)
     size = g.resolution * f
     pr, pc = lam_s.shape
     rr, cc = np.mgrid[0:pr, 0:pc]
@@ -111,7 +112,7 @@ def snapshot(belief: Belief, delta: float, pool_factor: int, centre: np.ndarray 
     lam_s, lam_c = lam_s.ravel(), lam_c.ravel()
 
     covered = belief.dlc_covered.reshape(g.shape)[r0:r1, c0:c1]
-    cand = (belief.target_prob(window) > delta) & ~covered
+    cand = (p_c > delta) & ~covered
     rows, cols = np.nonzero(cand)
     rows, cols = rows + r0, cols + c0
     cand_flat = rows * g.width + cols
