@@ -7,7 +7,7 @@ import platform
 import time
 from pathlib import Path
 
-import himos_sim  # noqa: F401  (first: single-threaded BLAS, as in the nodes and `himos run`)
+import himos_core  # noqa: F401  (first: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -23,7 +23,7 @@ def summary(samples_s) -> dict:
 
 
 def machine() -> dict:
-    from himos_planning.experiments.records import code_version
+    from himos_sim.experiments.records import code_version
 
     code = code_version()
     commit = (code["commit"] or "")[:7] + ("+dirty" if code["dirty"] else "")

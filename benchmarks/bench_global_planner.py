@@ -31,19 +31,19 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
+import himos_core  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
 
+from himos_core.params import load_params  # noqa: E402
+from himos_core.sensors import flc_model, fls_model  # noqa: E402
+from himos_core.vehicle import wrap  # noqa: E402
+from himos_core.world.grid import SeabedWorld  # noqa: E402
 from himos_planning.belief import Belief  # noqa: E402
 from himos_planning.global_planner import GlobalPlanner, GlobalPlannerParams  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
-from himos_sim.sensors import flc_model, fls_model  # noqa: E402
 from himos_sim.simulator import Simulator  # noqa: E402
-from himos_sim.vehicle import wrap  # noqa: E402
-from himos_sim.world.grid import SeabedWorld  # noqa: E402
 
 
 def planner_params() -> GlobalPlannerParams:

@@ -20,19 +20,19 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
+import himos_core  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
 
+from himos_core.params import load_params  # noqa: E402
+from himos_core.world.catalogue import resolve_map_path, suite_start_poses  # noqa: E402
+from himos_core.world.map_io import load_map  # noqa: E402
 from himos_planning.hierarchy import HimosPlanner  # noqa: E402
 from himos_planning.local_planner import nlp as nlp_module  # noqa: E402
 from himos_planning.local_planner.planner import LocalPlanner  # noqa: E402
-from himos_planning.runner.mission import run_mission  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
-from himos_sim.world.map_io import load_map  # noqa: E402
-from himos_sim.world.suite import resolve_map_path, suite_start_poses  # noqa: E402
+from himos_sim.runner.mission import run_mission  # noqa: E402
 
 
 def main() -> int:

@@ -16,15 +16,15 @@ import os
 import sys
 from pathlib import Path
 
-import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS)
+import himos_core  # noqa: F401  (before numpy: single-threaded BLAS)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
 
+from himos_core.params import load_params  # noqa: E402
 from himos_planning.hierarchy import HimosPlanner  # noqa: E402
-from himos_planning.runner.mission import run_mission  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
+from himos_sim.runner.mission import run_mission  # noqa: E402
 from himos_sim.world.reef_generator import generate_reef  # noqa: E402
 
 

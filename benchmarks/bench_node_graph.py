@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
+import himos_core  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -29,9 +29,9 @@ from _common import save  # noqa: E402  (imports himos_sim before numpy)
 
 import numpy as np  # noqa: E402
 
-from himos_planning.experiments import bench  # noqa: E402
-from himos_planning.cli import build_parser  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
+from himos_core.params import load_params  # noqa: E402
+from himos_sim.cli import build_parser  # noqa: E402
+from himos_sim.experiments import bench  # noqa: E402
 
 
 def rates(records: list[dict], fixed_s: dict[str, float]) -> dict[str, dict]:

@@ -14,21 +14,21 @@ import sys
 import time
 from pathlib import Path
 
-import himos_sim  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
+import himos_core  # noqa: F401  (before numpy: single-threaded BLAS, as in the nodes and `himos run`)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
 
+from himos_core.params import load_params
+from himos_core.sensors import flc_model, fls_model
+from himos_core.world.catalogue import suite_dir
+from himos_core.world.map_io import load_map
 from himos_planning.baselines.boustrophedon import Boustrophedon
 from himos_planning.belief import Belief
-from himos_planning.runner.mission import run_mission
-from himos_sim.params import load_params
-from himos_sim.sensors import flc_model, fls_model
+from himos_sim.runner.mission import run_mission
 from himos_sim.simulator import Simulator
-from himos_sim.world.map_io import load_map
 from himos_sim.world.reef_generator import generate_reef
-from himos_sim.world.suite import suite_dir
 
 
 def step_times(world, params, start, n_steps: int) -> list[float]:
@@ -36,7 +36,7 @@ def step_times(world, params, start, n_steps: int) -> list[float]:
     sim = Simulator(world, start, params, seed=0)
     belief = Belief(world.grid, params.belief, fls_model(params), flc_model(params))
     planner = Boustrophedon()
-    from himos_planning.runner.mission import MissionContext
+    from himos_core.planner_api import MissionContext
 
     planner.reset(MissionContext(world.grid, params, sim.pose, n_steps * params.vehicle.dt, 0))
     times = []

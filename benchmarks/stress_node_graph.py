@@ -39,7 +39,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import save, summary  # noqa: E402
-from himos_sim.nodes import topics as T  # noqa: E402
+from himos_core.ros import topics as T  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -104,13 +104,13 @@ def fly_and_compare(planner: str, map_name: str, budget: float, seed: int, folde
     :func:`deterministic_params`."""
     import numpy as np
 
+    from himos_core.params import load_params
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
     from himos_planning.planners import make_planner
-    from himos_planning.recording.evaluate import evaluate_bag
-    from himos_planning.runner.mission import run_mission
-    from himos_planning.runner.run_cli import default_start
-    from himos_sim.params import load_params
-    from himos_sim.world.map_io import load_map
-    from himos_sim.world.suite import resolve_map_path
+    from himos_sim.experiments.evaluate import evaluate_bag
+    from himos_sim.runner.mission import run_mission
+    from himos_sim.runner.run_cli import default_start
 
     world = load_map(resolve_map_path(map_name))
     start = np.asarray(default_start(world), dtype=float)

@@ -43,9 +43,9 @@ def test_launch_file_starts_existing_entry_points_with_declared_parameters():
     node parameters are what the nodes declare."""
     import ast
 
-    from himos_planning.mission_graph import mission_graph
+    from himos_sim.mission_graph import mission_graph
 
-    path = ROOT / "ros2_ws/src/himos_planning/launch/himos_mission.launch.py"
+    path = ROOT / "ros2_ws/src/himos_sim/launch/himos_mission.launch.py"
     tree = ast.parse(path.read_text())
     calls = {node.func.id for node in ast.walk(tree) if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)}
     assert {"mission_graph", "OpaqueFunction", "Node"} <= calls
@@ -68,4 +68,4 @@ def test_launch_file_starts_existing_entry_points_with_declared_parameters():
         text = (ROOT / "ros2_ws/src" / source).read_text()
         for key in spec.params:
             assert f'declare_parameter("{key}"' in text, (spec.executable, key)
-    assert "launch/himos_mission.launch.py" in (ROOT / "ros2_ws/src/himos_planning/setup.py").read_text()
+    assert "launch/himos_mission.launch.py" in (ROOT / "ros2_ws/src/himos_sim/setup.py").read_text()

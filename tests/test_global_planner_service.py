@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from himos_sim.nodes import topics as T
+from himos_core.ros import topics as T
 
 pytestmark = pytest.mark.ros
 
@@ -20,8 +20,8 @@ PUBLISHED = [9.0, 9.5] + KEPT                       # 9.0 and 9.5 arrive, then d
 def _request(stamp: float, t_remaining: float = 100.0, ids=(), positions=(), x: float = 3.0):
     from geometry_msgs.msg import Point
 
+    from himos_core.ros.convert import to_time
     from himos_msgs.srv import PlanGlobal
-    from himos_sim.nodes.convert import to_time
 
     req = PlanGlobal.Request(t_remaining=t_remaining, belief_stamp=to_time(stamp))
     req.pose.position.x, req.pose.position.y = x, 3.0
@@ -45,16 +45,16 @@ def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
+    from himos_core.params import load_params
+    from himos_core.ros.common import LATEST, RELIABLE
+    from himos_core.sensors import flc_model, fls_model
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
     from himos_msgs.msg import BeliefState
     from himos_msgs.srv import PlanGlobal
     from himos_planning.belief import Belief
     from himos_planning.nodes.convert import belief_to_msg
     from himos_planning.nodes.global_planner_node import GlobalPlannerNode
-    from himos_sim.nodes.common import LATEST, RELIABLE
-    from himos_sim.params import load_params
-    from himos_sim.sensors import flc_model, fls_model
-    from himos_sim.world.map_io import load_map
-    from himos_sim.world.suite import resolve_map_path
 
     params = load_params()
     grid = load_map(resolve_map_path("easy_01")).grid

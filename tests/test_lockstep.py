@@ -1,5 +1,5 @@
 """Lockstep without races: the start-up handshake, a lost update resent, a stall reported, and the
-real-time mode's late-plan count (himos_sim/nodes/lockstep.py, sim_node.py)."""
+real-time mode's late-plan count (himos_core/ros/lockstep.py, sim_node.py)."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,16 +9,16 @@ pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
 
+from himos_core.params import load_params  # noqa: E402
+from himos_core.ros import topics as T  # noqa: E402
+from himos_core.ros.convert import to_time  # noqa: E402
+from himos_core.ros.lockstep import start_blockers, who_is_late  # noqa: E402
+from himos_core.world.catalogue import resolve_map_path  # noqa: E402
+from himos_core.world.map_io import load_map  # noqa: E402
 from himos_msgs.msg import NodeState  # noqa: E402
-from himos_planning.nodes.composed import run_composed  # noqa: E402
 from himos_planning.planners import make_planner  # noqa: E402
-from himos_planning.runner.mission import run_mission  # noqa: E402
-from himos_sim.nodes.convert import to_time  # noqa: E402
-from himos_sim.nodes.lockstep import start_blockers, who_is_late  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
-from himos_sim.world.map_io import load_map  # noqa: E402
-from himos_sim.world.suite import resolve_map_path  # noqa: E402
-from himos_sim.nodes import topics as T  # noqa: E402
+from himos_sim.nodes.composed import run_composed  # noqa: E402
+from himos_sim.runner.mission import run_mission  # noqa: E402
 
 START = [3.0, 3.0, 0.7853981633974483]
 
@@ -108,8 +108,8 @@ class _StatusProbe:
     def __init__(self, context):
         from rclpy.node import Node
 
+        from himos_core.ros.common import RELIABLE
         from himos_msgs.msg import MissionStatus
-        from himos_sim.nodes.common import RELIABLE
 
         self.node = Node("status_probe", context=context)
         self.messages: list[str] = []

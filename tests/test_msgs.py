@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from himos_sim.nodes import topics as T
+from himos_core.ros import topics as T
 
 pytestmark = pytest.mark.ros
 

@@ -19,13 +19,13 @@ pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
 
-from himos_planning.nodes.composed import run_composed  # noqa: E402
+from himos_core.params import load_params  # noqa: E402
+from himos_core.ros import topics as T  # noqa: E402
+from himos_core.world.catalogue import resolve_map_path  # noqa: E402
+from himos_core.world.map_io import load_map  # noqa: E402
 from himos_planning.planners import make_planner  # noqa: E402
-from himos_planning.runner.mission import run_mission  # noqa: E402
-from himos_sim.params import load_params  # noqa: E402
-from himos_sim.world.map_io import load_map  # noqa: E402
-from himos_sim.world.suite import resolve_map_path  # noqa: E402
-from himos_sim.nodes import topics as T  # noqa: E402
+from himos_sim.nodes.composed import run_composed  # noqa: E402
+from himos_sim.runner.mission import run_mission  # noqa: E402
 
 START = [3.0, 3.0, 0.7853981633974483]
 HIMOS = Path(sys.executable).parent / "himos"
@@ -62,8 +62,8 @@ class _Probe:
         from nav_msgs.msg import OccupancyGrid
         from rclpy.node import Node
 
+        from himos_core.ros.common import LATEST, RELIABLE
         from himos_msgs.msg import GlobalDirective, LocalPlan, MissionStatus
-        from himos_sim.nodes.common import LATEST, RELIABLE
 
         self.node = Node("probe", context=context)
         self.grids, self.status, self.directives, self.plans = {}, [], [], []
@@ -117,11 +117,11 @@ def test_malformed_messages_are_rejected_without_crashing():
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
+    from himos_core.ros.common import RELIABLE
     from himos_msgs.msg import ScoutingObservation
     from himos_msgs.srv import PlanGlobal
     from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
     from himos_planning.nodes.global_planner_node import GlobalPlannerNode
-    from himos_sim.nodes.common import RELIABLE
     from himos_sim.nodes.sim_node import SimNode
 
     context = rclpy.context.Context()
@@ -312,7 +312,7 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     assert proc.returncode == 1
     assert "node belief_mapper exited" in err
     # The bag written so far stays readable, and says the mission failed.
-    from himos_planning.recording.evaluate import evaluate_bag
+    from himos_sim.experiments.evaluate import evaluate_bag
 
     s = evaluate_bag(bag)
     assert s["sampled"] >= 0 and s["final_time_s"] > 0
@@ -360,7 +360,7 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     assert "node global_planner exited with code -9; restarting it" in err
     assert proc.returncode == 0, err[-2000:]
     assert "ratio" in out
-    from himos_planning.recording.evaluate import evaluate_bag
+    from himos_sim.experiments.evaluate import evaluate_bag
 
     s = evaluate_bag(bag)
     assert s["final_time_s"] == 80.0 and s["matches_live_run"]
@@ -392,10 +392,10 @@ def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
     from rclpy.node import Node
     from rclpy.serialization import serialize_message
 
+    from himos_core.ros.common import RELIABLE
     from himos_msgs.msg import MissionStatus
     from himos_planning.recording.bag import BagWriter
-    from himos_planning.recording.replay import replay
-    from himos_sim.nodes.common import RELIABLE
+    from himos_sim.experiments.replay import replay
 
     bag = tmp_path / "bag"
     writer = BagWriter(bag)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from himos_planning.experiments.stats import ratio_at
+from himos_sim.experiments.stats import ratio_at
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "paper_before"
 #: "near 100 %": above this share of the targets at 1000 s

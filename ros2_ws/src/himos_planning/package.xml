@@ -3,18 +3,16 @@
 <package format="3">
   <name>himos_planning</name>
   <version>0.1.0</version>
-  <description>HIMoS belief, global planner (multi-resolution graph, heteroscedastic GP, orienteering), local planner (differentiable belief dynamics, CasADi/IPOPT), baselines, batch runner and their ROS 2 nodes.</description>
+  <description>HIMoS belief, global planner (multi-resolution graph, heteroscedastic GP, orienteering), local planner (differentiable belief dynamics, CasADi/IPOPT), baselines, their ROS 2 nodes and the mission recorder.</description>
   <maintainer email="himos@example.org">HIMoS developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>himos_msgs</exec_depend>
-  <exec_depend>himos_sim</exec_depend>
+  <exec_depend>himos_core</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>launch</exec_depend>
-  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 

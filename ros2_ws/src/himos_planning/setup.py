@@ -9,17 +9,15 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/launch", ["launch/himos_mission.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
     maintainer="HIMoS developers",
     maintainer_email="himos@example.org",
-    description="HIMoS belief, global and local planners, baselines, batch runner and nodes",
+    description="HIMoS belief, global and local planners, baselines, their nodes and the mission recorder",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "himos = himos_planning.cli:main",
             "belief_mapper = himos_planning.nodes.belief_mapper_node:main",
             "global_planner = himos_planning.nodes.global_planner_node:main",
             "local_planner = himos_planning.nodes.local_planner_node:main",

@@ -3,12 +3,16 @@
 <package format="3">
   <name>himos_sim</name>
   <version>0.1.0</version>
-  <description>HIMoS seabed world, vehicle, FLS/FLC/DLC sensor models, scoring and the simulator node.</description>
+  <description>HIMoS simulator: seabed world and benchmark suites, ground-truth FLS/FLC/DLC sensing and scoring, the simulator node, and the harness that flies the planners in it (batch runner, experiments, mission launcher).</description>
   <maintainer email="himos@example.org">HIMoS developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>himos_msgs</exec_depend>
+  <exec_depend>himos_core</exec_depend>
+  <exec_depend>himos_planning</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -6,21 +6,20 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    # maps/<name>/* is the compact suite, maps/paper/<name>/* and maps/tuning/<name>/* the others
-    package_data={package_name: ["config/*.yaml", "maps/*/*", "maps/paper/*/*", "maps/tuning/*/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["himos_sim/config/himos_params.yaml"]),
+        ("share/" + package_name + "/launch", ["launch/himos_mission.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
     maintainer="HIMoS developers",
     maintainer_email="himos@example.org",
-    description="HIMoS seabed world, vehicle, sensors, scoring and simulator node",
+    description="HIMoS simulator: seabed world, ground-truth sensing and scoring, the simulator node, the batch runner and experiments",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "himos = himos_sim.cli:main",
             "himos_sim_node = himos_sim.nodes.sim_node:main",
         ],
     },

@@ -1,5 +1,5 @@
 # One node's part in the mission graph's start-up handshake and lockstep bookkeeping
-# (himos_sim/nodes/lockstep.py).  Published on /himos/graph/state.
+# (himos_core/ros/lockstep.py).  Published on /himos/graph/state.
 
 uint8 STATE_STARTING = 0   # endpoints created; announced until the mission's first update arrives
 uint8 STATE_RUNNING = 1    # the mission runs; header.stamp = the last update this node has answered

@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 
-from himos_sim.ros_env import apply_discovery_defaults
+from himos_core.ros.env import apply_discovery_defaults
 
 _SERVE_SECONDS = 30.0
 

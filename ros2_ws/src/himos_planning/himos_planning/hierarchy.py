@@ -19,7 +19,7 @@ planner node rebuilds its visited set from the next request.
 
 The same class serves the With Prior baseline, with a global planner that follows a fixed route.
 
-``deadline`` (monotonic seconds, or None) is set by the real-time driver (runner/realtime.py)
+``deadline`` (monotonic seconds, or None) is set by the real-time driver (realtime.py)
 before each call: a local solve started in that call must be done by then.
 """
 from __future__ import annotations
@@ -29,9 +29,9 @@ from collections import deque
 
 import numpy as np
 
-from himos_planning.global_planner import GlobalPlanner, has_reached
+from himos_core.planner_api import MissionContext, PlannerTimings, has_reached
+from himos_planning.global_planner import GlobalPlanner
 from himos_planning.local_planner.planner import LocalPlanner
-from himos_planning.runner.mission import MissionContext, PlannerTimings
 
 EXHAUSTED_RETRY_S = 20.0
 

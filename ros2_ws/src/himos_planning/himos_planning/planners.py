@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from himos_planning.runner.mission import Planner
+from himos_core.planner_api import Planner
 
 
 def _boustrophedon() -> Planner:

@@ -7,6 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from himos_core.params import ParamError, load_params, params_from_dict
+from himos_core.planner_api import MissionContext
+from himos_core.sensors import SquareFootprint, flc_model, fls_model
+from himos_core.vehicle import step
+from himos_core.world.grid import GridSpec, SeabedWorld
 from himos_planning.baselines.mcts import ACTIONS, MctsPlanner
 from himos_planning.baselines.with_prior import (RouteFollower, WithPriorPlanner, plan_prior_route, prior_graph,
                                                  solve_prior_op)
@@ -14,11 +19,7 @@ from himos_planning.belief import Belief
 from himos_planning.global_planner import solve_op_brute_force
 from himos_planning.global_planner.op_solver import path_length
 from himos_planning.planners import PLANNERS, make_planner
-from himos_planning.runner.mission import MissionContext, run_mission
-from himos_sim.params import ParamError, load_params, params_from_dict
-from himos_sim.sensors import SquareFootprint, flc_model, fls_model
-from himos_sim.vehicle import step
-from himos_sim.world.grid import GridSpec, SeabedWorld
+from himos_sim.runner.mission import run_mission
 
 PARAMS = load_params()
 

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from himos_core.params import load_params
+from himos_core.sensors import flc_model, fls_model
+from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief, occupancy_values
-from himos_sim.params import load_params
-from himos_sim.sensors import flc_model, fls_model
-from himos_sim.world.grid import GridSpec
 
 PARAMS = load_params()
 GRID = GridSpec(width=10, height=10, resolution=0.25)

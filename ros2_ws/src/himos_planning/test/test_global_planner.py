@@ -9,15 +9,13 @@ import numpy as np
 import pytest
 import yaml
 
+from himos_core.params import load_params
+from himos_core.planner_api import Directive
+from himos_core.sensors import flc_model, fls_model
+from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
-from himos_planning.global_planner import (Directive, GlobalPlanner, GlobalPlannerParams, MultiResolutionGraph,
-                                           ParamError, aggregate_node_stats, calc_info_reward,
-                                           global_params_from_dict, path_length, solve_op, solve_op_brute_force,
-                                           solve_op_exact, train_gp)
+from himos_planning.global_planner import (GlobalPlanner, GlobalPlannerParams, MultiResolutionGraph, ParamError, aggregate_node_stats, calc_info_reward, global_params_from_dict, path_length, solve_op, solve_op_brute_force, solve_op_exact, train_gp)
 from himos_planning.global_planner.gp import sq_exp_kernel
-from himos_sim.params import load_params
-from himos_sim.sensors import flc_model, fls_model
-from himos_sim.world.grid import GridSpec
 
 P = GlobalPlannerParams()
 #: for tests of exact results: the wall-clock safety cap must not bind on a loaded machine
@@ -524,7 +522,7 @@ def test_grid_resolution_must_fit_the_regions():
 
 # -- parameters ------------------------------------------------------------------------------
 def test_shared_parameter_file_block_loads_to_the_defaults():
-    from himos_sim.params import default_params_path
+    from himos_core.params import default_params_path
 
     data = yaml.safe_load(default_params_path().read_text())
     assert load_params().global_planner == GlobalPlannerParams()

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
+from himos_core.params import load_params
+from himos_core.sensors import SectorFov, SquareFootprint, flc_model, fls_model
+from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import h_proxy, p_samp, pool_mean, snapshot
-from himos_planning.local_planner.warm_starts import clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
 from himos_planning.local_planner.planner import FALLBACK_STRAIGHT, LocalPlanner
 from himos_planning.local_planner.soft_fov import Jet, dlc_alpha, geometry, linear_eta, sector_alpha
-from himos_sim.params import load_params
-from himos_sim.sensors import SectorFov, SquareFootprint, flc_model, fls_model
-from himos_sim.world.grid import GridSpec
+from himos_planning.local_planner.warm_starts import clip_plan, rollout, straight_line
 
 P = load_params()
 LP = P.local_planner
@@ -425,7 +425,7 @@ class _FixedDirectives:
         self.issued = 0
 
     def plan(self, pose, belief, t_remaining, visits):
-        from himos_planning.global_planner import Directive, PlanStats
+        from himos_core.planner_api import Directive, PlanStats
 
         if self.issued >= len(self.targets):
             return Directive.none_left(pose, PlanStats.unsolved())
@@ -440,7 +440,7 @@ def test_directives_a_few_metres_away_are_reached_not_timed_out():
     """Issue 15: the terminal cost pulls towards v_next, so on a reef with coral all around, micro
     regions 3-5 m away in four directions are entered within T_local = c ||e||, none times out."""
     from himos_planning.hierarchy import HimosPlanner
-    from himos_planning.runner.mission import run_mission
+    from himos_sim.runner.mission import run_mission
     from himos_sim.world.reef_generator import generate_reef
 
     world = generate_reef(seed=4, difficulty="hard", size_m=20.0)

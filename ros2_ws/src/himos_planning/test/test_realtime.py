@@ -1,4 +1,4 @@
-"""The real-time driver (runner/realtime.py): commands planned ahead are ready before their step,
+"""The real-time driver (realtime.py): commands planned ahead are ready before their step,
 a planner that honours its deadline degrades instead of arriving late, and one that does not is
 detected and restarted from the measured pose.
 
@@ -12,8 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from himos_planning.runner.realtime import AheadDriver
-from himos_sim.vehicle import step
+from himos_core.vehicle import step
+from himos_planning.realtime import AheadDriver
 
 DT = 0.25
 

@@ -7,45 +7,13 @@ for bit, in a batch run or behind DDS.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from himos_sim.params import Params
-from himos_sim.sensors import ScoutingSensor, SectorFov, SquareFootprint, flc_model, fls_model
-from himos_sim.vehicle import Vehicle
-from himos_sim.world.grid import SeabedWorld
-
-
-@dataclass(frozen=True)
-class ScoutingObservation:
-    """One FLS or FLC update: cell indices, binary outcomes, distances (float32 as on the wire)."""
-
-    sensor: str
-    t: float
-    pose: np.ndarray
-    cells: np.ndarray      # int64 flat indices (row * width + col)
-    outcomes: np.ndarray   # uint8 in {0, 1}
-    distances: np.ndarray  # float32 [m]
-
-
-@dataclass(frozen=True)
-class DlcObservation:
-    """One DLC update (Eq. 2): footprint cells, their true target states, and scoring (Eq. 4)."""
-
-    t: float
-    pose: np.ndarray
-    cells: np.ndarray      # int64 flat indices
-    targets: np.ndarray    # uint8 c_j per cell, noise-free
-    newly_sampled: int
-    sampled_total: int
-
-
-@dataclass(frozen=True)
-class SensorUpdate:
-    fls: ScoutingObservation
-    flc: ScoutingObservation
-    dlc: DlcObservation
+from himos_core.observations import DlcObservation, ScoutingObservation, SensorUpdate
+from himos_core.params import Params
+from himos_core.sensors import ScoutingSensor, SectorFov, SquareFootprint, flc_model, fls_model
+from himos_core.vehicle import Vehicle
+from himos_core.world.grid import SeabedWorld
 
 
 class Simulator:

@@ -13,13 +13,11 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from himos_sim.world.map_io import load_map
+from himos_core.world.catalogue import (ALL_MAPS, PAPER_SUITE, SUITE, TUNING_SET, resolve_map_path, suite_dir, suite_entry, suite_map_path, suite_maps, suite_names, suite_start_poses)
+from himos_core.world.map_io import load_map
 from himos_sim.world.reef_generator import generate_paper_reef
 from himos_sim.world.reef_stats import island_labels
-from himos_sim.world.suite import (
-    ALL_MAPS, PAPER_SUITE, SUITE, TUNING_SET, budget_stats, map_stats, regenerate_suite, resolve_map_path,
-    suite_dir, suite_entry, suite_map_path, suite_maps, suite_names, suite_start_poses,
-)
+from himos_sim.world.suite import budget_stats, map_stats, regenerate_suite
 
 CLASSES = ("easy", "medium", "hard")
 FLS_RANGE_M = 6.0
@@ -157,7 +155,7 @@ def test_the_budget_binds_on_medium_and_hard_maps(shipped):
 # --- the `himos maps` command ----------------------------------------------------------------------
 
 def _run(argv):
-    from himos_planning.cli import main
+    from himos_sim.cli import main
 
     return main(argv)
 

@@ -6,12 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from himos_sim.world.grid import GridSpec
-from himos_sim.world.map_io import load_map
+from himos_core.world.catalogue import SUITE, start_poses, suite_dir, suite_maps, suite_start_poses
+from himos_core.world.grid import GridSpec
+from himos_core.world.map_io import load_map
 from himos_sim.world.reef_generator import DIFFICULTIES, REEF_CLASSES, generate_reef
-from himos_sim.world.suite import (
-    SUITE, fragmentation, map_stats, regenerate_suite, start_poses, suite_dir, suite_maps, suite_start_poses,
-)
+from himos_sim.world.suite import fragmentation, map_stats, regenerate_suite
 
 
 def _same(a, b) -> bool:
@@ -162,7 +161,7 @@ def test_start_poses():
 # --- the `himos maps` command ----------------------------------------------------------------------
 
 def _run(argv):
-    from himos_planning.cli import main
+    from himos_sim.cli import main
 
     return main(argv)
 

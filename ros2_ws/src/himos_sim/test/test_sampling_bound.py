@@ -14,8 +14,8 @@ import pytest
 from scipy.sparse.csgraph import minimum_spanning_tree
 from scipy.spatial.distance import pdist, squareform
 
-from himos_sim.sensors.fov import SquareFootprint
-from himos_sim.world.grid import GridSpec, SeabedWorld
+from himos_core.sensors.fov import SquareFootprint
+from himos_core.world.grid import GridSpec, SeabedWorld
 from himos_sim.world.sampling_bound import euclidean_mst_lengths, sampling_time_lower_bound, sweep_time_estimate
 
 V, DT = 0.5, 0.5  # Tab. I: 0.5 m/s, 2 Hz

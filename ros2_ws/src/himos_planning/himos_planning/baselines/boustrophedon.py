@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from himos_planning.runner.mission import MissionContext, PlannerTimings
-from himos_sim.vehicle import wrap
+from himos_core.planner_api import MissionContext, PlannerTimings
+from himos_core.vehicle import wrap
 
 
 def lane_waypoints(extent: tuple[float, float, float, float], spacing: float, start: np.ndarray) -> np.ndarray:

@@ -1,102 +1,67 @@
 """MCTS baseline (HIMoS Sec. VI): the non-myopic core of SASS, at fixed altitude with FLS/FLC/DLC.
 
 **Against SASS (issue 14).**  The paper ports "the core non-myopic planning framework used in
-SASS" (``sass_paper``) to its fixed-altitude, three-sensor setting.  The SASS paper itself could
-not be read here: the shipped LaTeX has no bibliography file, and no public copy of the paper or
-its code was found (searched: paper, documentation, code and issue corpora, the HIMoS authors'
-repositories).  So the port is checked against what HIMoS says about it, and every choice
-beyond that is ours, not SASS's:
+SASS" (``sass_paper``).  Neither the SASS paper nor its code could be read here (the shipped
+LaTeX has no bibliography; no public copy was found in the documentation, code and issue
+corpora), so the port follows what HIMoS says of it, and every choice beyond that is ours:
 
-* *as the paper says*: the nine Tab. I actions at 2 Hz, one decision per 0.5 s step (Sec. VI);
-  the DLC reward is Eq. (4)'s expected newly sampled targets with the history mask; the budget
-  is "a strict 0.5 s rollout limit" per decision (Sec. VI-C): ``sims`` = what 0.5 s bought;
-* *our choices* (SASS's are unknown): open-loop UCT with sampled observations fused by Eq. (3);
-  an FLC/FLS information-gain term (without it the search has no pull towards unseen habitat:
-  it sampled 102 against 117 targets in the first sweep), weighted 10:1 as w_search : w_sub;
-  a discount of 0.95 (Eq. 4 is undiscounted; at depth 12, gamma^12 = 0.54); depth 12 (3 m of
-  travel, so habitat farther than ~9 m earns nothing - the paper's "struggles to identify
-  distant unvisited habitats" is this mechanism); a forward-biased random rollout; no tree reuse
-  between decisions (the chosen child held ~57 % of the root's visits in a probe on hard_01, so
-  reuse would strengthen the baseline; not done yet);
-* none of these weakens the baseline against the paper's description; its open values are
-  tuned like every planner's (``himos tune``, ``tuning.yaml``).
+* *as the paper says*: the nine Tab. I actions, one decision per 0.5 s step (Sec. VI); the DLC
+  reward is Eq. (4)'s expected newly sampled targets with the history mask; the budget is "a
+  strict 0.5 s rollout limit" per decision (Sec. VI-C), here ``sims`` = what 0.5 s bought;
+* *our choices*: open-loop UCT with sampled observations fused by Eq. (3); an FLC/FLS
+  information-gain term (without it the search has no pull towards unseen habitat), weighted
+  w_search : w_sub; a discount; a fixed depth (habitat farther than depth x 0.25 m + the FLS
+  range earns nothing: the paper's "struggles to identify distant unvisited habitats"); a
+  forward-biased random rollout; no tree reuse between decisions (reuse would strengthen the
+  baseline; not done).  None weakens the baseline against the paper's description; the values
+  and the measurements behind them are the ``mcts:`` block of the parameter file, tuned like
+  every planner's (``himos tune``, ``tuning.yaml``).
 
-One decision per 0.5 s step.  The action space is exactly Tab. I (body frame [v_x, v_y, omega]):
-surge, sway left/right, the two diagonals, and surge with a half or full yaw rate either way,
-with v = 0.5 m/s, omega = 1.0 rad/s, v_d = v / sqrt(2).  Every action is inside the limits.
+**Actions.**  Exactly Tab. I (body frame [v_x, v_y, omega]): surge, sway left/right, the two
+diagonals, surge with a half or full yaw rate either way; v = 0.5 m/s, omega = 1.0 rad/s,
+v_d = v / sqrt(2).  Actions whose next position leaves the map are excluded (in the tree and
+the rollout); if none is left, all nine are allowed and the simulator stops the vehicle.
 
-**Search.**  UCT (UCB1 on an open-loop tree of action sequences, Kocsis & Szepesvari 2006).  The
-vehicle kinematics are deterministic, so every tree node stands for one pose; only the
-observations are random.  A simulation descends the tree by UCB1 (untried actions first, in a
-seeded random order), adds one node, continues with the rollout policy to ``depth`` steps in
-all, and backs up the discounted return of every suffix.  The decision is the most visited root
-action (ties: the higher mean).  Simulations run in batches of ``batch`` (chosen 20): the batch
-descends the tree one simulation after the other, each counting its visit on the way down (a
-*virtual loss* of zero return until the backup, so that the batch spreads over the tree), then
-all of them are simulated at once as numpy arrays (B window copies), then backed up.
-``batch = 1`` is plain sequential UCT; see **Speed** for what the batch buys and costs.
+**Search.**  UCT (UCB1 on an open-loop tree of action sequences, Kocsis & Szepesvari 2006); the
+kinematics are deterministic, so a tree node is one pose and only observations are random.  A
+simulation descends by UCB1 (untried actions first, in a seeded random order), adds one node,
+continues with the rollout policy to ``depth`` steps, and backs up the discounted return of
+every suffix; the decision is the most visited root action (ties: the higher mean).
+Simulations run in batches of ``batch``: each descends counting a virtual loss, then the batch
+is simulated at once as numpy arrays, then backed up (``batch = 1`` is sequential UCT).
 
-**Sampled observations (chosen).**  Each simulation draws its FLS, FLC and DLC
-outcomes from the *current belief* - z ~ Bernoulli(P_FP + p (P_TP - P_FP)) with p the cell's
-substrate / target probability in that branch and the Tab. I profiles at the simulated
-distance - and fuses them with the same Eq. (3) log-odds update (and the same saturation and
-s/c coupling) as :class:`himos_planning.belief.Belief`: a particle estimate of the expectation
-E_B of Eq. (4).  Expected (deterministic) updates were rejected
-although they are cheaper: there is no exact deterministic version of Eq. (3) to simulate -
-fusing the mean outcome moves l by E[dl], which is biased towards the currently more probable
-state (a cell at p = 0.3 drifts to "certainly 0" after a few looks instead of to 0 or 1 with the
-right odds), so the information gain of repeated looks, and the target probability the DLC is
-later credited with, would be systematically wrong.  (For a *fixed* action sequence the
-expected DLC reward is the same either way - P(c=1) is a martingale - so the price of sampling
-is only variance.)  With a fixed seed and simulation count the decisions repeat exactly (one
-generator per decision, seeded with (mission seed, decision index)).
+**Sampled observations.**  Each simulation draws FLS, FLC and DLC outcomes from the *current
+belief*, z ~ Bernoulli(P_FP + p (P_TP - P_FP)) with the Tab. I profiles, and fuses them with
+Eq. (3) (saturation and s/c coupling as in :class:`himos_planning.belief.Belief`): a particle
+estimate of E_B in Eq. (4).  Fusing the mean outcome instead would bias repeated looks towards
+the currently more probable state, so information gain and the DLC credit would be wrong.
+With a fixed seed and simulation count the decisions repeat exactly (one generator per
+decision, seeded with (mission seed, decision index)).
 
-**Reward of a simulated step** (the three sensors at the new pose, in the order of the belief
-update: FLS, FLC, DLC)::
+**Reward of a simulated step** (FLS, FLC, DLC at the new pose, in the belief's update order)::
 
     r = sum_{j in DLC footprint, not yet covered} P(c_j = 1)                       (Eq. 4)
         + info_weight * ( sum_{i in FLC sector} I(c_i; z_i)
                           + fls_weight * sum_{i in FLS sector} I(s_i; z_i) )
 
-I(x; z) = H(x) - E_z H(x | z) is the expected entropy reduction of one binary observation
-[nats], computed from the branch belief (Rao-Blackwellised: no sampling noise in this term).
-The history mask xi is respected, including cells covered earlier in the same branch; a
-covered cell's target state is drawn and its log-odds saturated, as the noise-free DLC does.
+I(x; z) = H(x) - E_z H(x | z), the expected entropy reduction of one binary observation
+[nats], from the branch belief (Rao-Blackwellised).  The history mask xi holds, including cells
+covered earlier in the same branch.
 
-**Rollout policy.**  With probability ``rollout_forward`` surge straight on, otherwise a uniform
-random admissible action: cheap, and it carries the FOVs over new seabed instead of jittering in
-place as a uniform random walk of the holonomic action set does.  (A one-step greedy-DLC rollout
-was tried and dropped before the batched version: on a sweep at 80 simulations it cost 1.6x per
-simulation and sampled fewer targets, 143 / 96 against 162 / 119.)
-
-**Map boundary.**  Actions whose next position leaves the map are excluded (in the tree and in
-the rollout); if none is left (a corner, facing out), all nine are allowed and the vehicle is
-stopped at the boundary by the simulator.
+**Rollout.**  With probability ``rollout_forward`` surge straight on, otherwise a uniform random
+admissible action: it carries the FOVs over new seabed instead of jittering in place.
 
 **Cheap simulations.**  No Python loop over cells.  Per decision the belief is cut to a window
-(2h+1 cells square around the vehicle cell, h = depth + R_FLS / res + 4, cells outside the map
-marked dead), held as exp(-l_s) and exp(l_c) so that an update is one product and P(s=1),
-P(c=1) need no exp or log; every simulation of a batch works on its own copy of that window
-(~6.6 k cells at depth 12) instead of the full 40 k-cell belief.  The FLS and FLC sectors come
-from tables precomputed per (sub-cell position bin 2 x 2, heading bin of 360 / ``heading_bins``
-deg), stacked and padded to one length: window-flat cell offsets, P_TP / P_FP, log-odds
-factors and conditional entropies (the :class:`SectorFov` test at the bin centre: 96 % of the
-cells agree with the exact sector).  The padding points at a *sink* cell after the window, dead
-and covered, so a whole batch step is a handful of array operations.  The DLC footprint of a
-tree node is computed exactly (the :class:`SquareFootprint` test on 81 candidate cells) and
-cached with the node; rollout steps use tables with 4 x 4 sub-cell bins.
+around the vehicle (h = depth + R_FLS / res + 4 cells each way, cells outside the map dead),
+held as exp(-l_s) and exp(l_c) so that an update is one product; each simulation of a batch
+works on its own copy.  FLS and FLC sectors come from tables per sub-cell position and heading
+bin (:mod:`.mcts_tables`), padded to one length with a dead *sink* cell; the DLC footprint of a
+tree node is exact and cached with the node.
 
-**Budget.**  ``sims`` simulations per decision (deterministic; the paper-faithful default is
-the count that 0.5 s bought the sequential search on the reference machine), ``sims_cheap`` for
-the ``mcts_cheap`` planner, or, with ``sims = 0``, batches until ``time_budget_s`` of wall clock
-have passed (the paper's 0.5 s per decision; machine-dependent).  Each decision's wall time goes
-to ``timings.local_solve_s``; ``sims_done`` keeps the simulation counts.
-
-**Speed and parameters.**  ``benchmarks/bench_mcts.py --batches`` measures the cost per decision
-(``benchmarks/results/mcts.json``); the ``mcts:`` block of the parameter file holds every value,
-with the measurements that chose it (simulations per decision, the batch and its paired check
-against sequential UCT, depth, discount, c_uct, the information weights, the rollout policy),
-and ``tuning.yaml`` the candidates ``himos tune`` compares.
+**Budget.**  ``sims`` simulations per decision (deterministic), ``sims_cheap`` for the
+``mcts_cheap`` planner, or with ``sims = 0`` batches until ``time_budget_s`` of wall clock (the
+paper's literal rule; machine-dependent).  Each decision's wall time goes to
+``timings.local_solve_s``; ``benchmarks/bench_mcts.py`` measures the cost per decision.
 """
 from __future__ import annotations
 
@@ -105,10 +70,10 @@ import time
 
 import numpy as np
 
+from himos_core.planner_api import MissionContext, PlannerTimings
+from himos_core.sensors import flc_model, fls_model
 from himos_planning.baselines.mcts_tables import (_F, _SUB, _SUB_DLC, _binary_entropy, _footprint_tables,
                                                   _sector_tables, _tables_index)
-from himos_planning.runner.mission import MissionContext, PlannerTimings
-from himos_sim.sensors import flc_model, fls_model
 
 _V, _W = 0.5, 1.0
 _VD = _V / math.sqrt(2.0)
@@ -212,7 +177,7 @@ class MctsPlanner:
 
     # -- geometry -----------------------------------------------------------------------------
     def _next_poses(self, x, y, th):
-        """x_{t+1} = f(x_t, u) (himos_sim.vehicle.step) for every action: arrays (..., 9)."""
+        """x_{t+1} = f(x_t, u) (himos_core.vehicle.step) for every action: arrays (..., 9)."""
         x, y, th = (np.asarray(v, dtype=float)[..., None] for v in (x, y, th))
         c, s = np.cos(th), np.sin(th)
         dt = self.dt

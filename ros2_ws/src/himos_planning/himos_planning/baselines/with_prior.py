@@ -46,15 +46,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from himos_planning.global_planner import Directive, MultiResolutionGraph, PlanStats, has_reached, solve_op
-from himos_planning.global_planner.planner import reach_radius, t_local_of
+from himos_core.params import Params
+from himos_core.planner_api import Directive, MissionContext, PlanStats, has_reached, reach_radius, t_local_of
+from himos_core.world.grid import SeabedWorld
+from himos_planning.global_planner import MultiResolutionGraph, solve_op
 from himos_planning.global_planner.node_stats import aggregate_node_stats
 from himos_planning.global_planner.op_solver import path_length
 from himos_planning.global_planner.reward import calc_info_reward
 from himos_planning.hierarchy import HimosPlanner
-from himos_planning.runner.mission import MissionContext
-from himos_sim.params import Params
-from himos_sim.world.grid import SeabedWorld
 
 DIST_SCALE = 1000.0          # OR-Tools integer distances: millimetres
 REWARD_SCALE = 1.0e6         # drop penalty per unit of reward (= 1000 m of travel)

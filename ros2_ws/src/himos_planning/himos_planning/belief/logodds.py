@@ -28,9 +28,9 @@ import math
 
 import numpy as np
 
-from himos_sim.params import BeliefParams
-from himos_sim.sensors import ScoutingSensor
-from himos_sim.world.grid import GridSpec
+from himos_core.params import BeliefParams
+from himos_core.sensors import ScoutingSensor
+from himos_core.world.grid import GridSpec
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -86,7 +86,7 @@ class Belief:
         self.dlc_covered[cells] = True
 
     def update(self, sensors) -> None:
-        """Fuse one :class:`himos_sim.simulator.SensorUpdate` (FLS, FLC, then DLC)."""
+        """Fuse one :class:`himos_core.observations.SensorUpdate` (FLS, FLC, then DLC)."""
         self.update_fls(sensors.fls.cells, sensors.fls.outcomes, sensors.fls.distances)
         self.update_flc(sensors.flc.cells, sensors.flc.outcomes, sensors.flc.distances)
         self.update_dlc(sensors.dlc.cells, sensors.dlc.targets)

@@ -5,7 +5,8 @@
 * :mod:`.gp`         heteroscedastic GP, TrainGP and the posterior mu_i, sigma_i^2 (line 7)
 * :mod:`.reward`     CalcInfoReward, Eq. (5) (lines 8-9)
 * :mod:`.op_solver`  SolveOP: ILS with GRASP construction (line 11); :mod:`.op_exact` the exact solvers of the tests
-* :mod:`.planner`    GlobalPlanner.plan -> Directive(v_next, T_local, ...) (lines 10-13)
+* :mod:`.planner`    GlobalPlanner.plan -> Directive(v_next, T_local, ...) (lines 10-13); Directive,
+  PlanStats and HasReached are :mod:`himos_core.planner_api`
 * :mod:`.params`     GlobalPlannerParams and its validating loader
 """
 from himos_planning.global_planner.gp import GPModel, sq_exp_kernel, train_gp
@@ -14,11 +15,11 @@ from himos_planning.global_planner.node_stats import NodeStats, aggregate_node_s
 from himos_planning.global_planner.op_exact import solve_op_brute_force, solve_op_exact
 from himos_planning.global_planner.op_solver import OPResult, path_length, solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, ParamError, global_params_from_dict
-from himos_planning.global_planner.planner import Directive, GlobalPlanner, PlanStats, has_reached
+from himos_planning.global_planner.planner import GlobalPlanner
 from himos_planning.global_planner.reward import area_weight, calc_info_reward
 
 __all__ = [
-    "GlobalPlanner", "Directive", "PlanStats", "has_reached", "GlobalPlannerParams", "global_params_from_dict", "ParamError",
+    "GlobalPlanner", "GlobalPlannerParams", "global_params_from_dict", "ParamError",
     "MultiResolutionGraph", "Node", "MACRO", "MICRO", "NodeStats", "aggregate_node_stats", "belief_layers",
     "GPModel", "train_gp", "sq_exp_kernel", "calc_info_reward", "area_weight",
     "OPResult", "solve_op", "solve_op_brute_force", "solve_op_exact", "path_length",

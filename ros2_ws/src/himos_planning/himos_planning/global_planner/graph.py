@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from himos_sim.world.grid import GridSpec
+from himos_core.world.grid import GridSpec
 
 __all__ = ["Node", "MultiResolutionGraph", "MACRO", "MICRO"]
 

@@ -57,112 +57,26 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
+
 from typing import Iterable, Mapping
 
 import numpy as np
 
+from himos_core.planner_api import Directive, PlanStats, has_reached, reach_radius, t_local_of
+from himos_core.world.grid import GridSpec
 from himos_planning.global_planner.gp import sq_exp_kernel, train_gp
 from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph
 from himos_planning.global_planner.node_stats import aggregate_node_stats, belief_layers
 from himos_planning.global_planner.op_solver import solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, global_params_from_dict
 from himos_planning.global_planner.reward import calc_info_reward
-from himos_sim.world.grid import GridSpec
 
-__all__ = ["Directive", "PlanStats", "GlobalPlanner"]
-
-
-@dataclass(frozen=True)
-class PlanStats:
-    """Diagnostics of one plan() call (times in s, lengths in m)."""
-
-    solve_time: float      # the whole call
-    gp_time: float         # AggregateNodeStats + TrainGP + posterior + rewards
-    op_time: float         # SolveOP
-    graph_time: float      # IsBlockObserved / SplitMacroBlock
-    n_nodes: int           # |V_opt|
-    n_macro: int
-    n_micro: int
-    n_visited: int         # visited nodes in V_opt
-    n_candidates: int      # rewarding nodes within D_rem of the vehicle
-    n_split: int           # macro regions split by this call
-    d_rem: float
-    route_reward: float    # sum of r_i over pi*
-    route_length: float    # length of pi* from the vehicle position
-    iterations: int        # ILS iterations
-
-    @classmethod
-    def unsolved(cls, d_rem: float = 0.0, route_reward: float = 0.0, route_length: float = 0.0) -> "PlanStats":
-        """The stats of a directive that no solve produced (a fixed route, a stand-in): zeros."""
-        return cls(solve_time=0.0, gp_time=0.0, op_time=0.0, graph_time=0.0, n_nodes=0, n_macro=0, n_micro=0,
-                   n_visited=0, n_candidates=0, n_split=0, d_rem=float(d_rem), route_reward=float(route_reward),
-                   route_length=float(route_length), iterations=0)
-
-
-@dataclass(frozen=True)
-class Directive:
-    """Global guidance for the Local Planner: the next target region and its budget T_local."""
-
-    exhausted: bool
-    v_next: np.ndarray          # (2,) centroid of the target region, map frame [m]
-    v_next_id: int              # stable node id (-1 when exhausted)
-    v_next_level: str           # 'macro' | 'micro' ('none' when exhausted)
-    v_next_half_size: float     # [m], half the shorter side of the region
-    t_local: float              # T_local [s]
-    route: np.ndarray           # (K, 2) remaining route after v_next
-    route_ids: np.ndarray       # (K,) its node ids
-    stats: PlanStats
-    over_budget: bool = False   # v_next lies beyond D_rem (nearest rewarding node)
-    reach_radius: float = 0.0   # HasReached: half side of v_next's region square [m]
-
-    @classmethod
-    def none_left(cls, xy, stats: PlanStats) -> "Directive":
-        """No reward left: 'exhausted', v_next = the vehicle position, id -1 (module docstring)."""
-        return cls(True, _frozen(np.asarray(xy, dtype=float)[:2]), -1, "none", 0.0, 0.0, _frozen(np.zeros((0, 2))),
-                   _frozen(np.zeros(0, dtype=np.int64)), stats, False, 0.0)
-
-    @classmethod
-    def to_region(cls, params, v_next, v_next_id: int, level: str, half_size: float, t_local: float,
-                  route, route_ids, stats: PlanStats, over_budget: bool = False) -> "Directive":
-        """A directive towards the region of ``v_next``; its HasReached radius from ``params``."""
-        return cls(exhausted=False, v_next=_frozen(np.asarray(v_next, dtype=float)), v_next_id=int(v_next_id),
-                   v_next_level=level, v_next_half_size=float(half_size), t_local=float(t_local),
-                   route=_frozen(np.asarray(route, dtype=float).reshape(-1, 2)),
-                   route_ids=_frozen(np.asarray(route_ids, dtype=np.int64)), stats=stats,
-                   over_budget=bool(over_budget), reach_radius=reach_radius(params, half_size))
-
-
-def t_local_of(params, e_next: float, t_remaining: float) -> float:
-    """T_local = c ||e_next|| (Alg. 1 line 13), at least ``t_local_min`` and at most T_rem
-    (module docstring, Edge cases)."""
-    return float(min(max(params.c * float(e_next), params.t_local_min), max(float(t_remaining), 0.0)))
-
-
-def reach_radius(params, half_size: float) -> float:
-    """Half side of the square in which HasReached holds: ``reach_radius_factor`` x the region's
-    half size, at least ``reach_min_radius``."""
-    return float(max(params.reach_radius_factor * float(half_size), params.reach_min_radius))
-
-
-def has_reached(pose, directive: Directive) -> bool:
-    """HasReached: the position of ``pose`` ([x, y] or [x, y, theta]) lies in v_next's region,
-    the square of half side ``directive.reach_radius`` around v_next (module docstring)."""
-    if directive.exhausted:
-        return False
-    xy = np.asarray(pose, dtype=np.float64).ravel()[:2]
-    return bool(np.max(np.abs(xy - directive.v_next)) <= directive.reach_radius + 1e-9)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
+__all__ = ["GlobalPlanner"]
 
 
 def _resolve_params(params) -> GlobalPlannerParams:
     """GlobalPlannerParams from: None (defaults), GlobalPlannerParams, a mapping (the YAML block),
-    or a parameter object with a ``global_planner`` attribute (himos_sim Params; any dataclass
+    or a parameter object with a ``global_planner`` attribute (himos_core Params; any dataclass
     with these field names works, it is re-validated here)."""
     if params is None:
         return GlobalPlannerParams()

@@ -28,7 +28,7 @@ class InfoState:
         self._key = None
         self._deriv = None
         self.work = 0
-        self.deadline = math.inf     # monotonic time at which to stop (real time only, runner/realtime.py)
+        self.deadline = math.inf     # monotonic time at which to stop (real time only, himos_planning/realtime.py)
         self.deadline_hit = False
 
     def reset(self) -> None:

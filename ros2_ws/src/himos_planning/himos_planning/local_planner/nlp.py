@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from himos_core.params import Params
 from himos_planning.local_planner.callbacks import DerivCallback, InfoState, ValueCallback, WorkStop
 from himos_planning.local_planner.objective import InfoObjective
-from himos_sim.params import Params
 
 def parameter_slices(horizon: int) -> dict[str, slice]:
     """Where each named NLP parameter sits in the parameter vector p (see :meth:`LocalNlp.parameters`)."""
@@ -48,7 +48,7 @@ def parameter_slices(horizon: int) -> dict[str, slice]:
 
 
 def dynamics(x, u, dt: float):
-    """x_{k+1} = f(x_k, u_k): the same Euler step as himos_sim.vehicle.step, in CasADi."""
+    """x_{k+1} = f(x_k, u_k): the same Euler step as himos_core.vehicle.step, in CasADi."""
     c, s = ca.cos(x[2]), ca.sin(x[2])
     return ca.vertcat(x[0] + dt * (c * u[0] - s * u[1]), x[1] + dt * (s * u[0] + c * u[1]), x[2] + dt * u[2])
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from himos_core.params import Params
 from himos_planning.local_planner.belief_dynamics import Snapshot, h_proxy, p_samp
 from himos_planning.local_planner.soft_fov import (
     HESS_INDEX,
@@ -38,7 +39,6 @@ from himos_planning.local_planner.soft_fov import (
     geometry,
     scout_jet,
 )
-from himos_sim.params import Params
 
 
 DERIV_THRESHOLD = 1e-10

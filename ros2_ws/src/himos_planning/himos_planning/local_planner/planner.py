@@ -8,7 +8,7 @@ plan is never worse than the candidates it started from.  IPOPT failures, wall-t
 caps and non-finite results fall back to the best feasible candidate and are counted.  Every
 returned control is inside the limits of Tab. I.
 
-In real time (runner/realtime.py) a plan can be given a ``deadline``: IPOPT stops there, and
+In real time (realtime.py) a plan can be given a ``deadline``: IPOPT stops there, and
 when less than ``MIN_SOLVE_S`` is left it is not started, so the best warm start is executed.
 Such a plan is marked ``degraded``.  Without a deadline (batch, lockstep) nothing changes.
 """
@@ -20,13 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from himos_core.params import Params
+from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import snapshot
 from himos_planning.local_planner.nlp import LocalNlp, NlpSolution
-from himos_planning.local_planner.warm_starts import candidate_tour, clip_plan, rollout, straight_line
 from himos_planning.local_planner.objective import InfoObjective
-from himos_sim.params import Params
-from himos_sim.world.grid import GridSpec
+from himos_planning.local_planner.warm_starts import candidate_tour, clip_plan, rollout, straight_line
 
 # Below this much time before the deadline IPOPT is not started (one iteration costs ~10-50 ms).
 MIN_SOLVE_S = 0.05

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from himos_sim.vehicle import step, wrap
+from himos_core.vehicle import step, wrap
 
 
 def rollout(x0: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

@@ -15,7 +15,7 @@ The grids are row-major from the origin cell with the map's resolution and origi
 
 The three sensors of one update are fused in the batch runner's order (FLS, FLC, DLC) once all
 three with the same stamp have arrived.  An update the simulator sends again (lockstep resend,
-nodes/lockstep.py) is not fused twice: the belief of that stamp is published again instead, so
+himos_core/ros/lockstep.py) is not fused twice: the belief of that stamp is published again instead, so
 a planner that missed it gets it.  After each fused update the node answers on
 /himos/graph/state.  A malformed message (length mismatch, cell outside the
 map, non-finite distance, ...) is dropped with a logged reason; the belief is never touched by it.
@@ -28,16 +28,16 @@ import numpy as np
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 
+from himos_core.params import load_params
+from himos_core.ros import topics as T
+from himos_core.ros.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_core.ros.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
+from himos_core.ros.lockstep import GraphMember
+from himos_core.sensors import flc_model, fls_model
+from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, DlcSample, ScoutingObservation
 from himos_planning.belief import Belief, occupancy_values
 from himos_planning.nodes.convert import belief_to_msg
-from himos_sim.nodes.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
-from himos_sim.nodes.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
-from himos_sim.nodes.lockstep import GraphMember
-from himos_sim.params import load_params
-from himos_sim.sensors import flc_model, fls_model
-from himos_sim.world.map_io import load_map
-from himos_sim.nodes import topics as T
 
 
 class BeliefMapperNode(Node):

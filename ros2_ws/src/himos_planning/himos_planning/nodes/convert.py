@@ -12,23 +12,13 @@ import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 
+from himos_core.params import Params
+from himos_core.planner_api import Directive, PlanStats
+from himos_core.ros.convert import (FRAME, MessageError, as_array, from_array, from_time, grid_from_info, map_info, to_pose, to_time)
+from himos_core.sensors import flc_model, fls_model
+from himos_core.world.grid import GridSpec
 from himos_msgs.msg import BeliefState, GlobalDirective, GlobalSolveStats, LocalPlan
 from himos_planning.belief import Belief
-from himos_planning.global_planner import Directive, PlanStats
-from himos_sim.nodes.convert import (
-    FRAME,
-    MessageError,
-    as_array,
-    from_array,
-    from_time,
-    grid_from_info,
-    map_info,
-    to_pose,
-    to_time,
-)
-from himos_sim.params import Params
-from himos_sim.sensors import flc_model, fls_model
-from himos_sim.world.grid import GridSpec
 
 LEVELS = {"macro": GlobalDirective.LEVEL_MACRO, "micro": GlobalDirective.LEVEL_MICRO}
 LEVEL_NAMES = {v: k for k, v in LEVELS.items()}

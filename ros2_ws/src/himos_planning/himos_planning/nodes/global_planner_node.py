@@ -31,17 +31,17 @@ from collections import OrderedDict
 import numpy as np
 from rclpy.node import Node
 
+from himos_core.params import load_params
+from himos_core.ros import topics as T
+from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
+from himos_core.ros.convert import MessageError, from_pose, from_time
+from himos_core.ros.lockstep import GraphMember
+from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState
 from himos_msgs.srv import PlanGlobal
 from himos_planning.global_planner import GlobalPlanner
 from himos_planning.hierarchy import serve_plan
 from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
-from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
-from himos_sim.nodes.convert import MessageError, from_pose, from_time
-from himos_sim.nodes.lockstep import GraphMember
-from himos_sim.params import load_params
-from himos_sim.world.map_io import load_map
-from himos_sim.nodes import topics as T
 
 KEEP = 8
 

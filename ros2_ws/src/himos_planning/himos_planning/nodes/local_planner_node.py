@@ -12,7 +12,7 @@ Prior reads the ground truth from the map file, as its definition requires).
 ``mode: lockstep`` (default): the command of each update is computed on that update; an update
 seen again (the simulator's resend) is answered with the same command, never planned twice.
 ``mode: realtime``: the planner runs ``lookahead`` steps ahead of the updates in a worker thread
-(runner/realtime.py), so the command of a step is sent before the step starts; a local solve
+(realtime.py), so the command of a step is sent before the step starts; a local solve
 that would be late is cut at its deadline (LocalPlan.degraded).
 
 Publishes, besides the command:
@@ -38,20 +38,19 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from himos_core.params import load_params
+from himos_core.planner_api import Directive, HierarchicalPlanner, MissionContext, PlanStats
+from himos_core.ros import topics as T
+from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
+from himos_core.ros.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_core.ros.lockstep import GraphMember
+from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan
 from himos_msgs.srv import PlanGlobal
-from himos_planning.global_planner import Directive, PlanStats
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
 from himos_planning.planners import PLANNERS, make_planner
-from himos_planning.runner.mission import HierarchicalPlanner, MissionContext
-from himos_planning.runner.realtime import AheadDriver, step_fn
-from himos_sim.nodes.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
-from himos_sim.nodes.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
-from himos_sim.nodes.lockstep import GraphMember
-from himos_sim.params import load_params
-from himos_sim.world.map_io import load_map
-from himos_sim.nodes import topics as T
+from himos_planning.realtime import AheadDriver, step_fn
 
 
 def unavailable_directive(pose: np.ndarray) -> Directive:

@@ -3,7 +3,7 @@
 Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
 
 Start-up handshake: the recorder announces every topic it records on the graph-state topic
-(nodes/lockstep.py); the simulator starts the mission only once every writer of those topics has
+(himos_core/ros/lockstep.py); the simulator starts the mission only once every writer of those topics has
 matched the recorder's reader, so the first commands and observations of a mission are never
 missing from the bag.
 Messages are taken serialised (raw CDR) from DDS and written untouched.  Log times are the
@@ -20,12 +20,12 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from himos_core.ros import topics as T
+from himos_core.ros.common import ParameterError, run_node
+from himos_core.ros.lockstep import GraphMember
 from himos_planning.recording.bag import BagWriter
-from himos_sim.nodes.common import ParameterError, run_node
-from himos_sim.nodes import topics as T
-from himos_sim.nodes.lockstep import GraphMember
 
-# Name -> type of what a bag holds by default, and of what it may hold on request (nodes/topics.py).
+# Name -> type of what a bag holds by default, and of what it may hold on request (himos_core/ros/topics.py).
 RECORDED = {t.name: t.type for t in T.TOPICS if t.recorded}
 OPTIONAL = {T.BELIEF_STATE.name: T.BELIEF_STATE.type}
 # Topics published transient-local (state and display layers); the rest is volatile, and a

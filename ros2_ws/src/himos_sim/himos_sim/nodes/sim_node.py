@@ -7,14 +7,14 @@ Publishes (map frame, stamps in mission time):
     /himos/dlc                     himos_msgs/DlcSample (footprint, targets, sampling count)
     /himos/mission/status          himos_msgs/MissionStatus
     /himos/truth/substrate, /coral nav_msgs/OccupancyGrid once, transient local (for display)
-    /himos/graph/state             (read) the graph's start-up handshake, see nodes/lockstep.py
+    /himos/graph/state             (read) the graph's start-up handshake, see himos_core/ros/lockstep.py
 Subscribes:
     /himos/cmd_vel                 geometry_msgs/TwistStamped, body frame (linear.x surge, linear.y
                                    sway, angular.z yaw rate); header.stamp = mission time of the
                                    step it is for; clipped to the limits and counted
 
 The mission starts (t = 0) once every node named in ``wait_for_nodes`` has announced itself
-and every writer of every topic they need has matched all its readers (nodes/lockstep.py).
+and every writer of every topic they need has matched all its readers (himos_core/ros/lockstep.py).
 
 Time modes (parameter ``mode``):
     lockstep (default)  the simulator advances one 0.5 s step only when the command stamped with
@@ -47,14 +47,14 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from himos_core.params import load_params
+from himos_core.ros import topics as T
+from himos_core.ros.common import LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path, run_node
+from himos_core.ros.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
+from himos_core.ros.lockstep import GRAPH_QOS, start_blockers, who_is_late
+from himos_core.world.map_io import load_map
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
-from himos_sim.nodes.common import LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path, run_node
-from himos_sim.nodes.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
-from himos_sim.nodes.lockstep import GRAPH_QOS, start_blockers, who_is_late
-from himos_sim.params import load_params
 from himos_sim.simulator import Simulator
-from himos_sim.world.map_io import load_map
-from himos_sim.nodes import topics as T
 
 OBSERVATION_TOPICS = (T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name)
 # The order an update flows through the graph: who has to answer before the next command.
@@ -70,7 +70,7 @@ class SimNode(Node):
         self.declare_parameter("seed", 0)
         self.declare_parameter("params_file", "")
         self.declare_parameter("mode", "lockstep")
-        # Nodes whose start-up announcement the first update waits for (nodes/lockstep.py).
+        # Nodes whose start-up announcement the first update waits for (himos_core/ros/lockstep.py).
         self.declare_parameter("wait_for_nodes", list(UPDATE_CHAIN))
         self.declare_parameter("resend_after", 2.0)
         self.declare_parameter("stall_report", 5.0)
@@ -147,7 +147,7 @@ class SimNode(Node):
         self._graph_at[msg.node] = time.monotonic()
 
     def start_blockers(self) -> list[str]:
-        """What still keeps t = 0 from starting (nodes/lockstep.py); [] once all is matched."""
+        """What still keeps t = 0 from starting (himos_core/ros/lockstep.py); [] once all is matched."""
         own = {t: int(p.get_subscription_count()) for t, p in self._own_writers.items()}
         return start_blockers(self._graph, self.wait_for, [T.CMD_VEL.name], own, self.get_name())
 

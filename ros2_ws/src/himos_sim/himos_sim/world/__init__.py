@@ -1,5 +1,4 @@
-"""The seabed world: grid geometry, ground truth, map files and the benchmark reef suite."""
-from himos_sim.world.grid import GridSpec, SeabedWorld
-from himos_sim.world.map_io import MapError, load_map, save_map
+"""The simulated seabed: the reef generators, the benchmark suites' generation and statistics, previews.
 
-__all__ = ["GridSpec", "SeabedWorld", "MapError", "load_map", "save_map"]
+Grid, map files and the catalogue of shipped maps are :mod:`himos_core.world`.
+"""

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from himos_sim.world.grid import SeabedWorld
+from himos_core.world.grid import SeabedWorld
 
 __all__ = ["COLOURS", "draw_seabed", "render_preview"]
 

@@ -16,7 +16,7 @@ draws maps with the same structure:
    thresholded, among hard cells, at the quantile that gives the drawn coral fraction; specks
    below ``min_coral_m2`` are dropped.  Coral cells are therefore always hard.
 3. **Targets** are instantiated cell by cell inside the coral regions with
-   :func:`himos_sim.world.map_io.instantiate_targets` (probability ``target_probability``,
+   :func:`himos_core.world.map_io.instantiate_targets` (probability ``target_probability``,
    seeded by the map seed), exactly as a map file with ``target_probability`` would be.
 
 Why these magnitudes: the down-looking camera is 1 m wide and the vehicle flies 0.5 m/s, so a
@@ -24,9 +24,9 @@ Why these magnitudes: the down-looking camera is 1 m wide and the vehicle flies 
 can sample most targets while a lawnmower cannot needs coral regions that are compact and small
 (3-10 % of the map) and hard substrate that is a minority (15-40 %), both spatially clustered.
 
-Everything is vectorised (``scipy.ndimage`` filters, labelling and distance transforms); a 50 m map
-takes a few tens of milliseconds and a 200 m x 200 m map well under two seconds.  The result is a
-deterministic function of ``(seed, difficulty, size_m, resolution)``.
+Everything is vectorised (``scipy.ndimage`` filters, labelling and distance transforms,
+``benchmarks/bench_world.py``); the result is a deterministic function of
+``(seed, difficulty, size_m, resolution)``.
 """
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from himos_sim.world.grid import GridSpec, SeabedWorld
-from himos_sim.world.map_io import instantiate_targets
+from himos_core.world.grid import GridSpec, SeabedWorld
+from himos_core.world.map_io import instantiate_targets
 
 __all__ = ["ReefClass", "REEF_CLASSES", "DIFFICULTIES", "generate_reef", "PaperReefClass", "PAPER_REEF_CLASSES",
            "generate_paper_reef"]

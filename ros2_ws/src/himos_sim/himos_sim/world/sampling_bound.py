@@ -1,9 +1,9 @@
 """How long sampling every target of a map takes at least: a planner-free lower bound.
 
 The score of a mission is the share of targets whose cell centre has been under the DLC footprint
-(Eq. 4; :class:`himos_sim.sensors.fov.SquareFootprint`, a ``side`` x ``side`` square centred on
+(Eq. 4; :class:`himos_core.sensors.fov.SquareFootprint`, a ``side`` x ``side`` square centred on
 the vehicle and aligned with its heading).  The vehicle's planar speed is at most ``v_max``
-(:func:`himos_sim.vehicle.clip_control`).  :func:`sampling_time_lower_bound` turns the target
+(:func:`himos_core.vehicle.clip_control`).  :func:`sampling_time_lower_bound` turns the target
 layout alone into a time below which **no** planner - not even one that knows every target and
 flies the best possible path, crabbing sideways or diagonally - can have sampled all targets.
 
@@ -55,7 +55,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import ndimage
 
-from himos_sim.world.grid import SeabedWorld
+from himos_core.world.grid import SeabedWorld
 
 __all__ = ["SamplingBound", "sampling_time_lower_bound", "sweep_time_estimate", "euclidean_mst_lengths"]
 

@@ -35,8 +35,9 @@ _SUITE_CHOICES = ("all", "compact", "paper", "tuning")
 
 
 def _list(args: argparse.Namespace) -> int:
-    from himos_sim.world.map_io import MapError, load_map
-    from himos_sim.world.suite import budget_stats, map_stats, suite_entry, suite_map_path, suite_names
+    from himos_core.world.catalogue import suite_entry, suite_map_path, suite_names
+    from himos_core.world.map_io import MapError, load_map
+    from himos_sim.world.suite import budget_stats, map_stats
 
     header = (f"{'map':<20} {'suite':<7} {'class':<6} {'seed':>4}  {'hard %':>6}  {'coral m2':>8}  "
               f"{'targets':>7}  {'islands':>7}  {'gap m':>5}  {'frag 1/m':>8}  {'far %':>5}  "
@@ -70,7 +71,8 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _regenerate(args: argparse.Namespace) -> int:
-    from himos_sim.world.suite import regenerate_suite, suite_dir
+    from himos_core.world.catalogue import suite_dir
+    from himos_sim.world.suite import regenerate_suite
 
     out = Path(args.out) if args.out else suite_dir()
     if out.exists() and not out.is_dir():
@@ -87,7 +89,7 @@ def _regenerate(args: argparse.Namespace) -> int:
 
 def _resolve_map(spec: str) -> Path:
     """A map file path, or the shipped file of a suite map name; ``KeyError`` if neither."""
-    from himos_sim.world.suite import suite_map_path, suite_names
+    from himos_core.world.catalogue import suite_map_path, suite_names
 
     path = Path(spec)
     if path.is_file():
@@ -104,7 +106,7 @@ def _resolve_map(spec: str) -> Path:
 
 
 def _preview(args: argparse.Namespace) -> int:
-    from himos_sim.world.map_io import MapError, load_map
+    from himos_core.world.map_io import MapError, load_map
     from himos_sim.world.preview import render_preview
 
     try:

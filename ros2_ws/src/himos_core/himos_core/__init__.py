@@ -1,0 +1,34 @@
+"""HIMoS core (ROS-free): what the simulator, the planners and the nodes share.
+
+* :mod:`.params`       the parameter file (Tab. I and the values the paper leaves open): one schema, one parser
+* :mod:`.world`        grid geometry, ground truth, map files, the benchmark map catalogue
+* :mod:`.vehicle`      kinematics x_{t+1} = f(x_t, u_t, dt) within Tab. I's limits
+* :mod:`.sensors`      FLS / FLC sector models (Eq. 1, Tab. I profiles) and the DLC footprint (Eq. 2)
+* :mod:`.observations` the sensor updates the belief fuses
+* :mod:`.planner_api`  Planner, MissionContext, Directive, PlanStats, t_local, HasReached
+* :mod:`.results`      the mission record
+* :mod:`.ros`          the ROS 2 helpers (QoS, spin, conversions, the topic table, lockstep): the
+  only part that imports rclpy; nothing else in this package imports it.
+"""
+
+import os as _os
+import sys as _sys
+
+# The planners do many small dense solves (GP Cholesky, 72 x 72 Hessian products).  On a shared
+# 2-core vehicle computer a multithreaded BLAS makes them 100x slower under load (measured: a
+# 200-point Cholesky 0.5 ms single-threaded, 150-240 ms threaded at load 3), so single-threaded
+# BLAS is the default unless the user chose otherwise.  Effective only if numpy is not yet imported.
+_numpy_first = "numpy" in _sys.modules
+_blas_chosen = "OPENBLAS_NUM_THREADS" in _os.environ
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    _os.environ.setdefault(_var, "1")
+
+if _numpy_first and not _blas_chosen:
+    # Too late for the setting above: numpy's BLAS has started its threads.  Results then differ
+    # in the last bits from the nodes and `himos run` (measured: a HIMoS mission on hard_02
+    # departs from the node graph's at t = 5.5 s), so say so, in one line.
+    import warnings as _warnings
+
+    _warnings.warn("numpy was imported before himos_core, so BLAS may run multithreaded and missions "
+                   "differ in the last bits from the node graph; import himos_core first "
+                   "(or set OPENBLAS_NUM_THREADS=1)", RuntimeWarning, stacklevel=2)

@@ -1,0 +1,96 @@
+"""What every HIMoS node shares: QoS profiles, parameter checks, map lookup and the main() loop."""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from himos_core.params import ParamError
+from himos_core.world.catalogue import resolve_map_path  # noqa: F401  (re-exported for the nodes)
+from himos_core.world.map_io import MapError
+
+# Data topics are reliable with a deep queue: in lockstep nothing may be dropped.
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# Published once (ground truth for display).
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# State topics (odometry, belief): a late joiner gets the latest messages, so startup order is free.
+LATEST = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ParameterError(ValueError):
+    """A node parameter is invalid (one line)."""
+
+
+def finite_floats(node, name: str, count: int) -> list[float]:
+    value = node.get_parameter(name).value
+    try:
+        values = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise ParameterError(f"parameter '{name}' must be {count} numbers, got {value!r}") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise ParameterError(f"parameter '{name}' must be {count} finite numbers, got {value!r}")
+    return values
+
+
+class BackgroundSpin:
+    """A helper node spun by a single-threaded executor of its own in a daemon thread.
+
+    A callback that must wait for something another callback delivers (a service reply, a
+    message) needs that delivery to run elsewhere.  rclpy's MultiThreadedExecutor would do it,
+    but the rclpy of the Jazzy wheels (7.1) re-yields tasks queued for its workers and so
+    busy-loops, holding the GIL that its own workers need (ros2/rclpy#1452): a lockstep mission
+    spent a whole core there.  Two single-threaded executors block properly.
+    """
+
+    def __init__(self, node, owns_node: bool = True) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = node
+        self._owns_node = owns_node
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name=f"spin:{node.get_name()}", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def stop(self) -> None:
+        self._executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        if self._owns_node:
+            self.node.destroy_node()
+
+
+def run_node(factory, name: str, args=None, executor_factory=None) -> int:
+    """main() of a node: init, build (one error line on bad parameters), spin, clean shutdown."""
+    from himos_core.ros.env import apply_discovery_defaults
+
+    apply_discovery_defaults()
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except (ParameterError, ParamError, MapError, ValueError) as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        if executor_factory is not None:
+            executor = executor_factory()
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

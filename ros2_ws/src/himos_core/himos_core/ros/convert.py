@@ -1,0 +1,157 @@
+"""Conversions between the simulation core's plain data and ROS messages (lossless where it matters).
+
+Times: sim time t [s] <-> builtin_interfaces/Time; mission times are multiples of 0.5 s, which
+both representations hold exactly.  Poses: yaw is carried as a quaternion about +z with
+:func:`himos_core.vehicle.yaw_to_quaternion_zw`, and read back with the inverse that the batch
+runner also applies (:func:`himos_core.vehicle.wire_pose`).  Observation arrays keep their
+dtypes (uint32 cells, uint8 outcomes, float32 distances), so a belief fused from messages equals
+one fused in-process.
+"""
+from __future__ import annotations
+
+import array
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+
+from himos_core.observations import DlcObservation, ScoutingObservation as CoreObservation
+from himos_core.vehicle import quaternion_zw_to_yaw, yaw_to_quaternion_zw
+from himos_core.world.grid import GridSpec
+from himos_msgs.msg import DlcSample, ScoutingObservation
+
+FRAME = "map"
+SENSOR_IDS = {"fls": ScoutingObservation.SENSOR_FLS, "flc": ScoutingObservation.SENSOR_FLC}
+SENSOR_NAMES = {v: k for k, v in SENSOR_IDS.items()}
+
+
+class MessageError(ValueError):
+    """A message is malformed or out of range; the text names the problem in one line."""
+
+
+_TYPECODES = {np.uint32: "I", np.uint8: "B", np.int8: "b", np.float32: "f", np.float64: "d", np.int32: "i"}
+
+
+def as_array(values: np.ndarray, dtype) -> array.array:
+    """A numpy array as the array.array that rosidl message fields hold (a copy at C speed;
+    assigning a numpy array directly is ~300x slower for a 40 000-cell layer)."""
+    return array.array(_TYPECODES[dtype], np.ascontiguousarray(values, dtype=dtype).tobytes())
+
+
+def from_array(values, dtype) -> np.ndarray:
+    """A message array field (array.array, bytes or sequence) as a read-only numpy view/array."""
+    if isinstance(values, (array.array, bytes, bytearray, memoryview)):
+        return np.frombuffer(values, dtype=dtype)
+    return np.asarray(values, dtype=dtype)
+
+
+def to_time(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)))
+
+
+def from_time(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_pose(pose: np.ndarray) -> Pose:
+    msg = Pose()
+    msg.position.x, msg.position.y = float(pose[0]), float(pose[1])
+    msg.orientation.z, msg.orientation.w = yaw_to_quaternion_zw(float(pose[2]))
+    return msg
+
+
+def from_pose(msg: Pose) -> np.ndarray:
+    """[x, y, yaw] of a Pose; raises MessageError on non-finite values."""
+    values = (msg.position.x, msg.position.y, msg.orientation.z, msg.orientation.w)
+    if not all(math.isfinite(v) for v in values):
+        raise MessageError(f"pose has non-finite values {values}")
+    if abs(msg.orientation.z) + abs(msg.orientation.w) == 0.0:
+        raise MessageError("pose orientation is the zero quaternion")
+    return np.array([msg.position.x, msg.position.y, quaternion_zw_to_yaw(msg.orientation.z, msg.orientation.w)])
+
+
+def observation_to_msg(obs: CoreObservation) -> ScoutingObservation:
+    msg = ScoutingObservation()
+    msg.header.stamp = to_time(obs.t)
+    msg.header.frame_id = FRAME
+    msg.sensor = SENSOR_IDS[obs.sensor]
+    msg.sensor_pose = to_pose(obs.pose)
+    msg.cells = as_array(obs.cells, np.uint32)
+    msg.outcomes = as_array(obs.outcomes, np.uint8)
+    msg.distances = as_array(obs.distances, np.float32)
+    return msg
+
+
+def observation_from_msg(msg: ScoutingObservation, grid: GridSpec) -> CoreObservation:
+    """Validate and convert; rejects unknown sensors, length mismatches, bad cells and distances."""
+    if msg.sensor not in SENSOR_NAMES:
+        raise MessageError(f"unknown sensor id {msg.sensor}")
+    cells = from_array(msg.cells, np.uint32).astype(np.int64)
+    outcomes = from_array(msg.outcomes, np.uint8)
+    distances = from_array(msg.distances, np.float32)
+    if not (len(cells) == len(outcomes) == len(distances)):
+        raise MessageError(f"cells/outcomes/distances lengths differ: {len(cells)}/{len(outcomes)}/{len(distances)}")
+    if len(cells) and (cells.min() < 0 or cells.max() >= grid.size):
+        raise MessageError(f"cell index outside the map (0..{grid.size - 1})")
+    if len(np.unique(cells)) != len(cells):
+        raise MessageError("duplicate cells in one observation")
+    if np.any(outcomes > 1):
+        raise MessageError("outcomes must be 0 or 1")
+    if not np.all(np.isfinite(distances)) or np.any(distances <= 0):
+        raise MessageError("distances must be finite and positive")
+    return CoreObservation(SENSOR_NAMES[msg.sensor], from_time(msg.header.stamp), from_pose(msg.sensor_pose),
+                           cells, outcomes.copy(), distances.copy())
+
+
+def dlc_to_msg(obs: DlcObservation) -> DlcSample:
+    msg = DlcSample()
+    msg.header.stamp = to_time(obs.t)
+    msg.header.frame_id = FRAME
+    msg.sensor_pose = to_pose(obs.pose)
+    msg.cells = as_array(obs.cells, np.uint32)
+    msg.targets = as_array(obs.targets, np.uint8)
+    msg.newly_sampled = int(obs.newly_sampled)
+    msg.sampled_total = int(obs.sampled_total)
+    return msg
+
+
+def dlc_from_msg(msg: DlcSample, grid: GridSpec) -> DlcObservation:
+    cells = from_array(msg.cells, np.uint32).astype(np.int64)
+    targets = from_array(msg.targets, np.uint8)
+    if len(cells) != len(targets):
+        raise MessageError(f"cells/targets lengths differ: {len(cells)}/{len(targets)}")
+    if len(cells) and (cells.min() < 0 or cells.max() >= grid.size):
+        raise MessageError(f"cell index outside the map (0..{grid.size - 1})")
+    if np.any(targets > 1):
+        raise MessageError("targets must be 0 or 1")
+    return DlcObservation(from_time(msg.header.stamp), from_pose(msg.sensor_pose), cells, targets.copy(),
+                          int(msg.newly_sampled), int(msg.sampled_total))
+
+
+def map_info(grid: GridSpec, stamp: Time | None = None) -> MapMetaData:
+    info = MapMetaData()
+    if stamp is not None:
+        info.map_load_time = stamp
+    info.resolution = float(grid.resolution)
+    info.width, info.height = grid.width, grid.height
+    info.origin.position.x, info.origin.position.y = grid.origin_x, grid.origin_y
+    info.origin.orientation.w = 1.0
+    return info
+
+
+def grid_from_info(info: MapMetaData) -> GridSpec:
+    return GridSpec(width=int(info.width), height=int(info.height), resolution=float(info.resolution),
+                    origin_x=float(info.origin.position.x), origin_y=float(info.origin.position.y))
+
+
+def occupancy_grid(grid: GridSpec, values: np.ndarray, stamp: Time) -> OccupancyGrid:
+    """An OccupancyGrid (row-major from the origin cell) from int8 values 0..100 (-1 unknown)."""
+    msg = OccupancyGrid()
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME
+    msg.info = map_info(grid, stamp)
+    msg.data = as_array(np.asarray(values).ravel(), np.int8)
+    return msg

@@ -1,0 +1,88 @@
+"""Every HIMoS topic and service, once: name, message type, QoS and whether the bag records it.
+
+Publishers, subscribers, the recorder, replay, evaluation and the tests read this table, so a
+topic is renamed in one place.  The module imports no ROS package (offline tools read bags with
+it); :func:`qos` returns the rclpy profile and :meth:`Topic.msg` the message class, both on demand.
+
+QoS classes (profiles in common.py):
+
+* ``reliable`` - data that must not be dropped in lockstep (commands, observations, plans);
+* ``latest`` - state a late joiner needs (odometry, belief layers, the directive): transient local;
+* ``latched`` - published once (the ground truth, for display): transient local, depth 1;
+* ``clock`` - /clock, depth 10;
+* ``graph`` - the lockstep start-up handshake (lockstep.py).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str                 # ROS type name, "pkg/msg/Name"
+    qos_class: str            # see the module docstring
+    recorded: bool = True     # in the bag by default (``himos_recorder``)
+
+    @property
+    def transient_local(self) -> bool:
+        """Published transient-local: a subscription may ask for that durability."""
+        return self.qos_class in ("latest", "latched", "graph")
+
+    def msg(self):
+        """The message class (imports the message package)."""
+        return import_type(self.type)
+
+
+@dataclass(frozen=True)
+class Service:
+    name: str
+    type: str                 # "pkg/srv/Name"
+
+
+def import_type(ros_type: str):
+    """``pkg/msg/Name`` or ``pkg/srv/Name`` -> the Python class."""
+    pkg, kind, name = ros_type.split("/")
+    return getattr(__import__(f"{pkg}.{kind}", fromlist=[name]), name)
+
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "clock")
+ODOM = Topic("/himos/odom", "nav_msgs/msg/Odometry", "latest")
+CMD_VEL = Topic("/himos/cmd_vel", "geometry_msgs/msg/TwistStamped", "reliable")
+OBS_FLS = Topic("/himos/observations/fls", "himos_msgs/msg/ScoutingObservation", "reliable")
+OBS_FLC = Topic("/himos/observations/flc", "himos_msgs/msg/ScoutingObservation", "reliable")
+DLC = Topic("/himos/dlc", "himos_msgs/msg/DlcSample", "reliable")
+MISSION_STATUS = Topic("/himos/mission/status", "himos_msgs/msg/MissionStatus", "reliable")
+TRUTH_SUBSTRATE = Topic("/himos/truth/substrate", "nav_msgs/msg/OccupancyGrid", "latched")
+TRUTH_CORAL = Topic("/himos/truth/coral", "nav_msgs/msg/OccupancyGrid", "latched")
+BELIEF_SUBSTRATE = Topic("/himos/belief/substrate", "nav_msgs/msg/OccupancyGrid", "latest")
+BELIEF_CORAL = Topic("/himos/belief/coral", "nav_msgs/msg/OccupancyGrid", "latest")
+BELIEF_ENTROPY = Topic("/himos/belief/entropy", "nav_msgs/msg/OccupancyGrid", "latest")
+# The full-precision belief (360 kB per update) is a pure function of the recorded observations
+# (``himos evaluate`` recomputes it), so the bag leaves it out unless asked.
+BELIEF_STATE = Topic("/himos/belief/state", "himos_msgs/msg/BeliefState", "latest", recorded=False)
+GLOBAL_DIRECTIVE = Topic("/himos/global/directive", "himos_msgs/msg/GlobalDirective", "latest")
+LOCAL_PLAN = Topic("/himos/local/plan", "himos_msgs/msg/LocalPlan", "reliable")
+LOCAL_PATH = Topic("/himos/local/path", "nav_msgs/msg/Path", "reliable")
+MARKERS = Topic("/himos/markers", "visualization_msgs/msg/MarkerArray", "reliable")
+GRAPH_STATE = Topic("/himos/graph/state", "himos_msgs/msg/NodeState", "graph", recorded=False)
+
+PLAN_GLOBAL = Service("/himos/plan_global", "himos_msgs/srv/PlanGlobal")
+
+TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, CMD_VEL, OBS_FLS, OBS_FLC, DLC, MISSION_STATUS, TRUTH_SUBSTRATE,
+                             TRUTH_CORAL, BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
+                             GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE)
+BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
+TRUTH_TOPICS = (TRUTH_SUBSTRATE, TRUTH_CORAL)
+
+
+def qos(topic: Topic):
+    """The rclpy QoS profile a publisher of ``topic`` offers (imports rclpy)."""
+    from himos_core.ros import common
+
+    if topic.qos_class == "graph":
+        from himos_core.ros.lockstep import GRAPH_QOS
+
+        return GRAPH_QOS
+    return {"reliable": common.RELIABLE, "latest": common.LATEST, "latched": common.LATCHED,
+            "clock": 10}[topic.qos_class]

@@ -1,0 +1,47 @@
+"""The ``himos`` command: one entry point for the user-facing tools.
+
+Each sub-command lives in its own module; this file only parses arguments and dispatches, so
+``himos --help`` stays fast and errors end with one line and a non-zero exit code.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _doctor(args: argparse.Namespace) -> int:
+    from himos_planning import doctor
+
+    return doctor.run(calls=args.calls)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="himos", description="HIMoS: hierarchical informative multi-modal search")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("doctor", help="check the ROS 2 installation: interfaces and a DDS service round trip")
+    p.add_argument("--calls", type=int, default=20, help="number of service round trips to time")
+    p.set_defaults(func=_doctor)
+
+    from himos_sim import launcher
+    from himos_sim.experiments import evaluate, replay
+    from himos_sim.runner import run_cli
+    from himos_sim.world import suite_cli
+
+    run_cli.add_subcommand(sub)
+    suite_cli.add_subcommand(sub)
+    from himos_sim.experiments import add_subcommands as add_experiment_subcommands
+    add_experiment_subcommands(sub)
+    launcher.add_subcommand(sub)
+    evaluate.add_subcommand(sub)
+    replay.add_subcommand(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,18 @@
+"""The experiment harness of HIMoS Sec. VI: ``himos bench`` (run the protocol) and ``himos report``.
+
+* :mod:`.bench`   planners x maps x start poses x budgets, one seeded run per key, in parallel
+  worker processes (or on a Dask cluster), one JSON file per finished run, resumable.
+* :mod:`.report`  reads a results folder and writes ``report.md`` with the paper's figures
+  (:mod:`.figures`), the final-ratio table, the paired statistics against HIMoS and the paper's
+  claims (:mod:`.stats` computes, :mod:`.claims` writes the markdown).
+* :mod:`.tuning`  ``himos tune``: one tuning procedure for every planner, on the tuning maps only.
+"""
+
+
+def add_subcommands(sub) -> None:
+    """Register ``himos bench``, ``himos report`` and ``himos tune`` (called by :mod:`himos_sim.cli`)."""
+    from himos_sim.experiments import bench, report, tuning
+
+    bench.add_subcommand(sub)
+    report.add_subcommand(sub)
+    tuning.add_subcommand(sub)

@@ -1,0 +1,413 @@
+"""Paired statistics of the bench runs and the paper's claims (numpy/scipy; no plotting).
+
+**Pairing.**  Two planners are compared on *paired* runs: same map, start index, budget and seed
+(:func:`pair_key`), i.e. the same seabed, start pose and sensor noise.  Runs without a twin are
+counted (:attr:`Pairing.unpaired_planner`, :attr:`Pairing.unpaired_reference`), never silently
+dropped.
+
+**Paired difference** ``d = ratio_P - ratio_ref`` per pair (:func:`paired_stats`): mean, the 95 %
+confidence interval of the mean by Student t and by a seeded percentile bootstrap (the report is
+deterministic), wins/ties/losses with the tie tolerance :data:`TIE_TOL`, the two-sided p-value of
+the paired t test and of the Wilcoxon signed-rank test.  A difference is *significant* when the
+95 % t interval excludes 0 (the same as p_t < 0.05); with fewer than :data:`MIN_PAIRS` pairs
+there is no interval and the answer is "too few pairs".  The pairs are treated as independent;
+runs on one map share that map, so with several start poses per map the intervals can be
+somewhat optimistic.  No correction for multiple comparisons is applied.
+
+**Claims** (:func:`evaluate_claims`): each claim is reduced to one or more paired quantities x
+oriented so that a positive x favours the claim, and a threshold; :func:`judge` says
+*confirmed* when the whole 95 % t interval of mean x lies above the threshold, *refuted* when it
+lies entirely below, else *undecided*.  "A >= B" is x = A - B against -TIE_TOL (A is not worse by
+more than a tie), "A > B" is x = A - B against +TIE_TOL (A is better by more than a tie); so
+"A > B" is refuted exactly when "B >= A" is confirmed.  A claim of several parts is refuted when
+one part is refuted, confirmed when every part is confirmed, else undecided.
+"""
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+from scipy import stats as _st
+
+from himos_sim.experiments.figures import CLASS_ORDER, planner_label as _label  # no matplotlib at import
+
+REFERENCE = "himos"
+CONFIDENCE = 0.95
+#: |d| <= TIE_TOL is a tie.  One target on a ~1000-target map is 0.001 and on the ~600-target
+#: easy maps 0.0017, so 0.005 is a difference of 3-5 targets: below what a single run's sensor
+#: noise moves (a handful of false detections / misses), and far below the 0.02-0.5 gaps the
+#: paper discusses.  The claims use the same number as their margin of "as good as".
+TIE_TOL = 0.005
+MIN_PAIRS = 3                 # fewer pairs: no interval, "too few pairs"
+#: The smallest number of non-zero differences at which the exact two-sided Wilcoxon test can
+#: reach p < 0.05 (n = 6: p >= 2/64); with fewer it is not computed.
+MIN_WILCOXON = 6
+N_BOOT = 10_000
+BOOT_SEED = 20240614          # fixed: the same runs always give the same bootstrap interval
+MCTS_NAMES = ("mcts", "mcts_cheap")
+CLAIM_BUDGET_S = 2000.0
+PLATEAU_FROM_S, PLATEAU_TO_S = 1500.0, 3000.0
+NO_RUNS, TOO_FEW = "undecided (no runs)", "undecided (too few pairs)"
+
+
+def pair_key(r: dict) -> tuple:
+    """What makes two runs of different planners a pair: (map, start index, budget, seed)."""
+    return (r["map"], int(r["start_index"]), float(r["budget_s"]), int(r["seed"]))
+
+
+def ratio_at(rec: dict, t: float) -> float:
+    """Confirmation ratio of a run at mission time ``t`` [s] from its timeline (last value held)."""
+    tl = np.asarray(rec["timeline"], dtype=float).reshape(-1, 2)
+    if not len(tl):
+        return math.nan
+    i = int(np.searchsorted(tl[:, 0], t + 1e-9, side="right")) - 1
+    return float(tl[max(i, 0), 1]) / max(int(rec.get("total_targets") or 0), 1)
+
+
+# --------------------------------------------------------------------------------------------
+# Pairing and paired differences
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Pairing:
+    """The runs of ``planner`` and ``reference`` with the same :func:`pair_key`."""
+
+    planner: str
+    reference: str
+    pairs: tuple[tuple[dict, dict], ...]   # (planner run, reference run), sorted by key
+    unpaired_planner: int                 # runs of planner without a reference twin
+    unpaired_reference: int               # runs of reference without a planner twin
+    duplicates: int = 0                   # extra runs with an already seen key (first kept)
+
+    def diffs(self, value: Callable[[dict], float] = lambda r: float(r["ratio"])) -> np.ndarray:
+        """``value(planner run) - value(reference run)`` per pair."""
+        return np.array([value(p) - value(q) for p, q in self.pairs], dtype=float)
+
+
+def pair_runs(runs: Iterable[dict], planner: str, reference: str = REFERENCE,
+              key: Callable[[dict], tuple] = pair_key) -> Pairing:
+    """Pair the runs of ``planner`` with those of ``reference`` (see :class:`Pairing`)."""
+    by: dict[str, dict[tuple, dict]] = {planner: {}, reference: {}}
+    dup = 0
+    for r in sorted(runs, key=lambda r: str(r.get("key", ""))):
+        if r["planner"] in by:
+            k = key(r)
+            if k in by[r["planner"]]:
+                dup += 1
+            else:
+                by[r["planner"]][k] = r
+    a, b = by[planner], by[reference]
+    common = sorted(set(a) & set(b), key=repr)
+    return Pairing(planner, reference, tuple((a[k], b[k]) for k in common),
+                   len(set(a) - set(b)), len(set(b) - set(a)), dup)
+
+
+@dataclass(frozen=True)
+class PairedStats:
+    """Summary of paired differences ``d`` (see the module docstring)."""
+
+    n: int
+    mean: float
+    sd: float                              # sample standard deviation (ddof = 1)
+    ci_t: tuple[float, float] | None       # None with n < MIN_PAIRS
+    ci_boot: tuple[float, float] | None
+    wins: int                              # d > TIE_TOL
+    ties: int                              # |d| <= TIE_TOL
+    losses: int                            # d < -TIE_TOL
+    p_t: float | None
+    p_wilcoxon: float | None               # None with fewer than MIN_WILCOXON non-zero d
+
+    @property
+    def significant(self) -> bool | None:
+        """The 95 % t interval excludes 0; None with too few pairs."""
+        if self.ci_t is None:
+            return None
+        return self.ci_t[0] > 0 or self.ci_t[1] < 0
+
+    @property
+    def boot_significant(self) -> bool | None:
+        if self.ci_boot is None:
+            return None
+        return self.ci_boot[0] > 0 or self.ci_boot[1] < 0
+
+
+def t_interval(d: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Student-t interval of the mean: mean -+ t_{(1+c)/2, n-1} sd / sqrt(n) (n >= 2)."""
+    d = np.asarray(d, dtype=float)
+    half = _st.t.ppf(0.5 + confidence / 2, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size)
+    return float(d.mean() - half), float(d.mean() + half)
+
+
+def bootstrap_interval(d: Sequence[float], confidence: float = CONFIDENCE, n_boot: int = N_BOOT,
+                       seed: int = BOOT_SEED) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean: ``n_boot`` resamples with replacement, drawn
+    by ``numpy.random.default_rng(seed)`` (deterministic for the same ``d``)."""
+    d = np.asarray(d, dtype=float)
+    idx = np.random.default_rng(seed).integers(0, d.size, size=(n_boot, d.size))
+    means = d[idx].mean(axis=1)
+    lo, hi = np.percentile(means, [50 * (1 - confidence), 50 * (1 + confidence)])
+    return float(lo), float(hi)
+
+
+def pairs_to_decide(s: "PairedStats", confidence: float = CONFIDENCE) -> int | None:
+    """How many pairs would make a difference of the observed size significant at the observed
+    spread: the smallest n with t_{n-1} sd / sqrt(n) < |mean| (None without a spread or a mean).
+    A planning figure for "more seeds", not a promise: mean and sd are themselves estimates."""
+    if s.n < MIN_PAIRS or not (s.sd > 0) or s.mean == 0:
+        return None
+    n = max(MIN_PAIRS, int(math.ceil((1.96 * s.sd / abs(s.mean)) ** 2)))
+    while _st.t.ppf(0.5 + confidence / 2, n - 1) * s.sd / math.sqrt(n) >= abs(s.mean):
+        n += 1
+        if n > 10**6:
+            return None
+    return n
+
+
+def win_tie_loss(d: Sequence[float], tol: float = TIE_TOL) -> tuple[int, int, int]:
+    """(d > tol, |d| <= tol, d < -tol) counts; the 1e-12 absorbs rounding of ratio differences."""
+    d = np.asarray(d, dtype=float)
+    wins, losses = int(np.sum(d > tol + 1e-12)), int(np.sum(d < -tol - 1e-12))
+    return wins, d.size - wins - losses, losses
+
+
+def paired_stats(d: Sequence[float]) -> PairedStats:
+    """Mean, t and bootstrap 95 % intervals, W/T/L and p-values of the paired differences ``d``."""
+    d = np.asarray(d, dtype=float)
+    n = int(d.size)
+    w, t, l = win_tie_loss(d)
+    if n == 0:
+        return PairedStats(0, math.nan, math.nan, None, None, 0, 0, 0, None, None)
+    mean = float(d.mean())
+    sd = float(d.std(ddof=1)) if n > 1 else math.nan
+    if n < MIN_PAIRS:
+        return PairedStats(n, mean, sd, None, None, w, t, l, None, None)
+    if sd > 1e-15 * max(1.0, abs(mean)):
+        p_t = float(2 * _st.t.sf(abs(mean) / (sd / math.sqrt(n)), n - 1))
+    else:                                  # every pair differs by the same amount
+        p_t = 0.0 if mean != 0 else 1.0
+    nonzero = d[d != 0]
+    p_w = (float(_st.wilcoxon(nonzero).pvalue) if nonzero.size >= MIN_WILCOXON else None)
+    return PairedStats(n, mean, sd, t_interval(d), bootstrap_interval(d), w, t, l, p_t, p_w)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One row of a paired-difference table: ``planner`` against ``reference`` in ``group``."""
+
+    group: str | float                     # difficulty class, 'all', or a budget [s]
+    pairing: Pairing
+    stats: PairedStats
+
+    @property
+    def planner(self) -> str:
+        return self.pairing.planner
+
+
+def compare(runs: Sequence[dict], planner: str, reference: str = REFERENCE, group="all") -> Comparison:
+    pairing = pair_runs(runs, planner, reference)
+    return Comparison(group, pairing, paired_stats(pairing.diffs()))
+
+
+def classes_of(runs: Iterable[dict]) -> list[str]:
+    present = {r["difficulty"] for r in runs}
+    return [c for c in CLASS_ORDER if c in present] + sorted(present - set(CLASS_ORDER))
+
+
+def by_class(runs: Sequence[dict], planners: Sequence[str], reference: str = REFERENCE) -> list[Comparison]:
+    """Each planner against ``reference`` per difficulty class and over all runs (``'all'``)."""
+    out = []
+    for g in classes_of(runs) + ["all"]:
+        sub = runs if g == "all" else [r for r in runs if r["difficulty"] == g]
+        out += [compare(sub, p, reference, g) for p in planners if p != reference]
+    return out
+
+
+def by_budget(runs: Sequence[dict], planners: Sequence[str], reference: str = REFERENCE) -> list[Comparison]:
+    """Each planner against ``reference`` at each budget of ``runs`` (the sweep)."""
+    out = []
+    for b in sorted({float(r["budget_s"]) for r in runs}):
+        sub = [r for r in runs if float(r["budget_s"]) == b]
+        out += [compare(sub, p, reference, b) for p in planners if p != reference]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Ratio-vs-time bands
+# --------------------------------------------------------------------------------------------
+def mean_ci_band(curves: np.ndarray, confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over runs (rows) at each time (column) and the t-based ``confidence`` interval of that
+    mean; the band is NaN with a single run."""
+    c = np.atleast_2d(np.asarray(curves, dtype=float))
+    m = c.mean(axis=0)
+    if c.shape[0] < 2:
+        nan = np.full_like(m, np.nan)
+        return m, nan, nan
+    half = _st.t.ppf(0.5 + confidence / 2, c.shape[0] - 1) * c.std(axis=0, ddof=1) / math.sqrt(c.shape[0])
+    return m, m - half, m + half
+
+
+# --------------------------------------------------------------------------------------------
+# The paper's claims
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Judgement:
+    """One paired quantity x (positive favours the claim) judged against ``threshold``."""
+
+    label: str                             # e.g. "HIMoS >= With Prior"
+    x: str                                 # what x is, e.g. "HIMoS - With Prior"
+    threshold: float
+    stats: PairedStats
+    verdict: str
+    means: tuple[float, float] | None = None   # mean of the two sides of x over the pairs
+    unpaired: int = 0
+    primary: bool = True                   # False: reported, not used for the verdict
+
+
+@dataclass(frozen=True)
+class Claim:
+    key: str
+    text: str
+    rule: str
+    verdict: str
+    parts: tuple[Judgement, ...]
+    notes: tuple[str, ...] = field(default=())
+
+
+def judge(s: PairedStats, threshold: float) -> str:
+    """confirmed / refuted / undecided: the 95 % t interval of mean x above / below ``threshold``."""
+    if s.n == 0:
+        return NO_RUNS
+    if s.ci_t is None:
+        return TOO_FEW
+    if s.ci_t[0] > threshold:
+        return "confirmed"
+    if s.ci_t[1] < threshold:
+        return "refuted"
+    return "undecided"
+
+
+def combine(verdicts: Sequence[str]) -> str:
+    """Refuted if one part is; else undecided (no runs) if a part has no runs (a planner or
+    budget is missing), undecided (too few pairs) if a part has too few; confirmed if every part
+    is; else undecided."""
+    if not verdicts:
+        return NO_RUNS
+    if "refuted" in verdicts:
+        return "refuted"
+    for reason in (NO_RUNS, TOO_FEW):
+        if reason in verdicts:
+            return reason
+    if all(v == "confirmed" for v in verdicts):
+        return "confirmed"
+    return "undecided"
+
+
+def mcts_name(runs: Iterable[dict]) -> str:
+    """``mcts`` (paper-faithful) if there are such runs, else ``mcts_cheap`` if any, else ``mcts``."""
+    present = {r["planner"] for r in runs}
+    return next((n for n in MCTS_NAMES if n in present), MCTS_NAMES[0])
+
+
+def _judge_pair(runs: Sequence[dict], a: str, b: str, strict: bool, primary: bool = True) -> Judgement:
+    """"a > b" (strict) or "a >= b" on the final ratio of paired runs."""
+    pg = pair_runs(runs, a, b)
+    s = paired_stats(pg.diffs())
+    thr = TIE_TOL if strict else -TIE_TOL
+    means = (float(np.mean([p["ratio"] for p, _ in pg.pairs])), float(np.mean([q["ratio"] for _, q in pg.pairs]))) \
+        if pg.pairs else None
+    return Judgement(f"{_label(a)} {'>' if strict else '≥'} {_label(b)}", f"{_label(a)} − {_label(b)}", thr, s,
+                     judge(s, thr), means, pg.unpaired_planner + pg.unpaired_reference, primary)
+
+
+def claim_ranking(runs: Sequence[dict], budget_s: float = CLAIM_BUDGET_S) -> Claim:
+    """(a) At ``budget_s``, over all maps: HIMoS >= With Prior > MCTS > Boustrophedon."""
+    at = [r for r in runs if float(r["budget_s"]) == float(budget_s)]
+    m = mcts_name(at)
+    parts = (_judge_pair(at, "himos", "with_prior", strict=False), _judge_pair(at, "with_prior", m, strict=True),
+             _judge_pair(at, m, "boustrophedon", strict=True))
+    return Claim("(a) ranking", f"At {budget_s:g} s: HIMoS ≥ With Prior > {_label(m)} > Boustrophedon (all maps)",
+                 f"each adjacent pair on paired runs at {budget_s:g} s; A ≥ B: x = A − B against −{TIE_TOL:g}; "
+                 f"A > B: x = A − B against +{TIE_TOL:g}", combine([p.verdict for p in parts]), parts)
+
+
+def _quads(runs: Sequence[dict], planners: Sequence[str], budgets: Sequence[float]) -> tuple[dict, int]:
+    """(map, start, seed) -> {(planner, budget): run} for the keys that have every combination;
+    and how many keys have some but not all of them."""
+    by: dict[tuple, dict] = defaultdict(dict)
+    for r in sorted(runs, key=lambda r: str(r.get("key", ""))):
+        pb = (r["planner"], float(r["budget_s"]))
+        if r["planner"] in planners and pb[1] in budgets:
+            by[(r["map"], int(r["start_index"]), int(r["seed"]))].setdefault(pb, r)
+    need = {(p, b) for p in planners for b in budgets}
+    full = {k: v for k, v in sorted(by.items()) if need <= set(v)}
+    return full, len(by) - len(full)
+
+
+def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float = PLATEAU_TO_S) -> Claim:
+    """(b) On the sweep maps MCTS's final ratio gains little from ``t0`` to ``t1`` budget while
+    HIMoS keeps gaining.  Primary: x = gain_HIMoS - gain_MCTS, gain = ratio(t1 run) - ratio(t0 run)
+    of the same map/start/seed, against +TIE_TOL.  Secondary (not in the verdict): the same with
+    the gains from ``t0`` to ``t1`` within the ``t1`` runs' timelines."""
+    m = mcts_name(sweep)
+    quads, incomplete = _quads(sweep, ("himos", m), (t0, t1))
+    gain = {p: np.array([q[(p, t1)]["ratio"] - q[(p, t0)]["ratio"] for q in quads.values()], dtype=float)
+            for p in ("himos", m)}
+    s = paired_stats(gain["himos"] - gain[m])
+    primary = Judgement(f"HIMoS gains more than {_label(m)} from the {t0:g} s to the {t1:g} s budget",
+                        f"gain_HIMoS − gain_{_label(m)}", TIE_TOL, s, judge(s, TIE_TOL),
+                        (float(gain["himos"].mean()), float(gain[m].mean())) if len(quads) else None, incomplete)
+    pg = pair_runs([r for r in sweep if float(r["budget_s"]) == t1], "himos", m)
+    inc = lambda r: ratio_at(r, t1) - ratio_at(r, t0)  # noqa: E731
+    s2 = paired_stats(pg.diffs(inc))
+    secondary = Judgement(f"within the {t1:g} s runs: HIMoS's ratio rises more than {_label(m)}'s from "
+                          f"t = {t0:g} s to {t1:g} s", f"rise_HIMoS − rise_{_label(m)}", TIE_TOL, s2,
+                          judge(s2, TIE_TOL),
+                          (float(np.mean([inc(p) for p, _ in pg.pairs])), float(np.mean([inc(q) for _, q in pg.pairs])))
+                          if pg.pairs else None, pg.unpaired_planner + pg.unpaired_reference, primary=False)
+    notes = []
+    if quads:
+        g = paired_stats(gain[m])
+        r0 = float(np.mean([q[(m, t0)]["ratio"] for q in quads.values()]))
+        notes.append(f"{_label(m)}'s own gain: {g.mean:+.3f}" + (f" [{g.ci_t[0]:+.3f}, {g.ci_t[1]:+.3f}]" if g.ci_t else "")
+                     + f" from a mean ratio of {r0:.3f} at {t0:g} s (a plateau near 1 is a ceiling, not a stall).")
+    return Claim("(b) plateau", f"{_label(m)} plateaus after {t0:g} s while HIMoS keeps gaining (sweep maps)",
+                 f"x = (HIMoS ratio at {t1:g} s − at {t0:g} s) − (the same for {_label(m)}) over the runs of the same "
+                 f"map/start/seed at both budgets, against +{TIE_TOL:g}", combine([primary.verdict]),
+                 (primary, secondary), tuple(notes))
+
+
+def claim_steady(sweep: Sequence[dict]) -> Claim:
+    """(c) HIMoS is at least as good as every other planner at every sweep budget: "HIMoS >= P" for
+    each planner P and budget; refuted if one is refuted, confirmed if all are confirmed.  One
+    part per budget, with the numbers of the closest rival (smallest mean HIMoS - P) and the
+    verdict over all planners at that budget."""
+    budgets = sorted({float(r["budget_s"]) for r in sweep})
+    others = sorted({r["planner"] for r in sweep} - {REFERENCE})
+    parts = []
+    for b in budgets:                      # one part per budget: the closest rival's numbers
+        at = [r for r in sweep if float(r["budget_s"]) == b]
+        js = [_judge_pair(at, "himos", p, strict=False) for p in others]
+        if not js:
+            continue
+        j = min(js, key=lambda j: (j.stats.n == 0, j.stats.mean if j.stats.n else 0.0))
+        rivals = f" (the closest of {len(js)} planners)" if len(js) > 1 else ""
+        parts.append(Judgement(f"{b:g} s: {j.label}{rivals}", j.x, j.threshold, j.stats,
+                               combine([k.verdict for k in js]), j.means, j.unpaired))
+    verdict = combine([p.verdict for p in parts])
+    notes = ()
+    if len(budgets) < 2 and verdict != "refuted":
+        verdict = "undecided (one budget)" if budgets else NO_RUNS
+        notes = ("The sweep needs at least two budgets.",)
+    if not any(r["planner"] == REFERENCE for r in sweep):
+        verdict = NO_RUNS
+    return Claim("(c) steady", "HIMoS stays at least as good as the best other planner at every budget (sweep maps)",
+                 f"HIMoS ≥ P for every other planner P at every sweep budget, each x = HIMoS − P against "
+                 f"−{TIE_TOL:g}", verdict, tuple(parts), notes)
+
+
+def evaluate_claims(main: Sequence[dict], sweep: Sequence[dict]) -> list[Claim]:
+    """The three claims: (a) from ``main`` (the compared planners' runs; those at 2000 s are used),
+    (b) and (c) from ``sweep`` (the runs on the sweep maps)."""
+    return [claim_ranking(main), claim_plateau(sweep), claim_steady(sweep)]

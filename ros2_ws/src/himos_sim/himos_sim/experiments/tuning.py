@@ -1,0 +1,194 @@
+"""``himos tune``: the same tuning procedure for every planner, on the tuning maps only (issue 14).
+
+The procedure and its candidates live in ``himos_core/config/tuning.yaml`` (:func:`load_tuning`):
+fixed runs (tuning maps x starts x budget; seeds derived as in ``himos bench``) and, per planner,
+candidate settings - sets of ``section.field`` overrides on top of the parameter file, candidate 0
+being the file itself.  Every planner with open values gets the same number of candidates, so
+the same budget of tuning runs; :func:`load_tuning` refuses a file where that is not so, and any
+map that is not a tuning map.  Runs are ``himos bench`` runs (resumable, parallel, Dask), keyed
+with the candidate (``..__tune2``) in ``results/tuning``; :func:`summarise` then writes
+``summary.md``: per planner and candidate the mean final ratio, and the paired difference to
+candidate 0 with its 95 % t interval (:mod:`.stats`); the winner is the highest mean.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Sequence
+
+import yaml
+
+from himos_sim.experiments import bench, stats as S
+
+TUNING_OUT = "results/tuning"
+SUMMARY_NAME = "summary.md"
+
+
+class TuningError(ValueError):
+    """A broken tuning file: the message is one line naming the problem."""
+
+
+@dataclass(frozen=True)
+class TuningPlan:
+    maps: tuple[str, ...]
+    starts: tuple[int, ...]
+    budget_s: float
+    candidates: dict[str, tuple[tuple[tuple[str, float], ...], ...]]   # planner -> candidates
+
+
+def default_path() -> Path:
+    from himos_core.params import default_params_path
+
+    return Path(default_params_path()).with_name("tuning.yaml")
+
+
+def load_tuning(path: str | Path | None = None) -> TuningPlan:
+    """Read and check a tuning file (module docstring); raises :class:`TuningError`."""
+    from himos_core.params import ParamError, load_params
+    from himos_core.world.catalogue import TUNING_SET
+
+    path = Path(path) if path else default_path()
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise TuningError(f"{path}: cannot read the tuning file ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("runs"), dict) or not isinstance(raw.get("planners"), dict):
+        raise TuningError(f"{path}: needs a 'runs' mapping and a 'planners' mapping")
+    runs = raw["runs"]
+    tuning_maps = {m.name for m in TUNING_SET}
+    maps = tuple(runs.get("maps") or ())
+    bad = [m for m in maps if m not in tuning_maps]
+    if not maps or bad:
+        raise TuningError(f"{path}: runs.maps must be tuning maps (paper_tune_*), never evaluation maps; "
+                          f"got {', '.join(map(str, bad)) or 'none'}")
+    try:
+        starts = tuple(int(i) for i in runs.get("starts", [0]))
+        budget = float(runs["budget_s"])
+    except (KeyError, TypeError, ValueError):
+        raise TuningError(f"{path}: runs.starts must be integers and runs.budget_s a number") from None
+    if not budget > 0:
+        raise TuningError(f"{path}: runs.budget_s must be positive, got {budget}")
+    base = load_params()
+    cands: dict[str, tuple] = {}
+    for planner, items in raw["planners"].items():
+        if not isinstance(items, list) or not items or any(not isinstance(c, dict) for c in items):
+            raise TuningError(f"{path}: planners.{planner} must be a list of override mappings")
+        if items[0]:
+            raise TuningError(f"{path}: planners.{planner}: candidate 0 must be {{}} (the parameter file)")
+        out = []
+        for k, c in enumerate(items):
+            ov = tuple(sorted((str(f), v) for f, v in c.items()))
+            try:
+                bench._apply_overrides(base, ov).check()
+            except (AttributeError, TypeError, ValueError, ParamError) as exc:
+                raise TuningError(f"{path}: planners.{planner}[{k}]: {str(exc).splitlines()[0]}") from None
+            out.append(ov)
+        cands[planner] = tuple(out)
+    sizes = {p: len(c) for p, c in cands.items() if len(c) > 1}
+    if len(set(sizes.values())) > 1:
+        raise TuningError(f"{path}: every planner with open values needs the same number of candidates "
+                          f"(the same tuning budget); got {sizes}")
+    return TuningPlan(maps, starts, budget, cands)
+
+
+def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> list[bench.RunSpec]:
+    """Every (planner, candidate) on every tuning run; candidate k > 0 is variant ``tune<k>``.
+
+    Ordered run by run with every candidate of it next to each other, so that a set stopped
+    part-way has complete pairs to compare.
+    """
+    specs = []
+    for planner, cands in plan.candidates.items():
+        if planners and planner not in planners:
+            continue
+        for s in bench.plan_runs([planner], list(plan.maps), list(plan.starts), [plan.budget_s]):
+            specs += [replace(s, overrides=ov, variant=f"tune{k}" if k else "") for k, ov in enumerate(cands)]
+    return specs
+
+
+def _candidate(rec: dict) -> int:
+    v = rec.get("variant") or ""
+    return int(v[4:]) if v.startswith("tune") else 0
+
+
+def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
+    """Markdown: per planner, each candidate's mean final ratio and its paired difference to
+    candidate 0 (95 % t interval, wins/ties/losses); the winner is the highest mean."""
+    ok = [r for r in records if not r.get("error") and float(r["budget_s"]) == plan.budget_s
+          and r["map"] in plan.maps]
+    lines = ["# Tuning summary", "",
+             f"Runs: {', '.join(plan.maps)}; starts {', '.join(map(str, plan.starts))}; {plan.budget_s:g} s. "
+             "Candidate 0 is the parameter file; d = candidate - candidate 0 on the same map/start/seed; "
+             "significant = the 95 % t interval excludes 0.", ""]
+    for planner, cands in plan.candidates.items():
+        rows = [r for r in ok if r["planner"] == planner]
+        lines += [f"## `{planner}`", "", "| candidate | overrides | runs | mean ratio | d vs 0 | 95 % CI | W/T/L |",
+                  "|---|---|:---:|:---:|:---:|:---:|:---:|"]
+        means = {}
+        for k, ov in enumerate(cands):
+            mine = [dict(r, planner=f"c{k}") for r in rows if _candidate(r) == k]
+            ref = [dict(r, planner="c0") for r in rows if _candidate(r) == 0]
+            if mine:
+                means[k] = sum(r["ratio"] for r in mine) / len(mine)
+            d = S.pair_runs(mine + ref, f"c{k}", "c0").diffs() if k else []
+            st = S.paired_stats(d) if len(d) else None
+            ci = "-" if st is None or st.ci_t is None else f"[{st.ci_t[0]:+.3f}, {st.ci_t[1]:+.3f}]"
+            lines.append(f"| {k} | {', '.join(f'{f} = {v}' for f, v in ov) or '(parameter file)'} | {len(mine)} | "
+                         + (f"{means[k]:.3f}" if k in means else "-") + " | "
+                         + ("-" if st is None else f"{st.mean:+.3f}") + f" | {ci} | "
+                         + ("-" if st is None else f"{st.wins}/{st.ties}/{st.losses}") + " |")
+        expected = len(plan.maps) * len(plan.starts)
+        done = all(sum(_candidate(r) == k for r in rows) == expected for k in range(len(cands)))
+        if len(cands) == 1:
+            lines += ["", "No open value: nothing to choose."]
+        elif not done:
+            lines += ["", f"Incomplete: not every candidate has its {expected} runs yet; no winner."]
+        else:
+            best = max(means, key=lambda k: (means[k], -k))
+            lines += ["", f"Winner: candidate {best} (mean {means[best]:.3f})."]
+        lines.append("")
+    return lines
+
+
+def add_subcommand(sub) -> None:
+    p = sub.add_parser("tune", help="the same tuning procedure for every planner, on the tuning maps",
+                       description="Run every planner's candidate settings (himos_core/config/tuning.yaml) on "
+                                   "the tuning maps, resumable like himos bench, and write summary.md.")
+    p.add_argument("--planners", type=bench._csv, default=None, help="only these planners (default: all in the file)")
+    p.add_argument("--file", default=None, help="tuning file (default: the shipped tuning.yaml)")
+    p.add_argument("--out", default=TUNING_OUT, help=f"results folder (default: {TUNING_OUT})")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS", help="run on this Dask scheduler")
+    p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
+    p.add_argument("--summary-only", action="store_true", help="only write summary.md from the runs in --out")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    import os
+
+    try:
+        plan = load_tuning(args.file)
+    except TuningError as exc:
+        print(f"himos tune: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    if not args.summary_only:
+        specs = tuning_specs(plan, args.planners)
+        if not specs:
+            print("himos tune: nothing selected", file=sys.stderr)
+            return 2
+        workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+        summary = bench.run_bench(specs, out, workers=workers, dask_address=args.dask, dry_run=args.dry_run)
+        if args.dry_run:
+            return 0
+        if summary.interrupted:
+            print(f"tune: interrupted; rerun the same command to resume ({out})", file=sys.stderr)
+            return 130
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / SUMMARY_NAME
+    path.write_text("\n".join(summarise(bench.load_records(out), plan)))
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,51 @@
+"""The node graph of one mission, described once: which nodes, with which ROS parameters, in
+which start order (Sec. III: simulator, belief mapper, global planner service, local planner).
+
+``himos mission`` (launcher.py) starts it as processes, :func:`~himos_sim.nodes.composed.run_composed`
+in one process, and ``launch/himos_mission.launch.py`` through an OpaqueFunction, so the three
+cannot drift apart.  ROS-free: plain data.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+#: Planners whose local planner node asks the global planner *service*; the others plan in-process.
+GLOBAL_SERVICE_PLANNERS = ("himos",)
+SIM_NODE = "himos_sim"          # the simulator's node name (its entry point is himos_sim_node)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str                   # ROS node name, also what the simulator waits for
+    package: str
+    executable: str             # console entry point
+    params: dict = field(default_factory=dict)
+
+
+def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: int, mode: str = "lockstep",
+                  params_file: str = "", bag: str | None = None, extra_waits=(),
+                  sim_params: dict | None = None) -> list[NodeSpec]:
+    """The nodes of one mission, in start order: recorder (with ``bag``), simulator, belief
+    mapper, global planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`), local planner.
+
+    The simulator starts the mission (t = 0) once every other node, and ``extra_waits`` (e.g. the
+    launcher's own follower node), has announced and matched (himos_core/ros/lockstep.py).
+    """
+    common = {"map": str(map_path), "params_file": str(params_file or "")}
+    nodes: list[NodeSpec] = []
+    if bag:
+        nodes.append(NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
+                              {"bag": str(bag), "planner": planner, "map": common["map"]}))
+    service = planner in GLOBAL_SERVICE_PLANNERS
+    planners = [NodeSpec("belief_mapper", "himos_planning", "belief_mapper", dict(common))]
+    if service:
+        planners.append(NodeSpec("global_planner", "himos_planning", "global_planner", {**common, "seed": int(seed)}))
+    planners.append(NodeSpec("local_planner", "himos_planning", "local_planner",
+                             {**common, "planner": planner, "budget": float(budget), "seed": int(seed),
+                              "mode": mode}))
+    waits = [n.name for n in planners if n.name != "global_planner"] + list(extra_waits) \
+        + (["global_planner"] if service else []) + [n.name for n in nodes]
+    sim = NodeSpec(SIM_NODE, "himos_sim", "himos_sim_node",
+                   {**common, "start": [float(v) for v in start], "budget": float(budget), "seed": int(seed),
+                    "mode": mode, "wait_for_nodes": waits, **(sim_params or {})})
+    return nodes + [sim] + planners

@@ -1,0 +1,73 @@
+"""The whole node graph in one process (one rclpy context, one single-threaded executor and
+thread per node, as if each were its own process).
+
+Used by the integration tests and by ``himos mission --in-process``; the nodes are the same
+classes the entry points start as separate processes.
+"""
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+
+from himos_core.ros.common import BackgroundSpin
+from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
+from himos_planning.nodes.global_planner_node import GlobalPlannerNode
+from himos_planning.nodes.local_planner_node import LocalPlannerNode
+from himos_sim.mission_graph import mission_graph
+from himos_sim.nodes.sim_node import SimNode
+
+
+#: The node class of each entry point of the mission graph (mission_graph.py); no recorder here
+#: (``extra_nodes`` adds one where a test wants it).
+NODE_CLASSES = {"himos_sim_node": SimNode, "belief_mapper": BeliefMapperNode, "global_planner": GlobalPlannerNode,
+                "local_planner": LocalPlannerNode}
+
+
+def _params(**values) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def run_composed(map_name: str, start, budget: float, seed: int, planner: str = "himos", params_file: str = "",
+                 timeout: float = 600.0, extra_nodes=(), sim_params: dict | None = None, mode: str = "lockstep",
+                 before_start=None) -> dict:
+    """Fly one mission through the node graph; returns the simulator's timeline and trajectory.
+
+    ``sim_params``: further parameters of the simulator node (e.g. ``resend_after``); ``mode``:
+    lockstep or realtime, for the simulator and the local planner; ``before_start(nodes)`` is
+    called with the nodes by name before they spin (the tests inject faults there).
+    """
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    nodes = []
+    spins: list[BackgroundSpin] = []
+    try:
+        graph = mission_graph(planner=planner, map_path=map_name, start=start, budget=budget, seed=seed,
+                              mode=mode, params_file=params_file, sim_params=sim_params)
+        for spec in graph:
+            nodes.append(NODE_CLASSES[spec.executable](context=context, parameter_overrides=_params(**spec.params)))
+        by_exe = {spec.executable: node for spec, node in zip(graph, nodes)}
+        sim, local = by_exe["himos_sim_node"], by_exe["local_planner"]
+        for factory in extra_nodes:
+            nodes.append(factory(context))
+        if before_start is not None:
+            before_start({n.get_name(): n for n in nodes})
+        spins = [BackgroundSpin(n, owns_node=False) for n in nodes]
+        deadline = time.monotonic() + timeout
+        while not sim.finished:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"mission did not finish within {timeout:.0f} s wall "
+                                   f"(sim time {sim.sim.t:.1f} s)")
+            time.sleep(0.05)
+        time.sleep(1.0)  # deliver the final messages to every subscriber
+        return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
+                "late": sim.late, "resent": sim.resent, "resends": list(sim.resends),
+                "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
+                "local_planner": local}
+    finally:
+        for spin in spins:
+            spin.stop()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)

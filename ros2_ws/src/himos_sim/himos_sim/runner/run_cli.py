@@ -1,0 +1,90 @@
+"""``himos run``: one batch mission from the command line, written to ``result.json``."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from himos_core.params import ParamError, load_params
+from himos_core.world.map_io import MapError, load_map
+from himos_planning.planners import PLANNERS, make_planner
+from himos_sim.runner.mission import run_mission
+
+
+def parse_pose(text: str) -> np.ndarray:
+    """'X,Y,YAW' [m, m, rad] -> array; argparse turns a ValueError into a clean usage error."""
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"start must be X,Y,YAW, got '{text}'")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"start must be three numbers X,Y,YAW, got '{text}'") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"start must be finite, got '{text}'")
+    return np.array(values)
+
+
+def resolve_map(text: str) -> Path:
+    """A map file path, or the name of a map of the shipped benchmark suite."""
+    from himos_core.world.catalogue import resolve_map_path
+
+    return resolve_map_path(text)
+
+
+def default_start(world) -> np.ndarray:
+    """3 m inside the lower-left corner, heading towards the map centre."""
+    x_min, x_max, y_min, y_max = world.grid.extent
+    x, y = x_min + min(3.0, (x_max - x_min) / 2), y_min + min(3.0, (y_max - y_min) / 2)
+    return np.array([x, y, math.atan2((y_min + y_max) / 2 - y, (x_min + x_max) / 2 - x)])
+
+
+def add_subcommand(sub) -> None:
+    p = sub.add_parser("run", help="fly one batch mission (no DDS) and write result.json")
+    p.add_argument("--planner", required=True, choices=sorted(PLANNERS), help="planner to run")
+    p.add_argument("--map", required=True, help="map file (YAML) or suite map name, e.g. hard_01")
+    p.add_argument("--start", type=parse_pose, default=None,
+                   help="start pose X,Y,YAW [m, m, rad] (default: 3 m inside the lower-left corner)")
+    p.add_argument("--budget", type=float, default=2000.0, help="mission time budget T_total [s]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and planners")
+    p.add_argument("--params", default=None, help="parameter file (default: the shipped Tab. I file)")
+    p.add_argument("--out", default="result.json", help="where to write the result")
+    p.add_argument("--plot", default=None, metavar="PNG", help="also draw the mission to this PNG")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        params = load_params(args.params)
+        world = load_map(resolve_map(args.map))
+        start = args.start if args.start is not None else default_start(world)
+        planner = make_planner(args.planner)
+
+        def progress(t: float, sampled: int) -> None:
+            if not args.quiet:
+                print(f"  t = {t:7.1f} / {args.budget:.0f} s   sampled {sampled} / {world.total_targets}",
+                      file=sys.stderr, flush=True)
+
+        result = run_mission(world, planner, start, args.budget, args.seed, params, progress=progress)
+    except (MapError, ParamError, ValueError) as exc:
+        print(f"himos run: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        result.to_json(out)
+    except OSError as exc:
+        print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
+        return 2
+    if args.plot:
+        from himos_sim.runner.plot import render_mission
+
+        print(f"drew {render_mission(world, result, args.plot)}")
+    print(f"{result.planner} on {result.map}: sampled {result.sampled} / {result.total_targets} "
+          f"targets (ratio {result.ratio:.3f}) in {result.budget_s:.0f} s; wall {result.wall_s:.1f} s; "
+          f"wrote {out}")
+    return 0

@@ -1,0 +1,104 @@
+"""`himos tune`: one procedure for every planner, tuning maps only, equal candidate counts."""
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from himos_core.world.catalogue import PAPER_SUITE, TUNING_SET
+from himos_sim.cli import main as himos
+from himos_sim.experiments import bench, tuning
+
+
+def _write(tmp_path, text: str):
+    path = tmp_path / "tuning.yaml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+GOOD = """
+    runs: {maps: [paper_tune_hard_01, paper_tune_medium_01], starts: [0, 1], budget_s: 60}
+    planners:
+      mcts: [{}, {mcts.c_uct: 0.5}]
+      himos: [{}, {local_planner.w_terminal: 10.0}]
+      boustrophedon: [{}]
+"""
+
+
+def test_the_shipped_file_is_fair_and_on_tuning_maps_only():
+    plan = tuning.load_tuning()
+    tuning_maps = {m.name for m in TUNING_SET}
+    assert set(plan.maps) <= tuning_maps and not set(plan.maps) & {m.name for m in PAPER_SUITE}
+    sizes = {p: len(c) for p, c in plan.candidates.items() if len(c) > 1}
+    assert set(sizes) >= {"himos", "mcts", "with_prior"} and len(set(sizes.values())) == 1
+    specs = tuning.tuning_specs(plan)
+    assert len({s.key for s in specs}) == len(specs)
+    per_planner = {p: sum(s.planner == p for s in specs) for p in sizes}
+    assert len(set(per_planner.values())) == 1          # the same budget of tuning runs
+    assert all(s.map_label in tuning_maps for s in specs)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("runs: {maps: [paper_hard_01], budget_s: 60}\nplanners: {mcts: [{}]}", "never evaluation maps"),
+    ("runs: {maps: [paper_tune_hard_01], budget_s: 60}\nplanners: {mcts: [{}, {mcts.c_uct: 0.5}], "
+     "himos: [{}]}\n", None),
+    ("runs: {maps: [paper_tune_hard_01], budget_s: 60}\nplanners: {mcts: [{}, {mcts.c_uct: 0.5}], "
+     "himos: [{}, {local_planner.w_terminal: 1.0}, {local_planner.w_terminal: 2.0}]}\n", "same number of candidates"),
+    ("runs: {maps: [paper_tune_hard_01], budget_s: 60}\nplanners: {mcts: [{}, {mcts.no_such: 1}]}", r"mcts\[1\]"),
+    ("runs: {maps: [paper_tune_hard_01], budget_s: 60}\nplanners: {mcts: [{}, {mcts.c_uct: -1}]}", "mcts.c_uct"),
+    ("runs: {maps: [paper_tune_hard_01], budget_s: 60}\nplanners: {mcts: [{mcts.c_uct: 0.5}]}", "candidate 0"),
+    ("runs: [1, 2]\n", "needs a 'runs' mapping"),
+])
+def test_broken_tuning_files_get_one_line(tmp_path, text, message):
+    path = _write(tmp_path, text)
+    if message is None:
+        tuning.load_tuning(path)            # a planner without open values needs no candidates
+        return
+    with pytest.raises(tuning.TuningError, match=message) as err:
+        tuning.load_tuning(path)
+    assert "\n" not in str(err.value)
+
+
+def _record(spec: bench.RunSpec, ratio: float) -> dict:
+    rec = bench._base_record(spec)
+    rec.update(error=None, ratio=ratio, sampled=int(1000 * ratio), total_targets=1000, timeline=[[0.0, 0]])
+    return rec
+
+
+def test_summary_pairs_candidates_with_the_parameter_file_and_picks_the_best(tmp_path):
+    plan = tuning.load_tuning(_write(tmp_path, GOOD))
+    specs = tuning.tuning_specs(plan)
+    assert len(specs) == 4 * (2 + 2 + 1)
+    gain = {("mcts", ""): 0.0, ("mcts", "tune1"): 0.04, ("himos", ""): 0.0, ("himos", "tune1"): -0.02,
+            ("boustrophedon", ""): 0.0}
+    recs = [_record(s, 0.5 + 0.01 * s.start_index + gain[(s.planner, s.variant)]) for s in specs]
+    text = "\n".join(tuning.summarise(recs, plan))
+    mcts = text.split("## `mcts`")[1].split("##")[0]
+    himos_part = text.split("## `himos`")[1].split("##")[0]
+    assert "Winner: candidate 1" in mcts and "+0.040" in mcts and "4/0/0" in mcts
+    assert "Winner: candidate 0" in himos_part and "-0.020" in himos_part and "0/0/4" in himos_part
+    assert "No open value" in text.split("## `boustrophedon`")[1]
+    # A missing run: no winner is declared.
+    partial = "\n".join(tuning.summarise(recs[1:], plan))
+    assert "Incomplete" in partial
+
+
+def test_himos_tune_runs_resumably_and_writes_the_summary(tmp_path):
+    path = _write(tmp_path, """
+        runs: {maps: [paper_tune_easy_01], starts: [0], budget_s: 20}
+        planners:
+          boustrophedon: [{}]
+    """)
+    out = tmp_path / "out"
+    assert himos(["tune", "--file", str(path), "--out", str(out), "--workers", "1"]) == 0
+    recs = bench.load_records(out)
+    assert len(recs) == 1 and recs[0]["variant"] == "" and not recs[0]["error"]
+    assert "## `boustrophedon`" in (out / "summary.md").read_text()
+    assert himos(["tune", "--file", str(tmp_path / "missing.yaml"), "--out", str(out)]) == 2
+
+
+def test_candidates_of_one_run_come_together(tmp_path):
+    plan = tuning.load_tuning(_write(tmp_path, GOOD))
+    mcts = [s for s in tuning.tuning_specs(plan, ["mcts"])]
+    assert [(s.map_label, s.start_index, s.variant) for s in mcts[:2]] == [
+        (mcts[0].map_label, mcts[0].start_index, ""), (mcts[0].map_label, mcts[0].start_index, "tune1")]
