@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 VENV  := .venv
 PY    := $(VENV)/bin/python
-# Keep DDS discovery on this host (see himos_planning/ros_env.py).
+# Keep DDS discovery on this host (see himos_core/ros/env.py).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .PHONY: setup demo test reference lock clean

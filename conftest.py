@@ -5,13 +5,13 @@ import os
 
 import pytest
 
-from himos_sim.ros_env import apply_discovery_defaults
+from himos_core.ros.env import apply_discovery_defaults
 
 apply_discovery_defaults()
 # A domain of its own, claimed for the test run's lifetime, so two test runs on one machine (or a
 # running mission) never cross-talk.  Missions the tests launch inherit it and run one at a time.
 if "ROS_DOMAIN_ID" not in os.environ:
-    from himos_sim.ros_env import claim_domain
+    from himos_core.ros.env import claim_domain
 
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain())
 
