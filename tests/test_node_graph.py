@@ -188,12 +188,13 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def _recorded(bag: Path, topic: str) -> int:
-    """Messages of ``topic`` in the bag so far (metadata.yaml is rewritten every 2 s)."""
+    """Messages of ``topic`` in the bag so far (the open file's chunks are flushed every 2 s)."""
+    from himos_planning.recording.bag import read_messages
+
     try:
-        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return sum(1 for _ in read_messages(bag, {topic}))
+    except (OSError, ValueError):
         return 0
-    return sum(t["message_count"] for t in meta["topics_with_message_count"] if t["topic_metadata"]["name"] == topic)
 
 
 def _launcher_child(proc: subprocess.Popen, log_dir: Path, name: str, deadline: float) -> psutil.Process:
@@ -336,9 +337,18 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     finally:
         _stop(proc)
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert meta["custom_data"]["complete"] == "false"
+    assert meta["custom_data"]["complete"] == "false" and meta["custom_data"]["open_file"] == "bag_0.mcap"
     msgs = list(read_messages(bag))
     assert len(msgs) > 20 and {T.DLC.name, T.ODOM.name} <= {m[0] for m in msgs}
+    # `himos bag recover` completes the open file; then rosbags' AnyReader reads the whole bag
+    rec = subprocess.run([str(HIMOS), "bag", "recover", str(bag)], capture_output=True, text=True, timeout=120)
+    assert rec.returncode == 0 and "recovered bag_0.mcap" in rec.stdout, rec.stderr
+    from rosbags.highlevel import AnyReader
+
+    from himos_planning.recording.bag import typestore
+
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        assert sum(1 for _ in reader.messages()) == len(msgs)
     _no_leftovers(bag.parent / "bag.logs", seen)
 
 

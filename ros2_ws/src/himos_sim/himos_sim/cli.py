@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     launcher.add_subcommand(sub)
     evaluate.add_subcommand(sub)
     replay.add_subcommand(sub)
+    from himos_planning.recording import bag_tools
+
+    bag_tools.add_subcommand(sub)
     return parser
 
 

@@ -10,15 +10,26 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from himos_core.params import ParamError
+from himos_core.ros.topics import QOS
 from himos_core.world.catalogue import resolve_map_path  # noqa: F401  (re-exported for the nodes)
 from himos_core.world.map_io import MapError
 
+
+def profile(spec) -> QoSProfile:
+    """The rclpy profile of a :class:`himos_core.ros.topics.QosSpec`."""
+    return QoSProfile(depth=spec.depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                      else DurabilityPolicy.VOLATILE)
+
+
 # Data topics are reliable with a deep queue: in lockstep nothing may be dropped.
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+RELIABLE = profile(QOS["reliable"])
 # Published once (ground truth for display).
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = profile(QOS["latched"])
 # State topics (odometry, belief): a late joiner gets the latest messages, so startup order is free.
-LATEST = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATEST = profile(QOS["latest"])
 
 
 class ParameterError(ValueError):

@@ -17,15 +17,13 @@ is missing.
 """
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from himos_core.ros import topics as T
+from himos_core.ros.common import profile
 from himos_msgs.msg import NodeState
 
 # Reliable, and transient local per writer, so a member that starts late gets every
 # announcement; depth 1 per member is enough, each node has its own writer.
-GRAPH_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+GRAPH_QOS = profile(T.QOS["graph"])
 ANNOUNCE_PERIOD = 0.2
 
 

@@ -4,17 +4,38 @@ Publishers, subscribers, the recorder, replay, evaluation and the tests read thi
 topic is renamed in one place.  The module imports no ROS package (offline tools read bags with
 it); :func:`qos` returns the rclpy profile and :meth:`Topic.msg` the message class, both on demand.
 
-QoS classes (profiles in common.py):
+QoS classes (:data:`QOS`, plain data: the rclpy profiles of common.py and the offered QoS a bag
+records are both built from it):
 
-* ``reliable`` - data that must not be dropped in lockstep (commands, observations, plans);
-* ``latest`` - state a late joiner needs (odometry, belief layers, the directive): transient local;
+* ``reliable`` - data that must not be dropped in lockstep (commands, observations, plans), depth 50;
+* ``latest`` - state a late joiner needs (odometry, belief layers, the directive): transient local, depth 10;
 * ``latched`` - published once (the ground truth, for display): transient local, depth 1;
 * ``clock`` - /clock, depth 10;
-* ``graph`` - the lockstep start-up handshake (lockstep.py).
+* ``graph`` - the lockstep start-up handshake (lockstep.py): transient local, depth 1.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """The QoS a publisher offers: keep-last history, reliable; ``durability`` volatile or
+    transient_local (deadline, lifespan and lease are ROS's defaults, infinite)."""
+
+    depth: int
+    durability: str = "volatile"
+    reliability: str = "reliable"
+    history: str = "keep_last"
+
+
+QOS: dict[str, QosSpec] = {
+    "reliable": QosSpec(50),
+    "latest": QosSpec(10, "transient_local"),
+    "latched": QosSpec(1, "transient_local"),
+    "clock": QosSpec(10),
+    "graph": QosSpec(1, "transient_local"),
+}
 
 
 @dataclass(frozen=True)
@@ -25,9 +46,13 @@ class Topic:
     recorded: bool = True     # in the bag by default (``himos_recorder``)
 
     @property
+    def offered_qos(self) -> QosSpec:
+        return QOS[self.qos_class]
+
+    @property
     def transient_local(self) -> bool:
         """Published transient-local: a subscription may ask for that durability."""
-        return self.qos_class in ("latest", "latched", "graph")
+        return self.offered_qos.durability == "transient_local"
 
     def msg(self):
         """The message class (imports the message package)."""
@@ -78,11 +103,6 @@ TRUTH_TOPICS = (TRUTH_SUBSTRATE, TRUTH_CORAL)
 
 def qos(topic: Topic):
     """The rclpy QoS profile a publisher of ``topic`` offers (imports rclpy)."""
-    from himos_core.ros import common
+    from himos_core.ros.common import profile
 
-    if topic.qos_class == "graph":
-        from himos_core.ros.lockstep import GRAPH_QOS
-
-        return GRAPH_QOS
-    return {"reliable": common.RELIABLE, "latest": common.LATEST, "latched": common.LATCHED,
-            "clock": 10}[topic.qos_class]
+    return profile(topic.offered_qos)

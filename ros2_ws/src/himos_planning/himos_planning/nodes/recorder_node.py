@@ -1,6 +1,7 @@
 """``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
 
-Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED).
+Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED),
+``max_bag_duration`` (s of mission time per file, rosbag2's ``--max-bag-duration``; 0 = one file).
 
 Start-up handshake: the recorder announces every topic it records on the graph-state topic
 (himos_core/ros/lockstep.py); the simulator starts the mission only once every writer of those topics has
@@ -45,7 +46,14 @@ class RecorderNode(Node):
         # Written into the bag's metadata (custom_data) so offline tools can label the mission.
         self.declare_parameter("planner", "")
         self.declare_parameter("map", "")
+        # A closed file is complete and listed in metadata.yaml: 120 s of mission per file bounds
+        # what a killed recorder leaves to `himos bag recover` at a few MB.
+        self.declare_parameter("max_bag_duration", 120.0)
         bag = self.get_parameter("bag").value
+        max_bag_duration = self.get_parameter("max_bag_duration").value
+        if not isinstance(max_bag_duration, (int, float)) or not max_bag_duration >= 0:
+            raise ParameterError(f"parameter 'max_bag_duration' must be a non-negative number of seconds, "
+                                 f"got {max_bag_duration!r}")
         if not bag:
             raise ParameterError("parameter 'bag' (output folder) is required")
         wanted = [t for t in self.get_parameter("topics").value if t] or list(RECORDED)
@@ -53,8 +61,9 @@ class RecorderNode(Node):
         unknown = [t for t in wanted if t not in known]
         if unknown:
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
-        self.writer = BagWriter(bag, custom_data={"planner": self.get_parameter("planner").value,
-                                                  "map": self.get_parameter("map").value})
+        self.writer = BagWriter(bag, max_bag_duration=float(max_bag_duration),
+                                custom_data={"planner": self.get_parameter("planner").value,
+                                             "map": self.get_parameter("map").value})
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         self._known = known
