@@ -115,3 +115,46 @@ def test_rgb_image_rejected(tmp_path):
     path = _write(tmp_path, GOOD + "target_probability: 0.4\n", image=False)
     with pytest.raises(MapError, match="must be 8-bit grayscale"):
         load_map(path)
+
+
+# Nav2 map_server's map YAML (nav2_map_server map_io, LoadParameters): these keys are required,
+# ``mode`` is optional and one of three.
+MAP_SERVER_REQUIRED = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"}
+MAP_SERVER_MODES = {"trinary", "scale", "raw"}
+
+
+def map_server_raw_grid(yaml_path):
+    """What map_server publishes for a ``mode: raw`` map: the pixel values, image row 0 at the top
+    (largest y), i.e. OccupancyGrid row 0 is the image's last row."""
+    import yaml
+
+    doc = yaml.safe_load(yaml_path.read_text())
+    pixels = np.asarray(Image.open(yaml_path.parent / doc["image"]))
+    return doc, pixels[::-1].astype(np.int16)
+
+
+def test_every_shipped_map_loads_in_nav2_map_server():
+    from himos_core.world.catalogue import ALL_MAPS, suite_map_path
+
+    for entry in ALL_MAPS:
+        path = suite_map_path(entry.name)
+        doc, occupancy = map_server_raw_grid(path)
+        assert MAP_SERVER_REQUIRED <= set(doc), (entry.name, MAP_SERVER_REQUIRED - set(doc))
+        assert doc.get("mode", "trinary") in MAP_SERVER_MODES and doc["mode"] == "raw"
+        assert doc["negate"] in (0, 1) and 0.0 <= doc["free_thresh"] < doc["occupied_thresh"] <= 1.0
+        assert len(doc["origin"]) == 3 and doc["resolution"] > 0
+        assert Image.open(path.parent / doc["image"]).mode == "L"         # 8-bit grayscale
+        assert occupancy.min() >= 0 and occupancy.max() <= 100            # valid OccupancyGrid values
+        world = load_map(path)
+        labels = np.where(world.coral_region, 2, np.where(world.substrate, 1, 0))
+        assert np.array_equal(occupancy, labels), entry.name               # same cells, same orientation
+
+
+def test_saved_maps_carry_the_map_server_keys(tmp_path):
+    grid = GridSpec(width=4, height=3, resolution=0.25)
+    hard = np.zeros(grid.shape, dtype=bool)
+    hard[0, 1] = True                                    # south row: the image's bottom row
+    world = SeabedWorld(grid, hard, np.zeros_like(hard), name="t")
+    doc, occupancy = map_server_raw_grid(save_map(world, tmp_path / "t.yaml"))
+    assert MAP_SERVER_REQUIRED <= set(doc) and doc["mode"] == "raw"
+    assert occupancy[0, 1] == 1 and occupancy.sum() == 1

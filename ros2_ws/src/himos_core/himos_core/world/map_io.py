@@ -12,8 +12,11 @@ A map file is a contract other tools write, so loading validates everything and 
     target_probability: 0.4    # without `targets`: each coral cell is a target with this probability
     seed: 0                    # seed of that instantiation
 
-map_server's own keys ``mode``, ``negate``, ``occupied_thresh`` and ``free_thresh`` are accepted
-and ignored (labels replace thresholds); any other key is an error, so a typo cannot pass silently.
+Nav2's map_server loads these files too: :func:`save_map` writes its required keys
+``negate``, ``occupied_thresh`` and ``free_thresh`` and ``mode: raw`` (:data:`MAP_SERVER_KEYS`), so
+map_server publishes each cell's label value (0 sand, 1 hard, 2 coral) as its occupancy; on loading
+here they are accepted and ignored (labels replace thresholds).  Any other key is an error, so a
+typo cannot pass silently.
 """
 from __future__ import annotations
 
@@ -30,7 +33,10 @@ from himos_core.world.grid import GridSpec, SeabedWorld
 PLANNER_RESOLUTION = 0.25
 _CLASSES = ("sand", "hard", "coral")
 _KNOWN_KEYS = {"image", "resolution", "origin", "labels", "targets", "target_probability", "seed", "name"}
-_MAP_SERVER_KEYS = {"mode", "negate", "occupied_thresh", "free_thresh"}
+#: map_server's keys beyond image/resolution/origin, as written: raw mode (the label value is the
+#: occupancy), not negated, and Nav2's default thresholds (required by its loader, unused in raw mode).
+MAP_SERVER_KEYS = {"mode": "raw", "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}
+_MAP_SERVER_KEYS = set(MAP_SERVER_KEYS)
 
 
 class MapError(ValueError):
@@ -207,6 +213,7 @@ def save_map(world: SeabedWorld, yaml_path: str | Path, *, write_targets: bool =
         "image": png.name,
         "resolution": world.grid.resolution,
         "origin": [world.grid.origin_x, world.grid.origin_y, 0.0],
+        **MAP_SERVER_KEYS,
         "labels": dict(labels),
     }
     if write_targets:

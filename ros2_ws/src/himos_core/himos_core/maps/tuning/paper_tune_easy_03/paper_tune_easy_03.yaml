@@ -4,6 +4,10 @@ origin:
 - 0.0
 - 0.0
 - 0.0
+mode: raw
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
 labels:
   sand: 0
   hard: 1
