@@ -66,6 +66,11 @@ def test_launch_file_starts_existing_entry_points_with_declared_parameters():
                   "himos_recorder": "himos_planning/himos_planning/nodes/recorder_node.py"}.get(
             spec.executable, f"himos_planning/himos_planning/nodes/{spec.executable}_node.py")
         text = (ROOT / "ros2_ws/src" / source).read_text()
+        assert spec.params["use_sim_time"] is True, spec.name       # lockstep: sim time everywhere
         for key in spec.params:
-            assert f'declare_parameter("{key}"' in text, (spec.executable, key)
+            if key != "use_sim_time":                                 # rclpy declares it on every node
+                assert f'declare_parameter("{key}"' in text, (spec.executable, key)
+    realtime = mission_graph(planner="himos", map_path="easy_01", start=[3.0, 3.0, 0.0], budget=10.0, seed=0,
+                             bag="/tmp/b", mode="realtime")
+    assert all(spec.params["use_sim_time"] is False for spec in realtime)   # real time: wall clock
     assert "launch/himos_mission.launch.py" in (ROOT / "ros2_ws/src/himos_sim/setup.py").read_text()

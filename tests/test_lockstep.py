@@ -102,6 +102,8 @@ def test_a_lost_observation_and_a_lost_command_are_resent_and_the_mission_equals
     assert dropped == ["fls", "cmd"]
     assert out["resent"] >= 2
     assert out["trajectory"] == batch.trajectory and out["timeline"] == batch.timeline
+    # sim time (issue 17): in lockstep every node's clock is the mission clock, at T_total = 15 s now
+    assert out["clocks"] == {name: (True, 15_000_000_000) for name in out["nodes"]}
 
 
 class _StatusProbe:

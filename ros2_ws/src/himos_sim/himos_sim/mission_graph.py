@@ -31,11 +31,13 @@ def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: in
     The simulator starts the mission (t = 0) once every other node, and ``extra_waits`` (e.g. the
     launcher's own follower node), has announced and matched (himos_core/ros/lockstep.py).
     """
-    common = {"map": str(map_path), "params_file": str(params_file or "")}
+    # Sim time in lockstep (the nodes' clocks follow /clock, i.e. mission time); wall time in real time.
+    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep"}
     nodes: list[NodeSpec] = []
     if bag:
         nodes.append(NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
-                              {"bag": str(bag), "planner": planner, "map": common["map"]}))
+                              {"bag": str(bag), "planner": planner, "map": common["map"],
+                               "use_sim_time": common["use_sim_time"]}))
     service = planner in GLOBAL_SERVICE_PLANNERS
     planners = [NodeSpec("belief_mapper", "himos_planning", "belief_mapper", dict(common))]
     if service:

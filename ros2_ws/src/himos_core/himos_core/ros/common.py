@@ -24,6 +24,14 @@ def profile(spec) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+def steady_clock():
+    """A steady clock for timers that must run whatever the node's clock does (sim time stands
+    still until the simulator publishes /clock)."""
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
 # Data topics are reliable with a deep queue: in lockstep nothing may be dropped.
 RELIABLE = profile(QOS["reliable"])
 # Published once (ground truth for display).

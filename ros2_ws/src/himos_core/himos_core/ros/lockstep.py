@@ -18,7 +18,7 @@ is missing.
 from __future__ import annotations
 
 from himos_core.ros import topics as T
-from himos_core.ros.common import profile
+from himos_core.ros.common import profile, steady_clock
 from himos_msgs.msg import NodeState
 
 # Reliable, and transient local per writer, so a member that starts late gets every
@@ -47,7 +47,8 @@ class GraphMember:
         self.running = False
         self.last_t = -1.0
         self._pub = node.create_publisher(NodeState, T.GRAPH_STATE.name, GRAPH_QOS)
-        self._timer = node.create_timer(ANNOUNCE_PERIOD, self.announce)
+        # steady clock: with use_sim_time there is no /clock before the mission starts
+        self._timer = node.create_timer(ANNOUNCE_PERIOD, self.announce, clock=steady_clock())
         self.announce()
 
     def _matched(self) -> list[int]:

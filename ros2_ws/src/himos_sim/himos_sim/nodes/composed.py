@@ -32,7 +32,8 @@ def _params(**values) -> list[Parameter]:
 def run_composed(map_name: str, start, budget: float, seed: int, planner: str = "himos", params_file: str = "",
                  timeout: float = 600.0, extra_nodes=(), sim_params: dict | None = None, mode: str = "lockstep",
                  before_start=None) -> dict:
-    """Fly one mission through the node graph; returns the simulator's timeline and trajectory.
+    """Fly one mission through the node graph; returns the simulator's timeline and trajectory,
+    and each node's ``(use_sim_time, clock now [ns])`` at the end (``clocks``).
 
     ``sim_params``: further parameters of the simulator node (e.g. ``resend_after``); ``mode``:
     lockstep or realtime, for the simulator and the local planner; ``before_start(nodes)`` is
@@ -61,7 +62,9 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
                                    f"(sim time {sim.sim.t:.1f} s)")
             time.sleep(0.05)
         time.sleep(1.0)  # deliver the final messages to every subscriber
-        return {"timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
+        clocks = {n.get_name(): (bool(n.get_parameter("use_sim_time").value), n.get_clock().now().nanoseconds)
+                  for n in nodes}
+        return {"clocks": clocks, "timeline": sim.timeline, "trajectory": sim.trajectory, "sampled": sim.sim.sampled,
                 "late": sim.late, "resent": sim.resent, "resends": list(sim.resends),
                 "total_targets": sim.world.total_targets, "nodes": {n.get_name(): n for n in nodes},
                 "local_planner": local}

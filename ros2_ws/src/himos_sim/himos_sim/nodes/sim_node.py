@@ -49,7 +49,8 @@ from rosgraph_msgs.msg import Clock
 
 from himos_core.params import load_params
 from himos_core.ros import topics as T
-from himos_core.ros.common import LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path, run_node
+from himos_core.ros.common import (LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path,
+                                   run_node, steady_clock)
 from himos_core.ros.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
 from himos_core.ros.lockstep import GRAPH_QOS, start_blockers, who_is_late
 from himos_core.world.map_io import load_map
@@ -137,7 +138,9 @@ class SimNode(Node):
             f"{self.world.name}: {self.world.total_targets} targets, budget {self.budget:.0f} s, mode {self.mode}; "
             f"waiting for {', '.join(self.wait_for) or 'nobody'}")
         self._t_created = time.monotonic()
-        self._start_timer = self.create_timer(0.1, self._first_update)
+        # Start-up and the lockstep watchdog run on the steady clock: with use_sim_time the node
+        # clock only moves with /clock, which this node itself advances.
+        self._start_timer = self.create_timer(0.1, self._first_update, clock=steady_clock())
         self._tick = None
         self._watch = None
 
@@ -164,7 +167,7 @@ class SimNode(Node):
         self.get_logger().info("every node announced and matched: mission starts")
         self.publish_update()
         if self.mode == "lockstep":
-            self._watch = self.create_timer(0.25, self._watchdog)
+            self._watch = self.create_timer(0.25, self._watchdog, clock=steady_clock())
 
     # -- publishing --------------------------------------------------------------------------
     def publish_update(self) -> None:
