@@ -63,25 +63,25 @@ else
     rm -f "$VENV/.stamp-msgs"   # new generators or headers: rebuild the interfaces too
 fi
 
-# 3. himos_msgs with colcon, installed into the venv prefix.
-MSG_FILES=$(find "$WS/src/himos_msgs" -type f | sort)
+# 3. himos_msgs and tf2_msgs (absent from the PyPI wheels; ros2_ws/vendor) with colcon, into the venv prefix.
+MSG_FILES=$(find "$WS/src/himos_msgs" "$WS/vendor/tf2_msgs" -type f | sort)
 # shellcheck disable=SC2086
 MSG_STAMP="$(stamp_of $MSG_FILES)"
 if stamp_ok msgs "$MSG_STAMP"; then
-    say "himos_msgs up to date"
+    say "himos_msgs, tf2_msgs up to date"
 else
-    say "building himos_msgs with colcon"
+    say "building himos_msgs and tf2_msgs with colcon"
     # The bootstrapper of the ROS wheels re-executes python with LD_LIBRARY_PATH set; colcon and
     # CMake run python too, so they need the same environment as the venv's python sees.
     (
         export PATH="$VENV/bin:$PATH" VIRTUAL_ENV="$VENV"
         cd "$WS"
         "$VENV/bin/colcon" --log-base "$WS/log" build \
-            --base-paths src --packages-select himos_msgs \
+            --base-paths src vendor --packages-select himos_msgs tf2_msgs \
             --build-base "$WS/build" --install-base "$VENV" --merge-install \
             --event-handlers console_cohesion- summary+ \
             --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python"
-    ) || die "colcon build of himos_msgs failed (log: $WS/log/latest_build/himos_msgs)"
+    ) || die "colcon build of the interfaces failed (log: $WS/log/latest_build)"
     stamp_set msgs "$MSG_STAMP"
 fi
 

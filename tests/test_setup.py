@@ -19,7 +19,7 @@ def test_second_setup_run_reinstalls_nothing():
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert "setup: python packages up to date" in lines
-    assert "setup: himos_msgs up to date" in lines
+    assert "setup: himos_msgs, tf2_msgs up to date" in lines
     assert "setup: himos_core, himos_sim, himos_planning up to date" in lines
     assert not any(word in out.stdout for word in ("installing", "building", "creating")), out.stdout
 

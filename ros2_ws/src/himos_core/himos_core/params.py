@@ -323,10 +323,43 @@ class WithPriorParams:
 
 
 @dataclass(frozen=True)
+class MountParams:
+    """A sensor's mount on base_link (REP-103: x forward, y left, z up) [m, rad]: the static
+    base_link -> sensor transform."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+
+    def check(self, name: str) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not math.isfinite(v):
+                raise ParamError(f"frames.{name}.{f.name} must be a finite number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class FramesParams:
+    """The sensor frames of the TF tree (REP-105: map -> odom -> base_link -> fls, flc, dlc)."""
+
+    fls: MountParams = MountParams()
+    flc: MountParams = MountParams()
+    dlc: MountParams = MountParams(pitch=math.pi / 2)
+
+    def check(self) -> None:
+        for f in fields(self):
+            getattr(self, f.name).check(f.name)
+
+
+@dataclass(frozen=True)
 class Params:
     world: WorldParams = WorldParams()
     vehicle: VehicleParams = VehicleParams()
     sensors: SensorParams = SensorParams()
+    frames: FramesParams = FramesParams()
     belief: BeliefParams = BeliefParams()
     global_planner: GlobalPlannerParams = GlobalPlannerParams()
     local_planner: LocalPlannerParams = LocalPlannerParams()

@@ -22,6 +22,13 @@ sensors:
   dlc:                    # down-looking camera, noise-free (Eq. 2)
     side: 1.0             # square footprint side L_DLC [m], aligned with the heading
 
+frames:                   # TF (REP-105): map -> odom -> base_link -> fls, flc, dlc; mounts [m, rad]
+  # chosen: the sensor models put each FOV apex at the vehicle position (Sec. II-A), so no mount has
+  # an offset; the FLS and FLC look along +x (forward), the DLC straight down (pitch +90 deg).
+  fls: {x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0}
+  flc: {x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0}
+  dlc: {x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 1.5707963267948966, yaw: 0.0}
+
 belief:
   prior: 0.5              # P(s=1) and P(c=1 | s=1) before any observation (Sec. II-B)
   # chosen: |l| <= 6.9 is p in [0.001, 0.999]; one near-range FLS hit is worth ~6 in log-odds, so a

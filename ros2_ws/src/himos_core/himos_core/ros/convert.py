@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose
+from geometry_msgs.msg import Pose, TransformStamped, Twist
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 
 from himos_core.observations import DlcObservation, ScoutingObservation as CoreObservation
@@ -22,7 +22,14 @@ from himos_core.vehicle import quaternion_zw_to_yaw, yaw_to_quaternion_zw
 from himos_core.world.grid import GridSpec
 from himos_msgs.msg import DlcSample, ScoutingObservation
 
-FRAME = "map"
+# REP-105 frames.  In simulation the vehicle's odometry is exact, so odom coincides with map (a
+# static identity transform); a vehicle with a drifting odometry publishes map -> odom from its
+# localisation instead.
+MAP_FRAME = "map"
+ODOM_FRAME = "odom"
+BASE_FRAME = "base_link"
+FRAME = MAP_FRAME
+SENSOR_FRAMES = ("fls", "flc", "dlc")
 SENSOR_IDS = {"fls": ScoutingObservation.SENSOR_FLS, "flc": ScoutingObservation.SENSOR_FLC}
 SENSOR_NAMES = {v: k for k, v in SENSOR_IDS.items()}
 
@@ -60,6 +67,54 @@ def to_pose(pose: np.ndarray) -> Pose:
     msg = Pose()
     msg.position.x, msg.position.y = float(pose[0]), float(pose[1])
     msg.orientation.z, msg.orientation.w = yaw_to_quaternion_zw(float(pose[2]))
+    return msg
+
+
+def quaternion_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the rotation R_z(yaw) R_y(pitch) R_x(roll), as tf2 builds it."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def transform(parent: str, child: str, stamp: Time, x: float = 0.0, y: float = 0.0, z: float = 0.0,
+              roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id, msg.child_frame_id = parent, child
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = \
+        float(x), float(y), float(z)
+    q = msg.transform.rotation
+    q.x, q.y, q.z, q.w = quaternion_rpy(roll, pitch, yaw)
+    return msg
+
+
+def static_transforms(frames, stamp: Time) -> list[TransformStamped]:
+    """map -> odom (identity, see MAP_FRAME) and base_link -> each sensor from ``frames``
+    (:class:`himos_core.params.FramesParams`)."""
+    out = [transform(MAP_FRAME, ODOM_FRAME, stamp)]
+    for name in SENSOR_FRAMES:
+        m = getattr(frames, name)
+        out.append(transform(BASE_FRAME, name, stamp, m.x, m.y, m.z, m.roll, m.pitch, m.yaw))
+    return out
+
+
+def base_transform(pose: np.ndarray, stamp: Time) -> TransformStamped:
+    """odom -> base_link at ``pose`` [x, y, yaw]."""
+    return transform(ODOM_FRAME, BASE_FRAME, stamp, pose[0], pose[1], 0.0, 0.0, 0.0, pose[2])
+
+
+def body_twist(prev: np.ndarray, pose: np.ndarray, dt: float) -> Twist:
+    """The body-frame velocity that moved the vehicle from ``prev`` to ``pose`` in ``dt`` (the
+    clipped, boundary-stopped command the simulator applied), as Odometry's twist in base_link."""
+    msg = Twist()
+    if dt > 0:
+        dx, dy = (pose[0] - prev[0]) / dt, (pose[1] - prev[1]) / dt
+        c, s = math.cos(prev[2]), math.sin(prev[2])
+        msg.linear.x, msg.linear.y = c * dx + s * dy, -s * dx + c * dy
+        msg.angular.z = math.atan2(math.sin(pose[2] - prev[2]), math.cos(pose[2] - prev[2])) / dt
     return msg
 
 

@@ -11,7 +11,8 @@ records are both built from it):
 * ``latest`` - state a late joiner needs (odometry, belief layers, the directive): transient local, depth 10;
 * ``latched`` - published once (the ground truth, for display): transient local, depth 1;
 * ``clock`` - /clock, depth 10;
-* ``graph`` - the lockstep start-up handshake (lockstep.py): transient local, depth 1.
+* ``graph`` - the lockstep start-up handshake (lockstep.py): transient local, depth 1;
+* ``tf``, ``tf_static`` - what tf2_ros' broadcasters offer (depth 100; transient local, depth 1).
 """
 from __future__ import annotations
 
@@ -35,6 +36,8 @@ QOS: dict[str, QosSpec] = {
     "latched": QosSpec(1, "transient_local"),
     "clock": QosSpec(10),
     "graph": QosSpec(1, "transient_local"),
+    "tf": QosSpec(100),                            # as tf2_ros' TransformBroadcaster
+    "tf_static": QosSpec(1, "transient_local"),    # as tf2_ros' StaticTransformBroadcaster
 }
 
 
@@ -73,6 +76,8 @@ def import_type(ros_type: str):
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "clock")
 ODOM = Topic("/himos/odom", "nav_msgs/msg/Odometry", "latest")
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", "tf")
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", "tf_static")
 CMD_VEL = Topic("/himos/cmd_vel", "geometry_msgs/msg/TwistStamped", "reliable")
 OBS_FLS = Topic("/himos/observations/fls", "himos_msgs/msg/ScoutingObservation", "reliable")
 OBS_FLC = Topic("/himos/observations/flc", "himos_msgs/msg/ScoutingObservation", "reliable")
@@ -94,7 +99,7 @@ GRAPH_STATE = Topic("/himos/graph/state", "himos_msgs/msg/NodeState", "graph", r
 
 PLAN_GLOBAL = Service("/himos/plan_global", "himos_msgs/srv/PlanGlobal")
 
-TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, CMD_VEL, OBS_FLS, OBS_FLC, DLC, MISSION_STATUS, TRUTH_SUBSTRATE,
+TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, TF, TF_STATIC, CMD_VEL, OBS_FLS, OBS_FLC, DLC, MISSION_STATUS, TRUTH_SUBSTRATE,
                              TRUTH_CORAL, BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
                              GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE)
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}

@@ -42,7 +42,7 @@ from himos_core.params import load_params
 from himos_core.planner_api import Directive, HierarchicalPlanner, MissionContext, PlanStats
 from himos_core.ros import topics as T
 from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
-from himos_core.ros.convert import FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_core.ros.convert import BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan
@@ -260,30 +260,28 @@ class LocalPlannerNode(Node):
         stamp = to_time(t)
         out = MarkerArray()
 
-        def marker(mid: int, ns: str, kind: int, color: ColorRGBA, width: float = 0.05) -> Marker:
+        def marker(mid: int, ns: str, kind: int, color: ColorRGBA, width: float = 0.05, frame: str = FRAME) -> Marker:
             m = Marker()
             m.header.stamp = stamp
-            m.header.frame_id = FRAME
+            m.header.frame_id = frame
             m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
             m.pose.orientation.w = 1.0
             m.scale.x = m.scale.y = m.scale.z = width
             m.color = color
             return m
 
+        # The sensor footprints in their own frames (TF places them at the pose of the stamp).
         s = self.params.sensors
         for mid, (ns, sensor, col) in enumerate([("fls_sector", s.fls, _color(0.2, 0.6, 1.0, 0.8)),
                                                  ("flc_sector", s.flc, _color(1.0, 0.85, 0.1, 0.9))]):
-            m = marker(mid, ns, Marker.LINE_STRIP, col)
-            angles = np.linspace(-sensor.half_fov, sensor.half_fov, 16) + pose[2]
-            pts = [(pose[0], pose[1])] + [(pose[0] + sensor.range * math.cos(a), pose[1] + sensor.range * math.sin(a))
-                                          for a in angles] + [(pose[0], pose[1])]
+            m = marker(mid, ns, Marker.LINE_STRIP, col, frame=ns.split("_")[0])
+            angles = np.linspace(-sensor.half_fov, sensor.half_fov, 16)
+            pts = [(0.0, 0.0)] + [(sensor.range * math.cos(a), sensor.range * math.sin(a)) for a in angles] + [(0.0, 0.0)]
             m.points = [Point(x=float(x), y=float(y)) for x, y in pts]
             out.markers.append(m)
-        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0))
+        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0), frame=BASE_FRAME)
         h = s.dlc.side / 2
-        c, sn = math.cos(pose[2]), math.sin(pose[2])
-        corners = [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]
-        m.points = [Point(x=pose[0] + c * a - sn * b, y=pose[1] + sn * a + c * b) for a, b in corners]
+        m.points = [Point(x=a, y=b) for a, b in [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]]
         out.markers.append(m)
         directives = self.planner.directives if isinstance(self.planner, HierarchicalPlanner) else []
         if directives:

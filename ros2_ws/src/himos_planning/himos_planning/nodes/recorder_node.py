@@ -32,7 +32,7 @@ OPTIONAL = {T.BELIEF_STATE.name: T.BELIEF_STATE.type}
 # Topics published transient-local (state and display layers); the rest is volatile, and a
 # subscription must not ask for more durability than the publisher offers.
 _LATCHED_TOPICS = {t.name for t in T.TOPICS if t.transient_local}
-_UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray"}
+_UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray", "tf2_msgs/msg/TFMessage"}
 
 
 _import = T.import_type

@@ -46,12 +46,14 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from himos_core.params import load_params
 from himos_core.ros import topics as T
 from himos_core.ros.common import (LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path,
                                    run_node, steady_clock)
-from himos_core.ros.convert import FRAME, dlc_to_msg, from_time, observation_to_msg, occupancy_grid, to_pose, to_time
+from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transform, body_twist, dlc_to_msg, from_time,
+                                    observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time)
 from himos_core.ros.lockstep import GRAPH_QOS, start_blockers, who_is_late
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
@@ -117,13 +119,16 @@ class SimNode(Node):
 
         self.pub_clock = self.create_publisher(Clock, T.CLOCK.name, 10)
         self.pub_odom = self.create_publisher(Odometry, T.ODOM.name, LATEST)
+        self.pub_tf = self.create_publisher(TFMessage, T.TF.name, T.qos(T.TF))
+        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.name, T.qos(T.TF_STATIC))
         self.pub_fls = self.create_publisher(ScoutingObservation, T.OBS_FLS.name, RELIABLE)
         self.pub_flc = self.create_publisher(ScoutingObservation, T.OBS_FLC.name, RELIABLE)
         self.pub_dlc = self.create_publisher(DlcSample, T.DLC.name, RELIABLE)
         self.pub_status = self.create_publisher(MissionStatus, T.MISSION_STATUS.name, RELIABLE)
         self.pub_truth_s = self.create_publisher(OccupancyGrid, T.TRUTH_SUBSTRATE.name, LATCHED)
         self.pub_truth_c = self.create_publisher(OccupancyGrid, T.TRUTH_CORAL.name, LATCHED)
-        self._own_writers = {T.CLOCK.name: self.pub_clock, T.ODOM.name: self.pub_odom,
+        self._own_writers = {T.CLOCK.name: self.pub_clock, T.ODOM.name: self.pub_odom, T.TF.name: self.pub_tf,
+                             T.TF_STATIC.name: self.pub_tf_static,
                              T.OBS_FLS.name: self.pub_fls, T.OBS_FLC.name: self.pub_flc,
                              T.DLC.name: self.pub_dlc, T.MISSION_STATUS.name: self.pub_status,
                              T.TRUTH_SUBSTRATE.name: self.pub_truth_s, T.TRUTH_CORAL.name: self.pub_truth_c}
@@ -131,6 +136,8 @@ class SimNode(Node):
         self.create_subscription(NodeState, T.GRAPH_STATE.name, self.on_graph_state, GRAPH_QOS)
 
         stamp = to_time(0.0)
+        self.pub_tf_static.publish(TFMessage(transforms=static_transforms(self.params.frames, stamp)))
+        self._prev_pose = self.sim.pose.copy()
         g = self.world.grid
         self.pub_truth_s.publish(occupancy_grid(g, np.where(self.world.substrate.ravel(), 100, 0), stamp))
         self.pub_truth_c.publish(occupancy_grid(g, np.where(self.world.targets.ravel(), 100, 0), stamp))
@@ -179,10 +186,13 @@ class SimNode(Node):
         stamp = to_time(self.sim.t)
         odom = Odometry()
         odom.header.stamp = stamp
-        odom.header.frame_id = FRAME
-        odom.child_frame_id = "base_link"
+        odom.header.frame_id = ODOM_FRAME
+        odom.child_frame_id = BASE_FRAME
         odom.pose.pose = to_pose(self.sim.pose)
+        odom.twist.twist = body_twist(self._prev_pose, self.sim.pose, self.dt if self.sim.steps else 0.0)
+        self._prev_pose = self.sim.pose.copy()
         self._last_update = [(self.pub_clock, Clock(clock=stamp)), (self.pub_odom, odom),
+                             (self.pub_tf, TFMessage(transforms=[base_transform(self.sim.pose, stamp)])),
                              (self.pub_fls, observation_to_msg(update.fls)),
                              (self.pub_flc, observation_to_msg(update.flc)), (self.pub_dlc, dlc_to_msg(update.dlc))]
         for pub, msg in self._last_update:
