@@ -33,7 +33,7 @@ from pathlib import Path
 
 from himos_core.ros import topics as T
 from himos_core.ros.env import apply_discovery_defaults
-from himos_sim.mission_graph import mission_graph
+from himos_sim.mission_graph import graph_namespace, mission_graph
 
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
@@ -74,6 +74,7 @@ class Mission:
         self.args = args
         self.children: dict[str, subprocess.Popen] = {}
         self.params: dict[str, dict] = {}
+        self.extra_args: dict[str, list[str]] = {}
         self.restarts: dict[str, int] = {}
         self.log_dir = Path(args.log_dir or (str(args.bag) + ".logs" if args.bag else "out/mission_logs"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -85,10 +86,11 @@ class Mission:
         self.env.setdefault("PYTHONUNBUFFERED", "1")
         self._write_pids()       # replaces the pids of an earlier mission that used this log dir
 
-    def start(self, name: str, params: dict) -> None:
+    def start(self, name: str, params: dict, extra_args: list[str] = ()) -> None:
         self.params[name] = params
+        self.extra_args[name] = list(extra_args)
         log = open(self.log_dir / f"{name}.log", "a")
-        self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params), stdout=log,
+        self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params) + list(extra_args), stdout=log,
                                                stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
         self._write_pids()
 
@@ -131,6 +133,8 @@ def add_subcommand(sub) -> None:
     p.add_argument("--bag", default=None, help="record a rosbag2 MCAP bag into this folder (must not exist)")
     p.add_argument("--log-dir", default=None, help="node logs (default: <bag>.logs or out/mission_logs)")
     p.add_argument("--timeout", type=float, default=7200.0, help="wall-time limit of the whole mission [s]")
+    p.add_argument("--namespace", default="", help="ROS namespace of the whole graph (e.g. auv1), so several "
+                   "missions share one ROS domain (set ROS_DOMAIN_ID for them)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.set_defaults(func=main)
 
@@ -154,14 +158,20 @@ def main(args: argparse.Namespace) -> int:
     if args.plot and not args.bag:
         print("himos mission: --plot draws from the bag; give --bag too", file=sys.stderr)
         return 2
+    try:
+        graph_namespace(args.namespace)
+    except ValueError as exc:
+        print(f"himos mission: {exc}", file=sys.stderr)
+        return 2
     mission = Mission(args)
     graph = mission_graph(planner=args.planner, map_path=str(resolve_map_path(args.map)), start=args.start,
                           budget=args.budget, seed=args.seed, mode=args.mode, params_file=args.params or "",
-                          bag=str(args.bag) if args.bag else None, extra_waits=[FOLLOWER])
+                          bag=str(args.bag) if args.bag else None, extra_waits=[FOLLOWER],
+                          namespace=args.namespace)
     status = None
     try:
         for spec in graph:
-            mission.start(spec.executable, spec.params)
+            mission.start(spec.executable, spec.params, spec.ros_args)
         status = _follow(mission, args)
     except KeyboardInterrupt:
         print("himos mission: interrupted", file=sys.stderr)
@@ -203,12 +213,12 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
     os.environ.update({k: v for k, v in mission.env.items() if k.startswith("ROS_")})
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    node = Node(FOLLOWER, context=context)
+    node = Node(FOLLOWER, context=context, namespace=graph_namespace(args.namespace)[0] or None)
     last: list = [None]
-    node.create_subscription(MissionStatus, T.MISSION_STATUS.name, lambda m: last.__setitem__(0, m), RELIABLE)
+    node.create_subscription(MissionStatus, T.MISSION_STATUS.rel, lambda m: last.__setitem__(0, m), RELIABLE)
     graph = GraphMember(node, [T.MISSION_STATUS.name], {})
     stall_seen = ""
-    pub = node.create_publisher(MissionStatus, T.MISSION_STATUS.name, RELIABLE)
+    pub = node.create_publisher(MissionStatus, T.MISSION_STATUS.rel, RELIABLE)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     t0 = time.monotonic()
@@ -234,7 +244,7 @@ def _follow(mission: Mission, args: argparse.Namespace) -> dict:
                     mission.restarts[name] = mission.restarts.get(name, 0) + 1
                     print(f"himos mission: node {name} exited with code {code}; restarting it "
                           f"({mission.restarts[name]}/{MAX_RESTARTS})", file=sys.stderr, flush=True)
-                    mission.start(name, mission.params[name])
+                    mission.start(name, mission.params[name], mission.extra_args[name])
                     dead.remove((name, code))
             if dead:
                 name, code = dead[0]

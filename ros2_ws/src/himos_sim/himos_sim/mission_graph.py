@@ -7,6 +7,7 @@ cannot drift apart.  ROS-free: plain data.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 #: Planners whose local planner node asks the global planner *service*; the others plan in-process.
@@ -20,16 +21,42 @@ class NodeSpec:
     package: str
     executable: str             # console entry point
     params: dict = field(default_factory=dict)
+    namespace: str = ""         # ROS namespace of the whole graph ("" = the root)
+    remaps: tuple = ()          # (from, to) name remappings
+
+    @property
+    def ros_args(self) -> list[str]:
+        """The namespace and remappings as ``--ros-args`` items (the parameters apart)."""
+        out = ["-r", f"__ns:={self.namespace}"] if self.namespace else []
+        for src, dst in self.remaps:
+            out += ["-r", f"{src}:={dst}"]
+        return out
+
+
+def graph_namespace(namespace: str | None) -> tuple[str, tuple]:
+    """``/auv1`` and its remappings for ``auv1`` (None or "" = the root namespace, none).
+
+    The nodes' own endpoints are relative (topics.py), so the namespace moves them; the sim-time
+    subscription every node makes is the absolute /clock, so it is remapped to the graph's own
+    ``clock``: two vehicles then share a ROS domain without sharing a clock."""
+    ns = (namespace or "").strip("/")
+    if not ns:
+        return "", ()
+    if not all(part and (part[0].isalpha() or part[0] == "_") and all(c.isalnum() or c == "_" for c in part)
+               for part in ns.split("/")):
+        raise ValueError(f"namespace {namespace!r} is not a valid ROS namespace (letters, digits, _, /)")
+    return "/" + ns, (("/clock", "clock"),)
 
 
 def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: int, mode: str = "lockstep",
                   params_file: str = "", bag: str | None = None, extra_waits=(),
-                  sim_params: dict | None = None) -> list[NodeSpec]:
+                  sim_params: dict | None = None, namespace: str | None = None) -> list[NodeSpec]:
     """The nodes of one mission, in start order: recorder (with ``bag``), simulator, belief
     mapper, global planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`), local planner.
 
     The simulator starts the mission (t = 0) once every other node, and ``extra_waits`` (e.g. the
     launcher's own follower node), has announced and matched (himos_core/ros/lockstep.py).
+    ``namespace`` puts the whole graph under one ROS namespace (:func:`graph_namespace`).
     """
     # Sim time in lockstep (the nodes' clocks follow /clock, i.e. mission time); wall time in real time.
     common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep"}
@@ -50,4 +77,5 @@ def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: in
     sim = NodeSpec(SIM_NODE, "himos_sim", "himos_sim_node",
                    {**common, "start": [float(v) for v in start], "budget": float(budget), "seed": int(seed),
                     "mode": mode, "wait_for_nodes": waits, **(sim_params or {})})
-    return nodes + [sim] + planners
+    ns, remaps = graph_namespace(namespace)
+    return [dataclasses.replace(n, namespace=ns, remaps=remaps) for n in nodes + [sim] + planners]

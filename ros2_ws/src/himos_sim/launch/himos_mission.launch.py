@@ -28,6 +28,7 @@ ARGS = {
     "params_file": ("", "parameter file ('' = the shipped Tab. I file)"),
     "mode": ("lockstep", "lockstep or realtime"),
     "bag": ("", "record a rosbag2 MCAP bag into this folder ('' = no recording)"),
+    "namespace": ("", "ROS namespace of the whole graph, e.g. auv1 ('' = the root)"),
 }
 
 
@@ -35,8 +36,9 @@ def _nodes(context):
     v = {name: LaunchConfiguration(name).perform(context) for name in ARGS}
     graph = mission_graph(planner=v["planner"], map_path=v["map"], start=yaml.safe_load(v["start"]),
                           budget=float(v["budget"]), seed=int(v["seed"]), mode=v["mode"],
-                          params_file=v["params_file"], bag=v["bag"] or None)
-    return [Node(package=spec.package, executable=spec.executable, name=spec.name, parameters=[spec.params])
+                          params_file=v["params_file"], bag=v["bag"] or None, namespace=v["namespace"])
+    return [Node(package=spec.package, executable=spec.executable, name=spec.name, parameters=[spec.params],
+                 namespace=spec.namespace, remappings=list(spec.remaps))
             for spec in graph]
 
 

@@ -46,7 +46,7 @@ class GraphMember:
         self.publishes = dict(publishes)
         self.running = False
         self.last_t = -1.0
-        self._pub = node.create_publisher(NodeState, T.GRAPH_STATE.name, GRAPH_QOS)
+        self._pub = node.create_publisher(NodeState, T.GRAPH_STATE.rel, GRAPH_QOS)
         # steady clock: with use_sim_time there is no /clock before the mission starts
         self._timer = node.create_timer(ANNOUNCE_PERIOD, self.announce, clock=steady_clock())
         self.announce()

@@ -1,5 +1,10 @@
 """Every HIMoS topic and service, once: name, message type, QoS and whether the bag records it.
 
+**Names and namespaces.**  ``name`` is the topic's full name in the root namespace (``/himos/odom``),
+what bags and offline tools see by default; nodes create their endpoints with the *relative*
+:attr:`Topic.rel` (``himos/odom``), so a graph started in namespace ``/auv1`` uses ``/auv1/himos/odom``,
+``/auv1/clock`` and ``/auv1/tf`` (:meth:`Topic.under`), and two vehicles share a ROS domain.
+
 Publishers, subscribers, the recorder, replay, evaluation and the tests read this table, so a
 topic is renamed in one place.  The module imports no ROS package (offline tools read bags with
 it); :func:`qos` returns the rclpy profile and :meth:`Topic.msg` the message class, both on demand.
@@ -49,6 +54,15 @@ class Topic:
     recorded: bool = True     # in the bag by default (``himos_recorder``)
 
     @property
+    def rel(self) -> str:
+        """The relative name nodes use: resolved against the node's namespace."""
+        return self.name.lstrip("/")
+
+    def under(self, namespace: str = "/") -> str:
+        """The full name of this topic in ``namespace``."""
+        return "/" + "/".join(p for p in (namespace.strip("/"), self.rel) if p)
+
+    @property
     def offered_qos(self) -> QosSpec:
         return QOS[self.qos_class]
 
@@ -66,6 +80,16 @@ class Topic:
 class Service:
     name: str
     type: str                 # "pkg/srv/Name"
+
+    @property
+    def rel(self) -> str:
+        return self.name.lstrip("/")
+
+
+def strip_namespace(full_name: str, namespace: str = "/") -> str:
+    """The root-namespace name of a topic recorded in ``namespace`` (inverse of :meth:`Topic.under`)."""
+    prefix = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return full_name[len(prefix):] if prefix and full_name.startswith(prefix + "/") else full_name
 
 
 def import_type(ros_type: str):

@@ -58,13 +58,13 @@ class BeliefMapperNode(Node):
         self.rejected = 0
         self.updates = 0
 
-        self.pub_state = self.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
-        self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.name, LATEST)
-        self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.name, LATEST)
-        self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.name, LATEST)
-        self.create_subscription(ScoutingObservation, T.OBS_FLS.name, self.on_scout, RELIABLE)
-        self.create_subscription(ScoutingObservation, T.OBS_FLC.name, self.on_scout, RELIABLE)
-        self.create_subscription(DlcSample, T.DLC.name, self.on_dlc, RELIABLE)
+        self.pub_state = self.create_publisher(BeliefState, T.BELIEF_STATE.rel, LATEST)
+        self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.rel, LATEST)
+        self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.rel, LATEST)
+        self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.rel, LATEST)
+        self.create_subscription(ScoutingObservation, T.OBS_FLS.rel, self.on_scout, RELIABLE)
+        self.create_subscription(ScoutingObservation, T.OBS_FLC.rel, self.on_scout, RELIABLE)
+        self.create_subscription(DlcSample, T.DLC.rel, self.on_dlc, RELIABLE)
         self.graph = GraphMember(self, [T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name],
                                  {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
                                   T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy})

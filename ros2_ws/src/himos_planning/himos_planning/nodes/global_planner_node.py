@@ -63,10 +63,10 @@ class GlobalPlannerNode(Node):
         # A request may wait for the belief it names, so beliefs arrive on a helper node with an
         # executor of its own (common.BackgroundSpin says why not a multi-threaded executor).
         self._belief_spin = BackgroundSpin(Node("global_planner_belief", context=self.context))
-        self._belief_spin.node.create_subscription(BeliefState, T.BELIEF_STATE.name, self.on_belief, LATEST)
+        self._belief_spin.node.create_subscription(BeliefState, T.BELIEF_STATE.rel, self.on_belief, LATEST)
         # A deep request queue: with the services' default depth of 10, a burst of bad requests
         # would push a good one out unanswered.
-        self.create_service(PlanGlobal, T.PLAN_GLOBAL.name, self.on_request, qos_profile=RELIABLE)
+        self.create_service(PlanGlobal, T.PLAN_GLOBAL.rel, self.on_request, qos_profile=RELIABLE)
         self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.PLAN_GLOBAL.name], {})
         self.get_logger().info("ready: /himos/plan_global")
 

@@ -148,14 +148,14 @@ class LocalPlannerNode(Node):
         # The control callback waits for the global planner's reply, so the client lives on a
         # helper node whose own executor receives it (common.BackgroundSpin says why not threads).
         self._client_spin = BackgroundSpin(Node("local_planner_global_client", context=self.context))
-        self.client = self._client_spin.node.create_client(PlanGlobal, T.PLAN_GLOBAL.name)
-        self.create_subscription(BeliefState, T.BELIEF_STATE.name, self.on_belief, LATEST)
-        self.create_subscription(Odometry, T.ODOM.name, self.on_odom, LATEST)
-        self.pub_cmd = self.create_publisher(TwistStamped, T.CMD_VEL.name, RELIABLE)
-        self.pub_plan = self.create_publisher(LocalPlan, T.LOCAL_PLAN.name, RELIABLE)
-        self.pub_path = self.create_publisher(Path, T.LOCAL_PATH.name, RELIABLE)
-        self.pub_directive = self.create_publisher(GlobalDirective, T.GLOBAL_DIRECTIVE.name, LATEST)
-        self.pub_markers = self.create_publisher(MarkerArray, T.MARKERS.name, RELIABLE)
+        self.client = self._client_spin.node.create_client(PlanGlobal, T.PLAN_GLOBAL.rel)
+        self.create_subscription(BeliefState, T.BELIEF_STATE.rel, self.on_belief, LATEST)
+        self.create_subscription(Odometry, T.ODOM.rel, self.on_odom, LATEST)
+        self.pub_cmd = self.create_publisher(TwistStamped, T.CMD_VEL.rel, RELIABLE)
+        self.pub_plan = self.create_publisher(LocalPlan, T.LOCAL_PLAN.rel, RELIABLE)
+        self.pub_path = self.create_publisher(Path, T.LOCAL_PATH.rel, RELIABLE)
+        self.pub_directive = self.create_publisher(GlobalDirective, T.GLOBAL_DIRECTIVE.rel, LATEST)
+        self.pub_markers = self.create_publisher(MarkerArray, T.MARKERS.rel, RELIABLE)
         writers = {T.CMD_VEL.name: self.pub_cmd, T.LOCAL_PLAN.name: self.pub_plan, T.LOCAL_PATH.name: self.pub_path,
                    T.GLOBAL_DIRECTIVE.name: self.pub_directive, T.MARKERS.name: self.pub_markers}
         if name == "himos":

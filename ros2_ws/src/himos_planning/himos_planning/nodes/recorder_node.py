@@ -63,13 +63,17 @@ class RecorderNode(Node):
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
         self.writer = BagWriter(bag, max_bag_duration=float(max_bag_duration),
                                 custom_data={"planner": self.get_parameter("planner").value,
-                                             "map": self.get_parameter("map").value})
+                                             "map": self.get_parameter("map").value,
+                                             "namespace": self.get_namespace()})
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         self._known = known
         self._subs = {}
+        # ``topic`` (the table's root-namespace name) labels the handshake; the bag holds the name
+        # the topic resolves to in this node's namespace (/auv1/himos/odom under /auv1).
+        self._resolved = {t: self.resolve_topic_name(t.lstrip("/")) for t in wanted}
         for topic in wanted:
-            self.writer.add_topic(topic, known[topic])
+            self.writer.add_topic(self._resolved[topic], known[topic], T.BY_NAME[topic].offered_qos)
             self._subscribe(topic)
         self.graph = GraphMember(self, wanted, {})
         self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
@@ -79,8 +83,8 @@ class RecorderNode(Node):
         # Transient-local where the publisher is, to also catch what was latched before we joined.
         durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in _LATCHED_TOPICS else DurabilityPolicy.VOLATILE
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
-        self._subs[topic] = self.create_subscription(_import(msgtype), topic, self._callback(topic, msgtype),
-                                                     qos, raw=True)
+        self._subs[topic] = self.create_subscription(_import(msgtype), topic.lstrip("/"),
+                                                     self._callback(topic, msgtype), qos, raw=True)
 
     def _callback(self, topic: str, msgtype: str):
         stamped = msgtype not in _UNSTAMPED_TYPES
@@ -96,7 +100,7 @@ class RecorderNode(Node):
                 nsec = int.from_bytes(data[8:12], "little")
                 stamp_ns = sec * 1_000_000_000 + nsec
                 self.mission_ns = max(self.mission_ns, stamp_ns)
-            self.writer.write(topic, self.epoch_ns + stamp_ns, data)
+            self.writer.write(self._resolved[topic], self.epoch_ns + stamp_ns, data)
             if topic == T.MISSION_STATUS.name and not self.graph.running:
                 self.graph.answered(stamp_ns * 1e-9)   # the mission runs: no more announcements
 

@@ -245,6 +245,14 @@ def read_metadata(bag: str | Path) -> dict:
     return info
 
 
+def bag_namespace(bag: str | Path) -> str:
+    """The ROS namespace the recorder ran in (``custom_data.namespace``; "/" for older bags)."""
+    bag = Path(bag)
+    if not (bag / "metadata.yaml").exists():
+        return "/"
+    return str((read_metadata(bag).get("custom_data") or {}).get("namespace") or "/")
+
+
 def bag_files(bag: str | Path) -> list[Path]:
     """The bag's MCAP files in recording order: the listed ones, then the open one, then any other."""
     bag = Path(bag)

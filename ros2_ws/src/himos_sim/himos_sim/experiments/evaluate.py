@@ -17,7 +17,7 @@ import numpy as np
 from himos_core.results import MissionResult
 from himos_core.ros import topics as T
 from himos_core.world.grid import GridSpec, SeabedWorld
-from himos_planning.recording.bag import read_messages, typestore
+from himos_planning.recording.bag import bag_namespace, read_messages, typestore
 
 TOPICS = {T.MISSION_STATUS.name, T.DLC.name, T.ODOM.name, T.TRUTH_SUBSTRATE.name, T.TRUTH_CORAL.name}
 _TRUTH = {t.name for t in T.TRUTH_TOPICS}
@@ -42,7 +42,9 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
     dlc: dict[float, tuple[float, int, int]] = {}
     odom: dict[float, list[float]] = {}
     counts: dict[str, int] = {}
-    for topic, msgtype, _, raw in read_messages(bag, TOPICS):
+    ns = bag_namespace(bag)   # a mission under /auv1 recorded /auv1/himos/dlc, ...
+    for topic, msgtype, _, raw in read_messages(bag, {T.BY_NAME[t].under(ns) for t in TOPICS}):
+        topic = T.strip_namespace(topic, ns)
         msg = store.deserialize_cdr(raw, msgtype)
         counts[topic] = counts.get(topic, 0) + 1
         if topic == T.MISSION_STATUS.name:

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from himos_planning.recording.bag import read_messages
+from himos_planning.recording.bag import bag_namespace, read_messages
 
 
 def add_subcommand(sub) -> None:
@@ -27,7 +27,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
     from rclpy.node import Node
 
     from himos_core.ros import topics as T
-    from himos_core.ros.common import LATCHED, RELIABLE
+    from himos_core.ros.common import RELIABLE
     from himos_planning.nodes.recorder_node import OPTIONAL, RECORDED, _import
 
     if not rate > 0:
@@ -41,12 +41,15 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
         node = Node("himos_replay")
     publishers = {}
     known = {**RECORDED, **OPTIONAL}
+    ns = bag_namespace(bag)
     count = 0
     t_first, wall0 = None, time.monotonic()
     try:
         for topic, msgtype, log_ns, data in read_messages(bag, topics):
             if topic not in publishers:
-                qos = LATCHED if topic in {t.name for t in T.TRUTH_TOPICS} else RELIABLE
+                # the QoS the topic is published with live (latched layers stay transient-local)
+                entry = T.BY_NAME.get(T.strip_namespace(topic, ns))
+                qos = T.qos(entry) if entry is not None else RELIABLE
                 publishers[topic] = node.create_publisher(_import(known.get(topic, msgtype)), topic, qos)
             if t_first is None:
                 t_first = log_ns

@@ -31,7 +31,7 @@ def _params(**values) -> list[Parameter]:
 
 def run_composed(map_name: str, start, budget: float, seed: int, planner: str = "himos", params_file: str = "",
                  timeout: float = 600.0, extra_nodes=(), sim_params: dict | None = None, mode: str = "lockstep",
-                 before_start=None) -> dict:
+                 before_start=None, namespace: str | None = None) -> dict:
     """Fly one mission through the node graph; returns the simulator's timeline and trajectory,
     and each node's ``(use_sim_time, clock now [ns])`` at the end (``clocks``).
 
@@ -45,9 +45,11 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
     spins: list[BackgroundSpin] = []
     try:
         graph = mission_graph(planner=planner, map_path=map_name, start=start, budget=budget, seed=seed,
-                              mode=mode, params_file=params_file, sim_params=sim_params)
+                              mode=mode, params_file=params_file, sim_params=sim_params, namespace=namespace)
         for spec in graph:
-            nodes.append(NODE_CLASSES[spec.executable](context=context, parameter_overrides=_params(**spec.params)))
+            nodes.append(NODE_CLASSES[spec.executable](context=context, parameter_overrides=_params(**spec.params),
+                                                       namespace=spec.namespace or None,
+                                                       cli_args=["--ros-args", *spec.ros_args] if spec.ros_args else None))
         by_exe = {spec.executable: node for spec, node in zip(graph, nodes)}
         sim, local = by_exe["himos_sim_node"], by_exe["local_planner"]
         for factory in extra_nodes:

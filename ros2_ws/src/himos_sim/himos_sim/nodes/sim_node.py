@@ -117,23 +117,23 @@ class SimNode(Node):
         self._reported_at = 0.0
         self._stall = ""
 
-        self.pub_clock = self.create_publisher(Clock, T.CLOCK.name, 10)
-        self.pub_odom = self.create_publisher(Odometry, T.ODOM.name, LATEST)
-        self.pub_tf = self.create_publisher(TFMessage, T.TF.name, T.qos(T.TF))
-        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.name, T.qos(T.TF_STATIC))
-        self.pub_fls = self.create_publisher(ScoutingObservation, T.OBS_FLS.name, RELIABLE)
-        self.pub_flc = self.create_publisher(ScoutingObservation, T.OBS_FLC.name, RELIABLE)
-        self.pub_dlc = self.create_publisher(DlcSample, T.DLC.name, RELIABLE)
-        self.pub_status = self.create_publisher(MissionStatus, T.MISSION_STATUS.name, RELIABLE)
-        self.pub_truth_s = self.create_publisher(OccupancyGrid, T.TRUTH_SUBSTRATE.name, LATCHED)
-        self.pub_truth_c = self.create_publisher(OccupancyGrid, T.TRUTH_CORAL.name, LATCHED)
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, 10)
+        self.pub_odom = self.create_publisher(Odometry, T.ODOM.rel, LATEST)
+        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, T.qos(T.TF))
+        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, T.qos(T.TF_STATIC))
+        self.pub_fls = self.create_publisher(ScoutingObservation, T.OBS_FLS.rel, RELIABLE)
+        self.pub_flc = self.create_publisher(ScoutingObservation, T.OBS_FLC.rel, RELIABLE)
+        self.pub_dlc = self.create_publisher(DlcSample, T.DLC.rel, RELIABLE)
+        self.pub_status = self.create_publisher(MissionStatus, T.MISSION_STATUS.rel, RELIABLE)
+        self.pub_truth_s = self.create_publisher(OccupancyGrid, T.TRUTH_SUBSTRATE.rel, LATCHED)
+        self.pub_truth_c = self.create_publisher(OccupancyGrid, T.TRUTH_CORAL.rel, LATCHED)
         self._own_writers = {T.CLOCK.name: self.pub_clock, T.ODOM.name: self.pub_odom, T.TF.name: self.pub_tf,
                              T.TF_STATIC.name: self.pub_tf_static,
                              T.OBS_FLS.name: self.pub_fls, T.OBS_FLC.name: self.pub_flc,
                              T.DLC.name: self.pub_dlc, T.MISSION_STATUS.name: self.pub_status,
                              T.TRUTH_SUBSTRATE.name: self.pub_truth_s, T.TRUTH_CORAL.name: self.pub_truth_c}
-        self.create_subscription(TwistStamped, T.CMD_VEL.name, self.on_cmd, RELIABLE)
-        self.create_subscription(NodeState, T.GRAPH_STATE.name, self.on_graph_state, GRAPH_QOS)
+        self.create_subscription(TwistStamped, T.CMD_VEL.rel, self.on_cmd, RELIABLE)
+        self.create_subscription(NodeState, T.GRAPH_STATE.rel, self.on_graph_state, GRAPH_QOS)
 
         stamp = to_time(0.0)
         self.pub_tf_static.publish(TFMessage(transforms=static_transforms(self.params.frames, stamp)))
