@@ -68,7 +68,7 @@ def test_launch_file_starts_existing_entry_points_with_declared_parameters():
         text = (ROOT / "ros2_ws/src" / source).read_text()
         assert spec.params["use_sim_time"] is True, spec.name       # lockstep: sim time everywhere
         for key in spec.params:
-            if key != "use_sim_time":                                 # rclpy declares it on every node
+            if key != "use_sim_time" and "." not in key:   # rclpy declares use_sim_time; dotted: params.py
                 assert f'declare_parameter("{key}"' in text, (spec.executable, key)
     realtime = mission_graph(planner="himos", map_path="easy_01", start=[3.0, 3.0, 0.0], budget=10.0, seed=0,
                              bag="/tmp/b", mode="realtime")

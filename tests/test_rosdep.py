@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros2_ws" / "src"
 PACKAGES = ("himos_core", "himos_planning", "himos_sim")
 ROS_PACKAGES = {"rclpy", "launch", "launch_ros", "ament_index_python", "builtin_interfaces", "geometry_msgs",
-                "nav_msgs", "rosgraph_msgs", "std_msgs", "tf2_msgs", "visualization_msgs", "himos_msgs", *PACKAGES}
+                "nav_msgs", "rcl_interfaces", "rosgraph_msgs", "std_msgs", "tf2_msgs", "visualization_msgs", "himos_msgs", *PACKAGES}
 # import name -> rosdep key (system keys of rosdistro's python.yaml, or this project's pip keys)
 PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "PIL": "python3-pil",
                "matplotlib": "python3-matplotlib", "casadi": "python3-casadi-pip", "mcap": "python3-mcap-pip",

@@ -15,6 +15,27 @@ def _doctor(args: argparse.Namespace) -> int:
     return doctor.run(calls=args.calls)
 
 
+def _params(args: argparse.Namespace) -> int:
+    import yaml
+
+    from himos_core.params import ParamError, flatten, load_params, param_docs, ros_params_file
+
+    try:
+        params = load_params(args.params or None)
+    except ParamError as exc:
+        print(f"himos params: {exc}", file=sys.stderr)
+        return 2
+    if args.ros_file:
+        with open(args.ros_file, "w") as fh:
+            yaml.safe_dump(ros_params_file(params), fh, sort_keys=False)
+        print(f"wrote {args.ros_file} (use: --ros-args --params-file {args.ros_file})")
+        return 0
+    docs = param_docs()
+    for key, value in flatten(params).items():
+        print(f"{key:36s} {value!s:>12}  {docs.get(key, '')[:90]}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="himos", description="HIMoS: hierarchical informative multi-modal search")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -22,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("doctor", help="check the ROS 2 installation: interfaces and a DDS service round trip")
     p.add_argument("--calls", type=int, default=20, help="number of service round trips to time")
     p.set_defaults(func=_doctor)
+
+    p = sub.add_parser("params", help="the parameter file's values as ROS parameters (dotted keys), or a ROS params file")
+    p.add_argument("--params", default="", help="parameter file (default: the shipped one)")
+    p.add_argument("--ros-file", default=None, metavar="YAML", help="write a ROS 2 params file for every node")
+    p.set_defaults(func=_params)
 
     from himos_sim import launcher
     from himos_sim.experiments import evaluate, replay

@@ -52,6 +52,29 @@ def _executable(name: str) -> str:
     return found
 
 
+def parse_overrides(items) -> dict:
+    """``KEY=VALUE`` items -> {dotted key: value}; the keys must be the parameter file's, the values
+    are validated with the file's parser (one line naming the key)."""
+    import yaml
+
+    from himos_core.params import ParamError, Params, flatten, params_from_dict, unflatten
+
+    known = flatten(Params())
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or key not in known:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE with KEY a parameter of the file "
+                             f"(e.g. local_planner.w_terminal=3; `himos params` lists them)")
+        out[key] = yaml.safe_load(text)
+    try:
+        params_from_dict(unflatten({**known, **out}))
+    except ParamError as exc:
+        raise ValueError(f"--set: {exc}") from None
+    return out
+
+
 def _ros_args(params: dict) -> list[str]:
     out = ["--ros-args"]
     for key, value in params.items():
@@ -133,6 +156,9 @@ def add_subcommand(sub) -> None:
     p.add_argument("--bag", default=None, help="record a rosbag2 MCAP bag into this folder (must not exist)")
     p.add_argument("--log-dir", default=None, help="node logs (default: <bag>.logs or out/mission_logs)")
     p.add_argument("--timeout", type=float, default=7200.0, help="wall-time limit of the whole mission [s]")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a value of the parameter file for every node, e.g. local_planner.w_terminal=3 "
+                        "(repeatable; `himos params` lists the keys)")
     p.add_argument("--namespace", default="", help="ROS namespace of the whole graph (e.g. auv1), so several "
                    "missions share one ROS domain (set ROS_DOMAIN_ID for them)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
@@ -160,6 +186,7 @@ def main(args: argparse.Namespace) -> int:
         return 2
     try:
         graph_namespace(args.namespace)
+        overrides = parse_overrides(args.set)
     except ValueError as exc:
         print(f"himos mission: {exc}", file=sys.stderr)
         return 2
@@ -167,7 +194,7 @@ def main(args: argparse.Namespace) -> int:
     graph = mission_graph(planner=args.planner, map_path=str(resolve_map_path(args.map)), start=args.start,
                           budget=args.budget, seed=args.seed, mode=args.mode, params_file=args.params or "",
                           bag=str(args.bag) if args.bag else None, extra_waits=[FOLLOWER],
-                          namespace=args.namespace)
+                          namespace=args.namespace, overrides=overrides)
     status = None
     try:
         for spec in graph:

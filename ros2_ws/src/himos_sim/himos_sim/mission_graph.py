@@ -50,21 +50,26 @@ def graph_namespace(namespace: str | None) -> tuple[str, tuple]:
 
 def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: int, mode: str = "lockstep",
                   params_file: str = "", bag: str | None = None, extra_waits=(),
-                  sim_params: dict | None = None, namespace: str | None = None) -> list[NodeSpec]:
+                  sim_params: dict | None = None, namespace: str | None = None,
+                  overrides: dict | None = None) -> list[NodeSpec]:
     """The nodes of one mission, in start order: recorder (with ``bag``), simulator, belief
     mapper, global planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`), local planner.
 
     The simulator starts the mission (t = 0) once every other node, and ``extra_waits`` (e.g. the
     launcher's own follower node), has announced and matched (himos_core/ros/lockstep.py).
-    ``namespace`` puts the whole graph under one ROS namespace (:func:`graph_namespace`).
+    ``namespace`` puts the whole graph under one ROS namespace (:func:`graph_namespace`);
+    ``overrides`` (dotted keys of the parameter file, ``{"local_planner.w_terminal": 3.0}``) go to
+    every node, so the whole graph flies the same values (each node declares the ones it uses).
     """
     # Sim time in lockstep (the nodes' clocks follow /clock, i.e. mission time); wall time in real time.
-    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep"}
+    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep",
+              **(overrides or {})}
     nodes: list[NodeSpec] = []
     if bag:
         nodes.append(NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
                               {"bag": str(bag), "planner": planner, "map": common["map"],
-                               "use_sim_time": common["use_sim_time"]}))
+                               "params_file": common["params_file"], "use_sim_time": common["use_sim_time"],
+                               **(overrides or {})}))
     service = planner in GLOBAL_SERVICE_PLANNERS
     planners = [NodeSpec("belief_mapper", "himos_planning", "belief_mapper", dict(common))]
     if service:

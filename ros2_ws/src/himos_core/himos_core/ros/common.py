@@ -6,7 +6,10 @@ import sys
 import threading
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from himos_core.params import ParamError
@@ -42,6 +45,52 @@ LATEST = profile(QOS["latest"])
 
 class ParameterError(ValueError):
     """A node parameter is invalid (one line)."""
+
+
+#: Descriptions of the nodes' own parameters (the parameter file's values: himos_core.ros.params).
+NODE_PARAMETER_DOCS = {
+    "map": "map file (YAML) or suite map name",
+    "start": "start pose [x, y, yaw] in the map frame [m, m, rad]",
+    "budget": "mission time budget T_total [s]",
+    "seed": "seed of the sensor noise and of the planners",
+    "mode": "lockstep (every step waits for the graph) or realtime (2 Hz wall clock)",
+    "planner": "the planner the local planner node runs",
+    "bag": "output folder of the bag (must not exist)",
+    "topics": "topics to record (default: every recorded topic of the topic table)",
+    "max_bag_duration": "seconds of mission per bag file (rosbag2 --max-bag-duration; 0 = one file)",
+    "wait_for_nodes": "nodes whose start-up announcement the first update waits for",
+    "resend_after": "lockstep: resend an update nobody answered after this many seconds [s]",
+    "stall_report": "lockstep: say who holds the mission up every this many seconds [s]",
+}
+
+
+class HimosNode(Node):
+    """A node whose parameters behave as ROS users expect: each has a description, an integer is
+    accepted where a number is expected (``-p budget:=100``), and any other wrong type stops the
+    node with one :class:`ParameterError` line instead of rclpy's traceback."""
+
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        d = descriptor or ParameterDescriptor()
+        if not d.description:
+            d.description = NODE_PARAMETER_DOCS.get(name, "")
+        d.dynamic_typing = True
+        param = super().declare_parameter(name, value, d, ignore_override)
+        got = param.value
+        if value is None or got is None:
+            return param
+        if isinstance(value, float) and isinstance(got, int) and not isinstance(got, bool):
+            param = Parameter(name, value=float(got))
+            self.set_parameters([param])
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and \
+                (isinstance(got, bool) or not isinstance(got, (int, float))):
+            raise ParameterError(f"parameter '{name}' must be a number, got {got!r}")
+        elif isinstance(value, str) and not isinstance(got, str):
+            raise ParameterError(f"parameter '{name}' must be a string, got {got!r}")
+        elif isinstance(value, list) and not isinstance(got, list):
+            raise ParameterError(f"parameter '{name}' must be a list, got {got!r}")
+        return param
 
 
 def finite_floats(node, name: str, count: int) -> list[float]:
@@ -96,7 +145,7 @@ def run_node(factory, name: str, args=None, executor_factory=None) -> int:
     rclpy.init(args=args)
     try:
         node = factory()
-    except (ParameterError, ParamError, MapError, ValueError) as exc:
+    except (ParameterError, ParamError, MapError, ValueError, ParameterException) as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

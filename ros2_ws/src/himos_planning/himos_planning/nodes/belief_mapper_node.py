@@ -26,11 +26,10 @@ import sys
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid
-from rclpy.node import Node
 
-from himos_core.params import load_params
+from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
-from himos_core.ros.common import LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
+from himos_core.ros.common import HimosNode, LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
 from himos_core.ros.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
 from himos_core.ros.lockstep import GraphMember
 from himos_core.sensors import flc_model, fls_model
@@ -40,13 +39,13 @@ from himos_planning.belief import Belief, occupancy_values
 from himos_planning.nodes.convert import belief_to_msg
 
 
-class BeliefMapperNode(Node):
+class BeliefMapperNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("belief_mapper", **kwargs)
         self.declare_parameter("map", "easy_01")
         self.declare_parameter("params_file", "")
         self.declare_parameter("grid_period", 5.0)
-        self.params = load_params(self.get_parameter("params_file").value or None)
+        self.params = declare_params(self, ("world", "sensors", "belief"))
         # Only the map's geometry is used: the mapper never sees the ground truth.
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
         self.grid_period = float(self.get_parameter("grid_period").value)

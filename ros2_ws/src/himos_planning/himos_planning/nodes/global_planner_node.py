@@ -31,9 +31,9 @@ from collections import OrderedDict
 import numpy as np
 from rclpy.node import Node
 
-from himos_core.params import load_params
+from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
-from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
+from himos_core.ros.common import HimosNode, LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
 from himos_core.ros.convert import MessageError, from_pose, from_time
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
@@ -46,14 +46,14 @@ from himos_planning.nodes.convert import belief_from_msg, directive_to_msg
 KEEP = 8
 
 
-class GlobalPlannerNode(Node):
+class GlobalPlannerNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("global_planner", **kwargs)
         self.declare_parameter("map", "easy_01")
         self.declare_parameter("params_file", "")
         self.declare_parameter("seed", 0)
         self.declare_parameter("belief_wait", 10.0)
-        self.params = load_params(self.get_parameter("params_file").value or None)
+        self.params = declare_params(self, ("world", "vehicle", "sensors", "belief", "global_planner"))
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
         self.planner = GlobalPlanner(self.grid, self.params, seed=int(self.get_parameter("seed").value))
         self.belief_wait = float(self.get_parameter("belief_wait").value)

@@ -38,10 +38,10 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from himos_core.params import load_params
+from himos_core.ros.params import ALL_SECTIONS, declare_params
 from himos_core.planner_api import Directive, HierarchicalPlanner, MissionContext, PlanStats
 from himos_core.ros import topics as T
-from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
+from himos_core.ros.common import HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
 from himos_core.ros.convert import BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
@@ -101,7 +101,7 @@ def _color(r, g, b, a=1.0) -> ColorRGBA:
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
-class LocalPlannerNode(Node):
+class LocalPlannerNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("local_planner", **kwargs)
         self.declare_parameter("planner", "himos")
@@ -118,7 +118,7 @@ class LocalPlannerNode(Node):
         self.budget = float(self.get_parameter("budget").value)
         if not (math.isfinite(self.budget) and self.budget > 0):
             raise ParameterError(f"parameter 'budget' must be a positive number of seconds, got {self.budget}")
-        self.params = load_params(self.get_parameter("params_file").value or None)
+        self.params = declare_params(self, tuple(s for s in ALL_SECTIONS if s != "frames"))
         self.mode = self.get_parameter("mode").value
         if self.mode not in ("lockstep", "realtime"):
             raise ParameterError(f"parameter 'mode' must be 'lockstep' or 'realtime', got {self.mode!r}")

@@ -18,12 +18,15 @@ from __future__ import annotations
 import sys
 import time
 
-from rclpy.node import Node
+import yaml
+
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from himos_core.params import flatten
 from himos_core.ros import topics as T
-from himos_core.ros.common import ParameterError, run_node
+from himos_core.ros.common import HimosNode, ParameterError, run_node
 from himos_core.ros.lockstep import GraphMember
+from himos_core.ros.params import ALL_SECTIONS, declare_params
 from himos_planning.recording.bag import BagWriter
 
 # Name -> type of what a bag holds by default, and of what it may hold on request (himos_core/ros/topics.py).
@@ -38,7 +41,7 @@ _UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArr
 _import = T.import_type
 
 
-class RecorderNode(Node):
+class RecorderNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("himos_recorder", **kwargs)
         self.declare_parameter("bag", "")
@@ -61,10 +64,15 @@ class RecorderNode(Node):
         unknown = [t for t in wanted if t not in known]
         if unknown:
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
+        # The parameter file's values as the graph's nodes use them (the launcher gives every node
+        # the same file and overrides), so the bag says what flew.
+        self.declare_parameter("params_file", "")
+        params = declare_params(self, ALL_SECTIONS)
         self.writer = BagWriter(bag, max_bag_duration=float(max_bag_duration),
                                 custom_data={"planner": self.get_parameter("planner").value,
                                              "map": self.get_parameter("map").value,
-                                             "namespace": self.get_namespace()})
+                                             "namespace": self.get_namespace(),
+                                             "params": yaml.safe_dump(flatten(params), sort_keys=False)})
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         self._known = known

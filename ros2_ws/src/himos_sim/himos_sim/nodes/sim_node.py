@@ -44,13 +44,12 @@ import time
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
 
-from himos_core.params import load_params
+from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
-from himos_core.ros.common import (LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path,
+from himos_core.ros.common import (HimosNode, LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path,
                                    run_node, steady_clock)
 from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transform, body_twist, dlc_to_msg, from_time,
                                     observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time)
@@ -64,7 +63,7 @@ OBSERVATION_TOPICS = (T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name)
 UPDATE_CHAIN = ("belief_mapper", "local_planner")
 
 
-class SimNode(Node):
+class SimNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("himos_sim", **kwargs)
         self.declare_parameter("map", "easy_01")
@@ -91,8 +90,7 @@ class SimNode(Node):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ParameterError(f"parameter '{name}' must be a positive number of seconds, "
                                      f"got {getattr(self, name)}")
-        params_file = self.get_parameter("params_file").value or None
-        self.params = load_params(params_file)
+        self.params = declare_params(self, ("world", "vehicle", "sensors", "frames"))
         self.world = load_map(resolve_map_path(self.get_parameter("map").value))
         start = np.array(finite_floats(self, "start", 3))
         seed = int(self.get_parameter("seed").value)

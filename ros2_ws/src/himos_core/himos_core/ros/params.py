@@ -1,0 +1,53 @@
+"""The parameter file as ROS parameters (issue 17): every value a declared parameter of the node
+that uses it, under its dotted key (``local_planner.w_terminal``), with a descriptor.
+
+The defaults are the values of the node's ``params_file`` (or the shipped file); ``--ros-args -p
+vehicle.v_max:=0.4`` or a ROS params file (``himos params --ros-file``) overrides them.  The
+description is the value's comment in the shipped file, the range its :data:`BOUNDS`.  The node
+then validates the whole set with the batch runner's parser, so a wrong type or an out-of-range
+value stops it with one line naming the key.
+"""
+from __future__ import annotations
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from himos_core.params import BOUNDS, ParamError, Params, flatten, load_params, param_docs, params_from_dict, unflatten
+from himos_core.ros.common import ParameterError
+
+#: Every section of the file, for the nodes that use them all (the local planner runs any planner).
+ALL_SECTIONS = tuple(dict.fromkeys(k.split(".")[0] for k in flatten(Params())))
+
+
+def descriptor(key: str, default, docs: dict[str, str]) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=docs.get(key, ""), dynamic_typing=True)
+    if key in BOUNDS:
+        lo, hi = BOUNDS[key]
+        if isinstance(default, int):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return d
+
+
+def declare_params(node, sections) -> Params:
+    """Declare ``params_file`` and every value of ``sections``; return the validated Params in use."""
+    from rclpy.exceptions import InvalidParameterValueException
+
+    if not node.has_parameter("params_file"):
+        node.declare_parameter("params_file", "", ParameterDescriptor(
+            description="parameter file whose values are the defaults ('' = the shipped Tab. I file)"))
+    base = load_params(node.get_parameter("params_file").value or None)
+    docs = param_docs()
+    values = flatten(base)
+    for key, default in list(values.items()):
+        if key.split(".")[0] not in sections:
+            continue
+        try:
+            values[key] = node.declare_parameter(key, default, descriptor(key, default, docs)).value
+        except InvalidParameterValueException:
+            lo, hi = BOUNDS[key]
+            raise ParameterError(f"parameter '{key}' must be in [{lo:g}, {hi:g}]") from None
+    try:
+        return params_from_dict(unflatten(values))
+    except ParamError as exc:
+        raise ParameterError(f"parameter {exc}") from None
