@@ -387,6 +387,13 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     ("himos_sim_node", ["-p", "budget:=-3.0"], "parameter 'budget' must be a positive number"),
     ("belief_mapper", ["-p", "map:=no_such_map"], "no_such_map: no such map file"),
     ("local_planner", ["-p", "planner:=astar"], "parameter 'planner' must be one of"),
+    # the parameter file's values as ROS parameters (issue 17)
+    ("belief_mapper", ["-p", "belief.prior:=1.5"], "parameter 'belief.prior' must be in [0, 1]"),
+    ("belief_mapper", ["-p", "belief.prior:=0.0"], "belief.prior must be in (0, 1)"),
+    ("belief_mapper", ["-p", "sensors.fls.range:=far"], "parameter 'sensors.fls.range' must be a number"),
+    ("himos_sim_node", ["-p", "budget:=soon"], "parameter 'budget' must be a number"),
+    ("himos_sim_node", ["-p", "budget:=100", "-p", "vehicle.v_max:=-1.0"], "vehicle.v_max must be a positive"),
+    ("local_planner", ["-p", "local_planner.h_min:=2"], "n_exec <= h_min <= h_max"),
 ])
 def test_invalid_node_parameters_stop_the_node_with_one_line(exe, args, fragment):
     proc = subprocess.run([str(Path(sys.executable).parent / exe), "--ros-args", *args],

@@ -12,8 +12,8 @@ import yaml
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
 
-from himos_core.params import (BOUNDS, ParamError, Params, flatten, param_docs, params_from_dict,  # noqa: E402
-                               ros_params_file, unflatten)
+from himos_core.param_keys import BOUNDS, flatten, param_docs, ros_params_file, unflatten  # noqa: E402
+from himos_core.params import ParamError, Params, params_from_dict  # noqa: E402
 from himos_core.ros.params import ALL_SECTIONS  # noqa: E402
 
 BIN = Path(sys.executable).parent
@@ -76,22 +76,6 @@ def test_a_ros_params_file_sets_the_local_planners_values(tmp_path):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-
-
-@pytest.mark.timeout(120)
-@pytest.mark.parametrize("exe, args, fragment", [
-    ("belief_mapper", ["-p", "belief.prior:=1.5"], "parameter 'belief.prior' must be in [0, 1]"),
-    ("belief_mapper", ["-p", "belief.prior:=0.0"], "belief.prior must be in (0, 1)"),
-    ("belief_mapper", ["-p", "sensors.fls.range:=far"], "parameter 'sensors.fls.range' must be a number"),
-    ("himos_sim_node", ["-p", "budget:=soon"], "parameter 'budget' must be a number"),
-    ("himos_sim_node", ["-p", "budget:=100", "-p", "vehicle.v_max:=-1.0"], "vehicle.v_max must be a positive"),
-    ("local_planner", ["-p", "local_planner.h_min:=2"], "n_exec <= h_min <= h_max"),
-])
-def test_wrong_values_stop_a_node_with_one_line(exe, args, fragment):
-    proc = subprocess.run([str(BIN / exe), "--ros-args", *args], capture_output=True, text=True, timeout=100)
-    assert proc.returncode == 2
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and fragment in lines[0], proc.stderr
 
 
 @pytest.mark.timeout(300)

@@ -18,7 +18,8 @@ def _doctor(args: argparse.Namespace) -> int:
 def _params(args: argparse.Namespace) -> int:
     import yaml
 
-    from himos_core.params import ParamError, flatten, load_params, param_docs, ros_params_file
+    from himos_core.param_keys import flatten, param_docs, ros_params_file
+    from himos_core.params import ParamError, load_params
 
     try:
         params = load_params(args.params or None)

@@ -57,7 +57,8 @@ def parse_overrides(items) -> dict:
     are validated with the file's parser (one line naming the key)."""
     import yaml
 
-    from himos_core.params import ParamError, Params, flatten, params_from_dict, unflatten
+    from himos_core.param_keys import flatten, unflatten
+    from himos_core.params import ParamError, Params, params_from_dict
 
     known = flatten(Params())
     out = {}

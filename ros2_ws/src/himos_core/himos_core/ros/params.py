@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from himos_core.params import BOUNDS, ParamError, Params, flatten, load_params, param_docs, params_from_dict, unflatten
+from himos_core.param_keys import BOUNDS, flatten, param_docs, unflatten
+from himos_core.params import ParamError, Params, load_params, params_from_dict
 from himos_core.ros.common import ParameterError
 
 #: Every section of the file, for the nodes that use them all (the local planner runs any planner).

@@ -22,7 +22,7 @@ import yaml
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from himos_core.params import flatten
+from himos_core.param_keys import flatten
 from himos_core.ros import topics as T
 from himos_core.ros.common import HimosNode, ParameterError, run_node
 from himos_core.ros.lockstep import GraphMember
