@@ -166,7 +166,15 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
 with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior.py
   time_limit_s: 100.0       # the paper: a generous 100 s for the offline OP
   ils_share: 0.5            # chosen: at most half of it for the ILS, the rest for OR-Tools GLS from its route
-  ils_grasp_starts: 4       # chosen: ILS effort limits (deterministic), far above the online planner's
+  # chosen: ILS effort limits (deterministic), far above the online planner's.  Tuned like every
+  # planner's open values (`himos tune`, tuning.yaml, results/tuning/summary.md): the six tuning
+  # maps paper_tune_medium_01..03 and paper_tune_hard_01..03, start 0, 1000 s, commit 8d241ec.
+  # Mean final ratio, paired difference against the file's values (95 % t CI, W/T/L):
+  #   ils_grasp_starts 4, ils_share 0.5: 0.503
+  #   ils_share 0.25:                    0.503, +0.000 [+0.000, +0.000], 0/6/0 (the split never binds)
+  #   ils_grasp_starts 8:                0.522, +0.019 [-0.020, +0.058], 3/1/2   <- chosen (best mean; not significant)
+  #   both:                              0.522, +0.019 [-0.020, +0.058], 3/1/2
+  ils_grasp_starts: 8
   ils_max_iterations: 10000
   ils_patience: 2000
   ils_work_budget: 10000.0  # million cost-matrix entries (~20-50 s on a 50 m map)

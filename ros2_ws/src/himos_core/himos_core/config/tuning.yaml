@@ -32,7 +32,7 @@ planners:
     - {mcts.c_uct: 0.5}
     - {mcts.info_weight: 0.03}
     - {mcts.c_uct: 0.5, mcts.info_weight: 0.03}
-  with_prior:               # its open values are the offline solve's split and effort
+  with_prior:               # its open values are the offline solve's split and effort; tuned: ils_grasp_starts 8 (himos_params.yaml)
     - {}
     - {with_prior.ils_share: 0.25}
     - {with_prior.ils_grasp_starts: 8}
