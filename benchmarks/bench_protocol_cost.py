@@ -5,7 +5,8 @@ far too long to time as one benchmark, so this script reads finished run records
 bench`` folders, any budget), measures per planner the wall time per mission second of a run -
 median and p95 over the runs, with the 1-min load at the end of each run - and projects the
 protocol selected by ``himos bench`` (default: the paper suite's full protocol) onto ``--workers``
-processes.  A planner's runs are scaled by their budget; With Prior's offline route is a fixed
+processes; the runs that ``himos bench`` cuts from a longer run of the same mission (planners
+that never read the budget: their sweep points are prefixes) cost nothing.  A planner's runs are scaled by their budget; With Prior's offline route is a fixed
 share of every run (``with_prior.time_limit_s`` of wall clock), so it is taken out of the
 per-second rate and added per run.
 
@@ -63,7 +64,9 @@ def main() -> int:
     records = [r for f in args.folders for r in bench.load_records(f)]
     measured = rates(records, fixed)
     mapping = dict(m.split("=", 1) for m in args.planner_map)
-    specs = bench.specs_from_args(build_parser().parse_args(["bench", *shlex.split(args.bench_args)]), sys.stderr)
+    selected = bench.specs_from_args(build_parser().parse_args(["bench", *shlex.split(args.bench_args)]), sys.stderr)
+    # runs of budget-independent planners cut from a longer run of the same mission cost nothing
+    specs, derived = bench._split_prefixes(selected, list(selected), Path("/nonexistent"))
     per_planner: dict[str, dict] = {}
     missing = set()
     for s in specs:
@@ -87,11 +90,13 @@ def main() -> int:
               f"(p95 rate: {e['worker_s_p95'] / 3600:.1f} h)")
     if missing:
         print(f"no runs to measure for: {', '.join(sorted(missing))} (use --planner-map); left out of the total")
-    print(f"total: {len(specs)} runs, {total_med / 3600:.1f} h of one worker; on {args.workers} workers "
+    print(f"total: {len(selected)} runs, {len(derived)} of them cut from longer runs; flown {len(specs)}: "
+          f"{total_med / 3600:.1f} h of one worker; on {args.workers} workers "
           f"{total_med / 3600 / args.workers:.1f} h (p95 rates: {total_p95 / 3600 / args.workers:.1f} h)")
     path = save("protocol_cost", {"folders": args.folders, "bench_args": args.bench_args, "workers": args.workers,
                                   "planner_map": mapping, "measured": measured, "projected": per_planner,
-                                  "missing": sorted(missing), "total_worker_h_median": total_med / 3600,
+                                  "missing": sorted(missing), "runs_selected": len(selected),
+                                  "runs_cut_from_longer": len(derived), "total_worker_h_median": total_med / 3600,
                                   "total_wall_h_median": total_med / 3600 / args.workers,
                                   "total_wall_h_p95": total_p95 / 3600 / args.workers})
     print(f"wrote {path}")

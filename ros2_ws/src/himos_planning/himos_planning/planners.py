@@ -63,3 +63,8 @@ def make_planner(name: str) -> Planner:
         return PLANNERS[name]()
     except KeyError:
         raise ValueError(f"unknown planner '{name}' (known: {', '.join(sorted(PLANNERS))})") from None
+
+
+def uses_budget(name: str) -> bool:
+    """Whether planner ``name``'s controls depend on the mission budget (:class:`Planner`)."""
+    return bool(getattr(make_planner(name), "uses_budget", True))

@@ -307,3 +307,41 @@ def test_the_budget_panel_uses_only_maps_swept_over_several_budgets():
     ok.append(run("hard_03", 1000.0))
     assert report.swept_maps(ok) == ["hard_04", "hard_03"]
     assert report.swept_maps([run("easy_01", 2000.0)]) == ["hard_04", "hard_03"]   # none swept: both, to say so
+
+
+OUTCOME = ("total_targets", "sampled", "ratio", "timeline", "trajectory", "planner_name", "budget_s", "key")
+
+
+@pytest.mark.parametrize("planner", ["boustrophedon", "mcts_cheap"])
+def test_a_budget_independent_planners_short_run_is_the_prefix_of_its_long_run(planner):
+    """The claim prefix_record rests on: for a planner whose controls never read the budget, the
+    first 20 s of the 40 s mission are the 20 s mission (same seed), sensing and decisions alike."""
+    from himos_planning.planners import uses_budget
+    from himos_sim.experiments.protocol import plan_runs
+    from himos_sim.experiments.records import execute_run, prefix_record
+
+    assert not uses_budget(planner) and uses_budget("himos") and uses_budget("with_prior")
+    short, long_ = plan_runs([planner], ["easy_01"], [1], [20.0, 40.0], keep_trajectories=True)
+    flown, carrier = execute_run(short), execute_run(long_)
+    assert flown["error"] is None and carrier["error"] is None and carrier["sampled"] > 0
+    cut = prefix_record(carrier, short)
+    assert {k: cut[k] for k in OUTCOME} == {k: flown[k] for k in OUTCOME}
+    assert cut["derived_from"] == long_.key and cut["run_wall_s"] == 0.0
+    assert prefix_record(carrier, plan_runs([planner], ["easy_01"], [1], [25.0])[0]) is None   # no row at 25 s
+
+
+def test_bench_cuts_the_shorter_sweep_points_of_budget_independent_planners(tmp_path, capsys):
+    out = tmp_path / "b"
+    args = ["bench", "--planners", "boustrophedon,himos", "--maps", "easy_01", "--starts", "0",
+            "--budgets", "20,30", "--no-sweep", "--out", str(out)]
+    assert himos(args + ["--dry-run"]) == 0
+    err = capsys.readouterr().err
+    assert "3 to run" in err and "(+ 1 cut from longer runs of the same missions)" in err
+    assert himos(args) == 0
+    recs = {r["key"]: r for r in map(json.loads, map(Path.read_text, out.glob("*.json")))}
+    assert len(recs) == 4
+    cut = [r for r in recs.values() if r.get("derived_from")]
+    assert [(r["planner"], r["budget_s"]) for r in cut] == [("boustrophedon", 20.0)]
+    carrier = recs[cut[0]["derived_from"]]
+    assert carrier["budget_s"] == 30.0 and cut[0]["timeline"] == [row for row in carrier["timeline"] if row[0] <= 20]
+    assert all(not r.get("derived_from") for r in recs.values() if r["planner"] == "himos")

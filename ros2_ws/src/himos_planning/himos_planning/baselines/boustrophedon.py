@@ -43,6 +43,7 @@ def lane_waypoints(extent: tuple[float, float, float, float], spacing: float, st
 class Boustrophedon:
     name = "boustrophedon"
     needs_ground_truth = False
+    uses_budget = False     # its controls never read the mission budget (see Planner.uses_budget)
 
     def __init__(self) -> None:
         self.timings = PlannerTimings()

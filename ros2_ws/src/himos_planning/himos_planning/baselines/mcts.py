@@ -116,6 +116,7 @@ class MctsPlanner:
     """UCT over simulated sensing futures (module docstring); ``setting`` = 'default' | 'cheap'."""
 
     needs_ground_truth = False
+    uses_budget = False     # its controls never read the mission budget (see Planner.uses_budget)
 
     def __init__(self, setting: str = "default", sims: int | None = None, name: str | None = None,
                  batch: int | None = None):

@@ -19,7 +19,8 @@ from typing import Sequence, TextIO
 # The protocol, the records and the executors, re-exported: ``bench.X`` keeps working.
 from himos_sim.experiments.executors import Progress, _iter_dask, _iter_inline, _iter_processes  # noqa: F401
 from himos_sim.experiments.protocol import (ABLATION_PLANNERS, BENCH_SUITES, DEFAULT_OUT, DEFAULT_SUITE, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, QUICK_OUT, RECORD_VERSION, REFERENCE_OUT, SWEEP_BUDGETS_S, RunSpec, _fmt_budget, dedupe, derive_seed, expand_maps, hardest_maps, map_info, mcts_check_selection, plan_runs, quick_selection, records_suite, reference_selection, run_key)
-from himos_sim.experiments.records import (_apply_overrides, _base_record, code_version, execute_run, load_records, read_status, run_path, write_record)
+from himos_sim.experiments.records import (_apply_overrides, _base_record, code_version, execute_run, load_records,  # noqa: F401
+                                           prefix_record, read_status, run_path, write_record)
 
 # --------------------------------------------------------------------------------------------
 # The sweep
@@ -30,6 +31,7 @@ class BenchSummary:
     existing: int = 0              # skipped: their file was there
     failed_earlier: int = 0        # skipped: failed before (no --retry-failed)
     ran: int = 0
+    derived: int = 0               # of those, cut from a longer run of the same mission (prefix_record)
     failed: int = 0                # failed in this session
     interrupted: bool = False
     out_dir: Path = field(default_factory=Path)
@@ -61,6 +63,7 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
         elif not retry_failed:
             todo.append(s)
     earlier = summary.total - len(todo)
+    todo, derived = _split_prefixes(specs, todo, out_dir)
     where = (f"Dask scheduler {dask_address}" if dask_address
              else "this process" if (workers or 1) <= 1 else f"{workers} worker processes")
     note = ""
@@ -68,13 +71,16 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
         note = f", {summary.failed_earlier} failed earlier (not rerun; --retry-failed reruns them)"
     elif retry_failed:
         note = f", {summary.total - summary.existing - len(todo)} not run yet (left out by --retry-failed)"
+    cut = f" (+ {len(derived)} cut from longer runs of the same missions)" if derived else ""
     print(f"bench: {summary.total} runs selected, {summary.existing} already done{note}; "
-          f"{len(todo)} to run on {where} -> {out_dir}", file=stream, flush=True)
+          f"{len(todo)} to run on {where}{cut} -> {out_dir}", file=stream, flush=True)
     if dry_run:
         for s in todo:
             print(f"  {s.key}", file=stream)
+        for s, carrier in derived:
+            print(f"  {s.key} (cut from {carrier.key})", file=stream)
         return summary
-    if not todo:
+    if not todo and not derived:
         return summary
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in out_dir.glob(".*.json.*.tmp"):      # left by a sweep killed while writing
@@ -89,9 +95,10 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
         results = _iter_processes(todo, int(workers))
     progress = Progress(summary.total, earlier, todo, stream)
     try:
-        for spec, rec in results:
+        for spec, rec in _with_prefixes(results, derived, out_dir):
             summary.written.append(write_record(out_dir, rec))
             summary.ran += 1
+            summary.derived += int(bool(rec.get("derived_from")))
             failed = bool(rec.get("error"))
             summary.failed += int(failed)
             progress.update(spec, failed)
@@ -107,6 +114,50 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
             close()
         progress.close()
     return summary
+
+
+def _split_prefixes(specs: Sequence[RunSpec], todo: list[RunSpec], out_dir: Path):
+    """``(to fly, [(spec, carrier)])``: a run of a planner that never reads the budget is cut from
+    the longest selected run of the same mission (planner, map, start, seed, parameters), which is
+    then flown if its file is not there yet (records.prefix_record)."""
+    from himos_planning.planners import uses_budget
+
+    independent: dict[str, bool] = {}
+    longest: dict[tuple, RunSpec] = {}
+
+    def mission(s: RunSpec) -> tuple:
+        return (s.planner, s.map_ref, s.start_index, s.seed, s.params_path, s.overrides, s.variant,
+                s.trajectory_dt_s, s.timeline_dt_s)
+
+    for s in specs:
+        if s.planner not in independent:
+            independent[s.planner] = not uses_budget(s.planner)
+        if independent[s.planner] and (mission(s) not in longest or s.budget_s > longest[mission(s)].budget_s):
+            longest[mission(s)] = s
+    fly, derived = [], []
+    todo_keys = {s.key for s in todo}
+    for s in todo:
+        carrier = longest.get(mission(s))
+        if carrier is None or carrier.key == s.key:
+            fly.append(s)
+        elif carrier.key in todo_keys or read_status(run_path(out_dir, carrier.key)) == "ok":
+            derived.append((s, carrier))
+        else:                                      # the carrier failed earlier: fly this one itself
+            fly.append(s)
+    return fly, derived
+
+
+def _with_prefixes(results, derived, out_dir: Path):
+    """The flown results, then the derived runs once their carriers' files are written."""
+    yield from results
+    for spec, carrier in derived:
+        import json
+
+        path = run_path(out_dir, carrier.key)
+        rec = prefix_record(json.loads(path.read_text()), spec) if read_status(path) == "ok" else None
+        if rec is None:                            # carrier failed or has no row at the budget
+            rec = execute_run(spec)
+        yield spec, rec
 
 
 # --------------------------------------------------------------------------------------------

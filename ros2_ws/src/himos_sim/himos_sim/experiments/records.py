@@ -181,6 +181,34 @@ def execute_run(spec: RunSpec) -> dict:
         return error_record(spec, exc, run_wall_s=time.perf_counter() - t0)
 
 
+def prefix_record(carrier: dict, spec: RunSpec) -> dict | None:
+    """The record of ``spec`` cut from ``carrier``, the same mission flown with a longer budget, for a
+    planner whose controls never read the budget (``uses_budget = False``): its first ``spec.budget_s``
+    seconds *are* the shorter mission (same seed, same sensing, same decisions; a test flies both).
+    None if the carrier's thinned timeline has no row at the budget (then the run is flown).
+
+    Outcomes are exact; timings (solve times, wall time) and the cumulative clip/boundary counts
+    are not split and stay empty; ``derived_from`` names the carrier."""
+    b = float(spec.budget_s)
+    timeline = [row for row in carrier["timeline"] if row[0] <= b + 1e-9]
+    if carrier.get("error") or not timeline or abs(timeline[-1][0] - b) > 1e-9:
+        return None
+    rec = _base_record(spec)
+    sampled = int(timeline[-1][1])
+    total = int(carrier["total_targets"])
+    rec.update(
+        error=None, planner_name=carrier["planner_name"], total_targets=total, sampled=sampled,
+        ratio=sampled / total if total else 0.0, timeline=timeline, timeline_dt_s=carrier["timeline_dt_s"],
+        trajectory=[row for row in carrier["trajectory"] if row[0] <= b + 1e-9],
+        trajectory_dt_s=carrier["trajectory_dt_s"], local_solve_s=[], global_solve_s=[],
+        clipped_commands=None, boundary_hits=None, wall_s=0.0, global_calls=None, directives=None,
+        local_solves=None, wall_time_cuts=None, machine=carrier.get("machine"), code=carrier.get("code"),
+        load_avg_1_5_15=None, run_wall_s=0.0, derived_from=carrier["key"],
+        finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    )
+    return rec
+
+
 # --------------------------------------------------------------------------------------------
 # Run files
 # --------------------------------------------------------------------------------------------
