@@ -345,3 +345,18 @@ def test_bench_cuts_the_shorter_sweep_points_of_budget_independent_planners(tmp_
     carrier = recs[cut[0]["derived_from"]]
     assert carrier["budget_s"] == 30.0 and cut[0]["timeline"] == [row for row in carrier["timeline"] if row[0] <= 20]
     assert all(not r.get("derived_from") for r in recs.values() if r["planner"] == "himos")
+
+
+def test_himos_params_lists_every_key_and_survives_a_closed_pipe():
+    import subprocess
+    import sys
+
+    from himos_core.param_keys import flatten
+    from himos_core.params import Params
+
+    cmd = f"{sys.executable} -m himos_sim.cli params | head -3"
+    proc = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout.splitlines()[0].startswith("world.resolution")
+    full = subprocess.run([sys.executable, "-m", "himos_sim.cli", "params"], capture_output=True, text=True, timeout=60)
+    assert len(full.stdout.splitlines()) == len(flatten(Params()))
