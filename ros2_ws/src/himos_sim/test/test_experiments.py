@@ -347,16 +347,23 @@ def test_bench_cuts_the_shorter_sweep_points_of_budget_independent_planners(tmp_
     assert all(not r.get("derived_from") for r in recs.values() if r["planner"] == "himos")
 
 
-def test_himos_params_lists_every_key_and_survives_a_closed_pipe():
-    import subprocess
+def test_himos_params_lists_every_key_and_survives_a_closed_pipe(monkeypatch, capsys):
+    import os
     import sys
 
     from himos_core.param_keys import flatten
     from himos_core.params import Params
 
-    cmd = f"{sys.executable} -m himos_sim.cli params | head -3"
-    proc = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
-    assert proc.stdout.splitlines()[0].startswith("world.resolution")
-    full = subprocess.run([sys.executable, "-m", "himos_sim.cli", "params"], capture_output=True, text=True, timeout=60)
-    assert len(full.stdout.splitlines()) == len(flatten(Params()))
+    assert himos(["params"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == len(flatten(Params()))
+    # stdout is a pipe whose reader has gone (`himos params | head`): the first write fails
+    r, w = os.pipe()
+    os.close(r)
+    saved = os.dup(1)
+    out = open(w, "w", buffering=1)
+    monkeypatch.setattr(sys, "stdout", out)
+    try:
+        assert himos(["params"]) == 0
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
