@@ -55,10 +55,10 @@ class Planner(Protocol):
     name: str
     needs_ground_truth: bool
     timings: PlannerTimings
-    # Optional, default True: False declares that no control depends on ``MissionContext.budget``,
-    # so a shorter mission is exactly the prefix of a longer one with the same seed (the bench
-    # derives its shorter sweep points from the longest instead of flying each).
-    uses_budget: bool
+    # Optional, not a protocol member (runtime isinstance checks every member): a class attribute
+    # ``uses_budget = False`` declares that no control depends on ``MissionContext.budget``, so a
+    # shorter mission is exactly the prefix of a longer one with the same seed (the bench cuts
+    # its shorter sweep points from the longest instead of flying each); absent means True.
 
     def reset(self, ctx: MissionContext) -> None:
         """Prepare for a new mission (called once, before the first control)."""

@@ -67,3 +67,15 @@ def test_importing_the_core_loads_no_ros():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_the_hierarchical_planners_satisfy_their_protocol():
+    # runtime protocol checks test every member: an attribute added to the protocol but not to
+    # the planners would silently turn the nodes' and the runner's directive records off
+    from himos_core.planner_api import HierarchicalPlanner
+    from himos_planning.planners import make_planner
+
+    for name in ("himos", "with_prior", "himos_no_scout", "himos_no_samp", "himos_fixed_horizon"):
+        assert isinstance(make_planner(name), HierarchicalPlanner), name
+    for name in ("mcts", "mcts_cheap", "boustrophedon"):
+        assert not isinstance(make_planner(name), HierarchicalPlanner), name
