@@ -388,7 +388,7 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     ("belief_mapper", ["-p", "map:=no_such_map"], "no_such_map: no such map file"),
     ("local_planner", ["-p", "planner:=astar"], "parameter 'planner' must be one of"),
     # the parameter file's values as ROS parameters (issue 17)
-    ("belief_mapper", ["-p", "belief.prior:=1.5"], "parameter 'belief.prior' must be in [0, 1]"),
+    ("belief_mapper", ["-p", "belief.prior:=1.5"], "parameter belief.prior must be in (0, 1), got 1.5"),
     ("belief_mapper", ["-p", "belief.prior:=0.0"], "belief.prior must be in (0, 1)"),
     ("belief_mapper", ["-p", "sensors.fls.range:=far"], "parameter 'sensors.fls.range' must be a number"),
     ("himos_sim_node", ["-p", "budget:=soon"], "parameter 'budget' must be a number"),

@@ -12,7 +12,7 @@ import yaml
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
 
-from himos_core.param_keys import BOUNDS, flatten, param_docs, ros_params_file, unflatten  # noqa: E402
+from himos_core.param_keys import BOUNDS, flatten, param_docs, param_ranges, ros_params_file, unflatten  # noqa: E402
 from himos_core.params import ParamError, Params, params_from_dict  # noqa: E402
 from himos_core.ros.params import ALL_SECTIONS  # noqa: E402
 
@@ -30,6 +30,11 @@ def test_every_value_has_a_description_and_every_bound_is_what_check_enforces():
             with pytest.raises(ParamError, match=key.replace(".", r"\.")):
                 params_from_dict(unflatten({**defaults, key: outside}))
     assert params_from_dict(unflatten(defaults)) == Params()           # flatten/unflatten round trip
+    ranges = param_ranges()
+    signed = {k for k in defaults if k not in ranges}
+    assert signed == {k for k in defaults if k.startswith("frames.")} | {"belief.l_min"}
+    for key, (lo, _) in ranges.items():
+        assert lo <= defaults[key], key
 
 
 def _node(cls, overrides=(), cli_args=None):
@@ -54,10 +59,11 @@ def test_the_belief_mapper_declares_its_sections_with_descriptors_and_takes_over
         wanted = {k for k in flatten(Params()) if k.split(".")[0] in ("world", "sensors", "belief")}
         assert wanted <= names and not {k for k in names if k.startswith(("mcts.", "local_planner."))}
         assert node.params.belief.prior == 0.3 and node.params.sensors.fls.range == 5.0   # an int is a number
-        d = node.describe_parameters(["belief.prior", "sensors.flc.fov_deg", "map"])
+        d = node.describe_parameters(["belief.prior", "sensors.flc.fov_deg", "map", "sensors.fls.range"])
         assert "before any observation" in d[0].description
         assert (d[1].floating_point_range[0].from_value, d[1].floating_point_range[0].to_value) == (0.0, 360.0)
         assert d[2].description == "map file (YAML) or suite map name"
+        assert d[3].floating_point_range[0].from_value == 0.0          # a positive value: [0, max]
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -97,3 +97,23 @@ def ros_params_file(params: Params, nodes: str = "/**") -> dict:
     """The values of ``params`` as a ROS 2 params file (``--ros-args --params-file``): every key
     dotted, under ``ros__parameters`` of ``nodes`` (``/**`` = every node)."""
     return {nodes: {"ros__parameters": flatten(params)}}
+
+
+def param_ranges() -> dict[str, tuple[float, float]]:
+    """The range of every value that has one: :data:`BOUNDS`, and ``[0, max]`` for each value the
+    parser rejects at -1 (the positive and non-negative ones, found by asking the parser, so the
+    ranges cannot drift from its checks).  Values that may be negative (mounts, l_min) have none."""
+    import sys
+
+    from himos_core.params import ParamError, params_from_dict
+
+    defaults = flatten(Params())
+    out = dict(BOUNDS)
+    for key, default in defaults.items():
+        if key in out:
+            continue
+        try:
+            params_from_dict(unflatten({**defaults, key: -1 if isinstance(default, int) else -1.0}))
+        except ParamError:
+            out[key] = (0, 2**31 - 1) if isinstance(default, int) else (0.0, sys.float_info.max)
+    return out

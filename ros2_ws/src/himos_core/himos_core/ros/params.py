@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from himos_core.param_keys import BOUNDS, flatten, param_docs, unflatten
+from himos_core.param_keys import flatten, param_docs, param_ranges, unflatten
 from himos_core.params import ParamError, Params, load_params, params_from_dict
 from himos_core.ros.common import ParameterError
 
@@ -19,10 +19,10 @@ from himos_core.ros.common import ParameterError
 ALL_SECTIONS = tuple(dict.fromkeys(k.split(".")[0] for k in flatten(Params())))
 
 
-def descriptor(key: str, default, docs: dict[str, str]) -> ParameterDescriptor:
+def descriptor(key: str, default, docs: dict[str, str], ranges: dict) -> ParameterDescriptor:
     d = ParameterDescriptor(description=docs.get(key, ""), dynamic_typing=True)
-    if key in BOUNDS:
-        lo, hi = BOUNDS[key]
+    if key in ranges:
+        lo, hi = ranges[key]
         if isinstance(default, int):
             d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
         else:
@@ -38,16 +38,21 @@ def declare_params(node, sections) -> Params:
         node.declare_parameter("params_file", "", ParameterDescriptor(
             description="parameter file whose values are the defaults ('' = the shipped Tab. I file)"))
     base = load_params(node.get_parameter("params_file").value or None)
-    docs = param_docs()
+    docs, ranges = param_docs(), param_ranges()
     values = flatten(base)
     for key, default in list(values.items()):
         if key.split(".")[0] not in sections:
             continue
         try:
-            values[key] = node.declare_parameter(key, default, descriptor(key, default, docs)).value
+            values[key] = node.declare_parameter(key, default, descriptor(key, default, docs, ranges)).value
         except InvalidParameterValueException:
-            lo, hi = BOUNDS[key]
-            raise ParameterError(f"parameter '{key}' must be in [{lo:g}, {hi:g}]") from None
+            # rclpy refused the override by the descriptor's range; say what the parser says of it
+            override = getattr(node, "_parameter_overrides", {}).get(key)
+            try:
+                params_from_dict(unflatten({**values, key: override.value if override is not None else None}))
+            except ParamError as exc:
+                raise ParameterError(f"parameter {exc}") from None
+            raise ParameterError(f"parameter '{key}' is outside its range {ranges[key]}") from None
     try:
         return params_from_dict(unflatten(values))
     except ParamError as exc:
