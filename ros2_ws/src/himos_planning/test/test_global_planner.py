@@ -14,7 +14,10 @@ from himos_core.planner_api import Directive
 from himos_core.sensors import flc_model, fls_model
 from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
-from himos_planning.global_planner import (GlobalPlanner, GlobalPlannerParams, MultiResolutionGraph, ParamError, aggregate_node_stats, calc_info_reward, global_params_from_dict, path_length, solve_op, solve_op_brute_force, solve_op_exact, train_gp)
+from himos_planning.global_planner import (GlobalPlanner, GlobalPlannerParams, MultiResolutionGraph,
+                                           ParamError, aggregate_node_stats, calc_info_reward,
+                                           global_params_from_dict, path_length, solve_op,
+                                           solve_op_brute_force, solve_op_exact, train_gp)
 from himos_planning.global_planner.gp import sq_exp_kernel
 
 P = GlobalPlannerParams()

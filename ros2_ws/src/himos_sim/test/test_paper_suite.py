@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from himos_core.world.catalogue import (ALL_MAPS, PAPER_SUITE, SUITE, TUNING_SET, resolve_map_path, suite_dir, suite_entry, suite_map_path, suite_maps, suite_names, suite_start_poses)
+from himos_core.world.catalogue import (ALL_MAPS, PAPER_SUITE, SUITE, TUNING_SET, resolve_map_path, suite_dir,
+                                        suite_entry, suite_map_path, suite_maps, suite_names,
+                                        suite_start_poses)
 from himos_core.world.map_io import load_map
 from himos_sim.world.reef_generator import generate_paper_reef
 from himos_sim.world.reef_stats import island_labels

@@ -14,7 +14,8 @@ from nav_msgs.msg import Path
 
 from himos_core.params import Params
 from himos_core.planner_api import Directive, PlanStats
-from himos_core.ros.convert import (FRAME, MessageError, as_array, from_array, from_time, grid_from_info, map_info, to_pose, to_time)
+from himos_core.ros.convert import (FRAME, MessageError, as_array, from_array, from_time, grid_from_info,
+                                    map_info, to_pose, to_time)
 from himos_core.sensors import flc_model, fls_model
 from himos_core.world.grid import GridSpec
 from himos_msgs.msg import BeliefState, GlobalDirective, GlobalSolveStats, LocalPlan

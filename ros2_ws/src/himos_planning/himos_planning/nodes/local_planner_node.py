@@ -41,7 +41,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from himos_core.ros.params import ALL_SECTIONS, declare_params
 from himos_core.planner_api import Directive, HierarchicalPlanner, MissionContext, PlanStats
 from himos_core.ros import topics as T
-from himos_core.ros.common import HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError, resolve_map_path, run_node
+from himos_core.ros.common import (HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError,
+                                   resolve_map_path, run_node)
 from himos_core.ros.convert import BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map

@@ -18,7 +18,12 @@ from typing import Sequence, TextIO
 
 # The protocol, the records and the executors, re-exported: ``bench.X`` keeps working.
 from himos_sim.experiments.executors import Progress, _iter_dask, _iter_inline, _iter_processes  # noqa: F401
-from himos_sim.experiments.protocol import (ABLATION_PLANNERS, BENCH_SUITES, DEFAULT_OUT, DEFAULT_SUITE, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, QUICK_OUT, RECORD_VERSION, REFERENCE_OUT, SWEEP_BUDGETS_S, RunSpec, _fmt_budget, dedupe, derive_seed, expand_maps, hardest_maps, map_info, mcts_check_selection, plan_runs, quick_selection, records_suite, reference_selection, run_key)
+from himos_sim.experiments.protocol import (ABLATION_PLANNERS, BENCH_SUITES, DEFAULT_OUT, DEFAULT_SUITE,
+                                            PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, QUICK_OUT, RECORD_VERSION,
+                                            REFERENCE_OUT, SWEEP_BUDGETS_S, RunSpec, _fmt_budget, dedupe,
+                                            derive_seed, expand_maps, hardest_maps, map_info,
+                                            mcts_check_selection, plan_runs, quick_selection, records_suite,
+                                            reference_selection, run_key)
 from himos_sim.experiments.records import (_apply_overrides, _base_record, code_version, execute_run, load_records,  # noqa: F401
                                            prefix_record, read_status, run_path, write_record)
 

@@ -34,7 +34,8 @@ from pathlib import Path
 from typing import Sequence
 
 from himos_sim.experiments import claims as C, figures as F, stats as S
-from himos_sim.experiments.protocol import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, hardest_maps, records_suite)
+from himos_sim.experiments.protocol import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
+                                            hardest_maps, records_suite)
 from himos_sim.experiments.records import load_records
 
 MCTS_NAMES = S.MCTS_NAMES
