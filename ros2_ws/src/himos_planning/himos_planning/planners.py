@@ -66,5 +66,8 @@ def make_planner(name: str) -> Planner:
 
 
 def uses_budget(name: str) -> bool:
-    """Whether planner ``name``'s controls depend on the mission budget (:class:`Planner`)."""
+    """Whether planner ``name``'s controls depend on the mission budget (:class:`Planner`); an
+    unknown name counts as depending on it (its runs are flown, and fail with their own error)."""
+    if name not in PLANNERS:
+        return True
     return bool(getattr(make_planner(name), "uses_budget", True))
