@@ -7,6 +7,7 @@ the shipped file as description (:func:`param_docs`), the bounds of the two-side
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, Mapping
@@ -53,6 +54,7 @@ def unflatten(values: Mapping[str, Any]) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=8)
 def param_docs(path: str | Path | None = None) -> dict[str, str]:
     """The description of each dotted key: its comment in the parameter file (the inline comment,
     else the comment lines just above it, else its section's comment)."""
@@ -99,6 +101,7 @@ def ros_params_file(params: Params, nodes: str = "/**") -> dict:
     return {nodes: {"ros__parameters": flatten(params)}}
 
 
+@functools.lru_cache(maxsize=1)
 def param_ranges() -> dict[str, tuple[float, float]]:
     """The range of every value that has one: :data:`BOUNDS`, and ``[0, max]`` for each value the
     parser rejects at -1 (the positive and non-negative ones, found by asking the parser, so the

@@ -67,9 +67,7 @@ def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: in
     nodes: list[NodeSpec] = []
     if bag:
         nodes.append(NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
-                              {"bag": str(bag), "planner": planner, "map": common["map"],
-                               "params_file": common["params_file"], "use_sim_time": common["use_sim_time"],
-                               **(overrides or {})}))
+                              {**common, "bag": str(bag), "planner": planner}))
     service = planner in GLOBAL_SERVICE_PLANNERS
     planners = [NodeSpec("belief_mapper", "himos_planning", "belief_mapper", dict(common))]
     if service:

@@ -38,7 +38,7 @@ def declare_params(node, sections) -> Params:
         node.declare_parameter("params_file", "", ParameterDescriptor(
             description="parameter file whose values are the defaults ('' = the shipped Tab. I file)"))
     base = load_params(node.get_parameter("params_file").value or None)
-    docs, ranges = param_docs(), param_ranges()
+    docs, ranges = param_docs(), param_ranges()      # cached: every node of a process shares them
     values = flatten(base)
     for key, default in list(values.items()):
         if key.split(".")[0] not in sections:

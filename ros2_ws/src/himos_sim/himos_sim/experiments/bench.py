@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import math
 import os
 import sys
@@ -156,8 +157,6 @@ def _with_prefixes(results, derived, out_dir: Path):
     """The flown results, then the derived runs once their carriers' files are written."""
     yield from results
     for spec, carrier in derived:
-        import json
-
         path = run_path(out_dir, carrier.key)
         rec = prefix_record(json.loads(path.read_text()), spec) if read_status(path) == "ok" else None
         if rec is None:                            # carrier failed or has no row at the budget
