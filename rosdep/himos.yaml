@@ -23,6 +23,13 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-numba-pip:
+  debian:
+    pip:
+      packages: [numba]
+  ubuntu:
+    pip:
+      packages: [numba]
 python3-ortools-pip:
   debian:
     pip:

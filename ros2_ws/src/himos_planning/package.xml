@@ -17,6 +17,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-casadi-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-numba-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-ortools-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
