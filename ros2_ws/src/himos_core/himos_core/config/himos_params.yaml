@@ -154,13 +154,12 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   info_weight: 0.1          # reward per nat of FLC information gain (expected targets per nat)
   fls_weight: 0.1           # FLS gain weight relative to FLC = w_sub / w_search of Tab. I
   rollout_forward: 0.5      # rollout surges straight on with this probability, else uniform random
-  # chosen: simulations per tree descent / numpy batch (virtual loss; baselines/mcts.py).  Paired
-  # against sequential UCT (batch 1, the code before) on the tuning maps paper_tune_hard_01..03 x
-  # starts 0, 1, 400 s missions, same seeds: at 600 simulations batched - sequential final ratio
-  # +0.025, 95 % t CI [-0.015, +0.064], W/T/L 4/1/1; at 120 +0.001 [-0.043, +0.044], 4/0/2; both
-  # 12 pairs +0.013 [-0.012, +0.038].  Not shown weaker; 1.8x less wall time per mission
-  # (median 262 s against 471 s, interleaved on the same machine).
-  batch: 20
+  # chosen: 1 = sequential UCT, the faithful search (issue 23).  The compiled kernel makes it as cheap
+  # as the numpy batch was not (bench_mcts.py), and the batch (virtual loss) is kept only if shown
+  # not weaker over whole missions: 600 simulations, paper_tune_hard_01..03 x 4 starts, 2000 s,
+  # batch 20 against 1 (mcts_fairness.yaml, results/mcts_fairness).  The earlier 400 s pairing
+  # (+0.013 [-0.012, +0.038] over 12 pairs) ended before the first island was depleted.
+  batch: 1
   heading_bins: 72          # 5 deg heading bins of the precomputed FLS/FLC tables
 
 with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior.py
