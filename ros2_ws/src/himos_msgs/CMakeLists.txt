@@ -7,6 +7,7 @@ find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ScoutingObservation.msg"
@@ -18,7 +19,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BeliefState.msg"
   "msg/NodeState.msg"
   "srv/PlanGlobal.srv"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
+  "action/Survey.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

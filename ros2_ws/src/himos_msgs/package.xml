@@ -3,7 +3,7 @@
 <package format="3">
   <name>himos_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the HIMoS node graph: scouting observations, DLC samples, global directives, local plans, mission status and the event-triggered global planner service.</description>
+  <description>Interfaces of the HIMoS node graph: scouting observations, DLC samples, global directives, local plans, mission status, the event-triggered global planner service and the Survey mission action.</description>
   <maintainer email="himos@example.org">HIMoS developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,7 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>

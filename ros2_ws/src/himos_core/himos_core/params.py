@@ -34,11 +34,16 @@ class VehicleParams:
     dt: float = 0.5
     v_max: float = 0.5
     omega_max: float = 1.0
+    # Real time: the vehicle controller never executes a command longer than this after the
+    # moment it was stamped for; a step whose own command is missing holds the last one only
+    # until then, and the vehicle stops after (himos_sim/nodes/sim_node.py).
+    cmd_timeout: float = 1.0
 
     def check(self) -> None:
         _positive("vehicle.dt", self.dt)
         _positive("vehicle.v_max", self.v_max)
         _positive("vehicle.omega_max", self.omega_max)
+        _positive("vehicle.cmd_timeout", self.cmd_timeout)
 
 
 @dataclass(frozen=True)

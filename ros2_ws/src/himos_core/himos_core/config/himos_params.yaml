@@ -9,6 +9,7 @@ vehicle:
   dt: 0.5                 # s, planning and sensing step (Tab. I: 2 Hz)
   v_max: 0.5              # m/s, bound on the planar speed |(v_x, v_y)| (Tab. I)
   omega_max: 1.0          # rad/s, bound on |omega| (Tab. I)
+  cmd_timeout: 1.0        # chosen: s; real time, a command older than this is stale and the vehicle stops: one late step (0.5 s) is ridden out on the last command, never more than 1 s without a plan
 
 sensors:
   fls:                    # forward-looking sonar, observes substrate s
