@@ -265,7 +265,15 @@ def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
 
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert counts[T.DLC.name] == 241 and counts[T.ODOM.name] == 241 and counts[T.CMD_VEL.name] == 240
+    # 240 commands, one per step, and the local planner's safe stop: zero velocity for the step after
+    # the last (t = 120 s, when the mission has ended; the simulator ignores it)
+    assert counts[T.DLC.name] == 241 and counts[T.ODOM.name] == 241 and counts[T.CMD_VEL.name] == 241
+    from himos_planning.recording.bag import read_messages, typestore
+
+    store = typestore()
+    cmds = [store.deserialize_cdr(raw, mt) for _, mt, _, raw in read_messages(bag, {T.CMD_VEL.name})]
+    last = cmds[-1]
+    assert (last.header.stamp.sec, last.twist.linear.x, last.twist.linear.y, last.twist.angular.z) == (120, 0, 0, 0)
     assert counts[T.OBS_FLS.name] == 241 and counts[T.TRUTH_SUBSTRATE.name] == 1
     assert counts[T.BELIEF_SUBSTRATE.name] >= 20
 

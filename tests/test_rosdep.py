@@ -13,7 +13,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros2_ws" / "src"
 PACKAGES = ("himos_core", "himos_planning", "himos_sim")
-ROS_PACKAGES = {"rclpy", "launch", "launch_ros", "ament_index_python", "builtin_interfaces", "geometry_msgs",
+ROS_PACKAGES = {"rclpy", "launch", "launch_ros", "ament_index_python", "builtin_interfaces", "diagnostic_msgs", "geometry_msgs",
                 "nav_msgs", "rcl_interfaces", "rosgraph_msgs", "std_msgs", "tf2_msgs", "visualization_msgs", "himos_msgs", *PACKAGES}
 # import name -> rosdep key (system keys of rosdistro's python.yaml, or this project's pip keys)
 PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "PIL": "python3-pil",

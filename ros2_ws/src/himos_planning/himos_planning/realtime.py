@@ -40,6 +40,11 @@ class AheadStats:
     commands: int = 0
     over_deadline: int = 0   # commands returned after the moment they were needed
     behind: int = 0          # restarts from the measured pose because the worker fell behind
+    restarted_at: list = None  # the steps it restarted at (planned from that step's measured pose)
+
+    def __post_init__(self) -> None:
+        if self.restarted_at is None:
+            self.restarted_at = []
 
 
 class AheadDriver:
@@ -63,6 +68,7 @@ class AheadDriver:
         self._latest = None        # (t, pose, belief, wall time of arrival)
         self._next_k: int | None = None
         self._sent: dict[int, np.ndarray] = {}
+        self._waiting = False
         self._thread = threading.Thread(target=self._run, name="ahead-planner", daemon=True)
 
     def _k(self, t: float) -> int:
@@ -78,11 +84,22 @@ class AheadDriver:
             self._cond.notify_all()
 
     def stop(self, timeout: float = 10.0) -> None:
+        """No command is published after this call; the worker ends after its current solve
+        (waited for up to ``timeout`` s; 0 = do not wait)."""
         with self._cond:
             self._stopped = True
             self._cond.notify_all()
-        if self._thread.is_alive():
+        if timeout > 0 and self._thread.is_alive():
             self._thread.join(timeout)
+
+    @property
+    def waiting(self) -> bool:
+        """The worker is blocked until the next update: it has planned as far ahead as it may (or
+        has ended).  Tests that count time advance their clock only then."""
+        with self._cond:
+            if not self._thread.is_alive():
+                return self._next_k is not None
+            return self._waiting and not self._ready()
 
     def _ready(self) -> bool:
         if self._stopped:
@@ -95,13 +112,16 @@ class AheadDriver:
         try:
             while True:
                 with self._cond:
+                    self._waiting = True
                     self._cond.wait_for(self._ready)
+                    self._waiting = False
                     if self._stopped:
                         return
                     t_a, pose_a, belief, wall_a = self._latest
                     k_a = self._k(t_a)
                     if self._next_k < k_a:        # its step has started already: start again
                         self.stats.behind += 1
+                        self.stats.restarted_at.append(k_a)
                         self._next_k = k_a
                     k = self._next_k
                     pose = pose_a
@@ -116,6 +136,8 @@ class AheadDriver:
                 if self.clock() > needed_at:
                     self.stats.over_deadline += 1
                 with self._cond:
+                    if self._stopped:             # stopped during the solve: nothing more is sent
+                        return
                     self._sent[k] = u
                     self._next_k = k + 1
                     self.stats.commands += 1

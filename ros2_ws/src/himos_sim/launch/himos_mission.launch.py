@@ -8,14 +8,19 @@ when ``bag`` is given, with the same parameters:
         start:='[3.0, 3.0, 0.785]' budget:=2000.0 seed:=0 bag:=/tmp/mission_bag
 
 ``himos mission`` additionally waits for the end of the mission and stops every node; here, the
-launch ends when the simulator is stopped (Ctrl-C), as launch files usually do.
+launch ends when the simulator is stopped (Ctrl-C), as launch files usually do.  Each node is
+told the launch process's pid (HIMOS_PARENT_PID), so a launch that dies, SIGKILL included,
+leaves no node running (himos_core/ros/common.py ``watch_parent``).
 """
+import os
+
 import yaml
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from himos_core.ros.common import PARENT_ENV
 from himos_planning.planners import PLANNERS
 from himos_sim.mission_graph import mission_graph
 
@@ -38,7 +43,7 @@ def _nodes(context):
                           budget=float(v["budget"]), seed=int(v["seed"]), mode=v["mode"],
                           params_file=v["params_file"], bag=v["bag"] or None, namespace=v["namespace"])
     return [Node(package=spec.package, executable=spec.executable, name=spec.name, parameters=[spec.params],
-                 namespace=spec.namespace, remappings=list(spec.remaps))
+                 namespace=spec.namespace, remappings=list(spec.remaps), additional_env={PARENT_ENV: str(os.getpid())})
             for spec in graph]
 
 

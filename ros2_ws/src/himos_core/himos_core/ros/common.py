@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import math
+import os
+import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -137,28 +140,139 @@ class BackgroundSpin:
             self.node.destroy_node()
 
 
+#: Signals that stop a node or the launcher in order, like Ctrl-C (issue 25): what supervisors send.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: Set by the launcher (and the launch file) to its pid: a node whose parent dies stops by itself.
+PARENT_ENV = "HIMOS_PARENT_PID"
+PARENT_POLL = 0.25          # s between two looks at the parent (the PR_SET_PDEATHSIG back-up)
+SPIN_PERIOD = 0.2           # s: the main loop's longest wait, i.e. how soon a stop request is seen
+
+
+class StopRequest:
+    """Why a process is stopping: the first of a stop signal, its parent's death, or a request."""
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+        self.signal: int | None = None
+        self.parent_died = False
+        self.event = threading.Event()
+
+    def request(self, reason: str, signum: int | None = None, parent_died: bool = False) -> None:
+        if self.reason is None:
+            self.reason, self.signal, self.parent_died = reason, signum, parent_died
+        self.event.set()
+
+    def __bool__(self) -> bool:
+        return self.event.is_set()
+
+
+def signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+def install_stop_handlers(stop: StopRequest, parent: int | None = None) -> None:
+    """SIGINT, SIGTERM and SIGHUP request an orderly stop (main thread only)."""
+
+    def handler(signum, _frame):
+        if parent is not None and os.getppid() != parent:
+            stop.request(f"its launcher (pid {parent}) died", signum, parent_died=True)
+        else:
+            stop.request(f"stopped by {signal_name(signum)}", signum)
+
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, handler)
+
+
+def _set_pdeathsig(signum: int) -> bool:
+    """Linux: the kernel sends ``signum`` when the thread that started this process exits."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(1, int(signum), 0, 0, 0) == 0      # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        return False
+
+
+def watch_parent(stop: StopRequest, env=None) -> int | None:
+    """If ``HIMOS_PARENT_PID`` names this process's parent, stop when that parent dies, however it
+    dies (SIGKILL included): PR_SET_PDEATHSIG delivers SIGTERM at once on Linux, and a thread that
+    looks at the parent every 0.25 s is the back-up (other systems; a launcher thread that exits).
+    A process whose named parent is already gone stops at once.  Returns the parent's pid."""
+    env = os.environ if env is None else env
+    try:
+        parent = int(env.get(PARENT_ENV, ""))
+    except ValueError:
+        return None
+    _set_pdeathsig(signal.SIGTERM)
+    if os.getppid() != parent:
+        stop.request(f"its launcher (pid {parent}) died", parent_died=True)
+        return parent
+
+    def poll() -> None:
+        while not stop.event.wait(PARENT_POLL):
+            if os.getppid() != parent:
+                stop.request(f"its launcher (pid {parent}) died", parent_died=True)
+                return
+
+    threading.Thread(target=poll, name="parent-watch", daemon=True).start()
+    return parent
+
+
 def run_node(factory, name: str, args=None, executor_factory=None) -> int:
-    """main() of a node: init, build (one error line on bad parameters), spin, clean shutdown."""
+    """main() of a node: init, build (one error line on bad parameters), spin until a stop, stop.
+
+    A stop is SIGINT, SIGTERM or SIGHUP (:data:`STOP_SIGNALS`) or the death of the launcher
+    (:func:`watch_parent`); each ends the spin within :data:`SPIN_PERIOD`, then the node's
+    ``on_stop(reason)`` runs while the graph is still up (the local planner commands zero velocity
+    there), then ``destroy_node`` (the recorder closes its bag).  When the launcher died, every node
+    stops at once; a node with ``LINGER_AFTER_PARENT`` (the recorder) spins that many seconds more
+    first, to take the others' last words.  Exit code 0 after a stop."""
     from himos_core.ros.env import apply_discovery_defaults
+    from rclpy.signals import SignalHandlerOptions
 
     apply_discovery_defaults()
-    rclpy.init(args=args)
+    stop = StopRequest()
+    parent = watch_parent(stop)
+    install_stop_handlers(stop, parent)
+    # rclpy's own handlers would shut the context down before on_stop could still publish.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
     except (ParameterError, ParamError, MapError, ValueError, ParameterException) as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    executor = executor_factory() if executor_factory is not None else None
+    if executor is None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        if executor_factory is not None:
-            executor = executor_factory()
-            executor.add_node(node)
-            executor.spin()
-        else:
-            rclpy.spin(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD)
+        linger = float(getattr(node, "LINGER_AFTER_PARENT", 0.0)) if stop.parent_died else 0.0
+        end = time.monotonic() + linger
+        while time.monotonic() < end and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        stop.request("interrupted")
     finally:
+        if stop.reason:
+            node.get_logger().info(f"stopping: {stop.reason}")
+        on_stop = getattr(node, "on_stop", None)
+        if on_stop is not None and rclpy.ok():
+            try:
+                on_stop(stop.reason or "stopped")
+            except Exception as exc:  # noqa: BLE001 - the node must still be destroyed
+                print(f"{name}: on_stop failed: {exc!r}", file=sys.stderr)
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -51,6 +51,13 @@ class GraphMember:
         self._timer = node.create_timer(ANNOUNCE_PERIOD, self.announce, clock=steady_clock())
         self.announce()
 
+    def close(self) -> None:
+        """Stop announcing and remove the writer (a launcher that runs one mission after another
+        announces each afresh)."""
+        self._timer.cancel()
+        self.node.destroy_timer(self._timer)
+        self.node.destroy_publisher(self._pub)
+
     def _matched(self) -> list[int]:
         out = []
         for endpoint in self.publishes.values():

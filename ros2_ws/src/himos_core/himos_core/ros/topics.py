@@ -17,7 +17,8 @@ records are both built from it):
 * ``latched`` - published once (the ground truth, for display): transient local, depth 1;
 * ``clock`` - /clock, depth 10;
 * ``graph`` - the lockstep start-up handshake (lockstep.py): transient local, depth 1;
-* ``tf``, ``tf_static`` - what tf2_ros' broadcasters offer (depth 100; transient local, depth 1).
+* ``tf``, ``tf_static`` - what tf2_ros' broadcasters offer (depth 100; transient local, depth 1);
+* ``diagnostics`` - /diagnostics, as diagnostic_updater publishes it (reliable, volatile), depth 10.
 """
 from __future__ import annotations
 
@@ -43,6 +44,7 @@ QOS: dict[str, QosSpec] = {
     "graph": QosSpec(1, "transient_local"),
     "tf": QosSpec(100),                            # as tf2_ros' TransformBroadcaster
     "tf_static": QosSpec(1, "transient_local"),    # as tf2_ros' StaticTransformBroadcaster
+    "diagnostics": QosSpec(10),
 }
 
 
@@ -79,7 +81,7 @@ class Topic:
 @dataclass(frozen=True)
 class Service:
     name: str
-    type: str                 # "pkg/srv/Name"
+    type: str                 # "pkg/srv/Name" (or "pkg/action/Name": an action, named like a service)
 
     @property
     def rel(self) -> str:
@@ -120,12 +122,16 @@ LOCAL_PLAN = Topic("/himos/local/plan", "himos_msgs/msg/LocalPlan", "reliable")
 LOCAL_PATH = Topic("/himos/local/path", "nav_msgs/msg/Path", "reliable")
 MARKERS = Topic("/himos/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 GRAPH_STATE = Topic("/himos/graph/state", "himos_msgs/msg/NodeState", "graph", recorded=False)
+# Every node's health at 1 Hz (himos_core/health.py), where rqt_robot_monitor and Foxglove look.
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "diagnostics")
 
 PLAN_GLOBAL = Service("/himos/plan_global", "himos_msgs/srv/PlanGlobal")
+# The mission action of `himos mission --serve` (himos_sim/mission_control.py).
+SURVEY = Service("/himos/survey", "himos_msgs/action/Survey")
 
 TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, TF, TF_STATIC, CMD_VEL, OBS_FLS, OBS_FLC, DLC, MISSION_STATUS, TRUTH_SUBSTRATE,
                              TRUTH_CORAL, BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
-                             GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE)
+                             GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE, DIAGNOSTICS)
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 TRUTH_TOPICS = (TRUTH_SUBSTRATE, TRUTH_CORAL)
 

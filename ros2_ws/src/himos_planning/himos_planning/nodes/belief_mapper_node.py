@@ -19,10 +19,13 @@ himos_core/ros/lockstep.py) is not fused twice: the belief of that stamp is publ
 a planner that missed it gets it.  After each fused update the node answers on
 /himos/graph/state.  A malformed message (length mismatch, cell outside the
 map, non-finite distance, ...) is dropped with a logged reason; the belief is never touched by it.
+/diagnostics: updates fused, update lag (wall seconds from the first part of an update arriving to
+its belief going out), rejected messages and dropped updates (himos_core/health.py).
 """
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from nav_msgs.msg import OccupancyGrid
@@ -31,6 +34,8 @@ from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
 from himos_core.ros.common import HimosNode, LATEST, RELIABLE, ParameterError, resolve_map_path, run_node
 from himos_core.ros.convert import MessageError, dlc_from_msg, observation_from_msg, occupancy_grid, to_time
+from himos_core.health import Health, Recent
+from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember
 from himos_core.sensors import flc_model, fls_model
 from himos_core.world.map_io import load_map
@@ -68,10 +73,28 @@ class BeliefMapperNode(HimosNode):
                                  {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
                                   T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy})
         self.fused_t: float | None = None
+        self.dropped = 0
+        self._first_part_at: dict[float, float] = {}   # stamp -> wall time its first part arrived
+        self._lag, self._problems = Recent(), Recent()
+        self.last_lag: float | None = None
         self.publish_grids(0.0)
+        self.diagnostics = NodeDiagnostics(self, self.health)
+
+    def health(self) -> Health:
+        h = Health("belief_mapper")
+        h.value("updates", self.updates)
+        h.value("t", float(self.fused_t) if self.fused_t is not None else "n/a")
+        h.value("last_update_lag_s", self.last_lag if self.last_lag is not None else "n/a")
+        h.check("update_lag_s", self._lag.max(), "update lag [s] (max in 10 s)")
+        h.value("pending_updates", len(self._pending))
+        h.value("rejected", self.rejected)
+        h.value("dropped_updates", self.dropped)
+        h.check("rejected_recent", self._problems.count(), "rejected or dropped in 10 s")
+        return h
 
     def _reject(self, what: str, exc: Exception) -> None:
         self.rejected += 1
+        self._problems.add()
         self.get_logger().warning(f"rejected {what}: {exc}")
 
     def on_scout(self, msg: ScoutingObservation) -> None:
@@ -80,6 +103,7 @@ class BeliefMapperNode(HimosNode):
         except MessageError as exc:
             return self._reject("scouting observation", exc)
         if not self._duplicate(obs.t, obs.sensor):
+            self._first_part_at.setdefault(obs.t, time.monotonic())
             self._pending.setdefault(obs.t, {})[obs.sensor] = obs
             self._try_fuse(obs.t)
 
@@ -89,6 +113,7 @@ class BeliefMapperNode(HimosNode):
         except MessageError as exc:
             return self._reject("DLC sample", exc)
         if not self._duplicate(obs.t, "dlc"):
+            self._first_part_at.setdefault(obs.t, time.monotonic())
             self._pending.setdefault(obs.t, {})["dlc"] = obs
             self._try_fuse(obs.t)
 
@@ -110,6 +135,8 @@ class BeliefMapperNode(HimosNode):
         for stale in [s for s in self._pending if s < t]:  # an incomplete older update is lost
             self.get_logger().warning(f"dropping incomplete update at t = {stale:.1f} s")
             del self._pending[stale]
+            self.dropped += 1
+            self._problems.add()
         b = self.belief
         b.update_fls(parts["fls"].cells, parts["fls"].outcomes, parts["fls"].distances)
         b.update_flc(parts["flc"].cells, parts["flc"].outcomes, parts["flc"].distances)
@@ -118,6 +145,12 @@ class BeliefMapperNode(HimosNode):
         self.fused_t = t
         self.updates += 1
         self.pub_state.publish(belief_to_msg(b))
+        arrived = self._first_part_at.pop(t, None)
+        for stale in [s for s in self._first_part_at if s < t]:
+            del self._first_part_at[stale]
+        if arrived is not None:
+            self.last_lag = time.monotonic() - arrived
+            self._lag.add(max(self.last_lag, 1e-9))
         self.graph.answered(t)
         if t >= self._next_grid_t:
             self.publish_grids(t)

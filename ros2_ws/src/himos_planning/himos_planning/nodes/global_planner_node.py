@@ -20,12 +20,16 @@ splits the same regions), the visited set from the request, which always carries
 
 A request with a non-finite pose, a negative or non-finite T_rem, or ids/positions of different
 lengths is answered with success = false and the reason; the planner state is not touched.
+
+/diagnostics: requests served and rejected, the last solve time and the graph's active nodes
+(himos_core/health.py).
 """
 from __future__ import annotations
 
 import math
 import sys
 import threading
+import time
 from collections import OrderedDict
 
 import numpy as np
@@ -35,6 +39,8 @@ from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
 from himos_core.ros.common import HimosNode, LATEST, RELIABLE, BackgroundSpin, resolve_map_path, run_node
 from himos_core.ros.convert import MessageError, from_pose, from_time
+from himos_core.health import Health, Recent
+from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState
@@ -68,7 +74,22 @@ class GlobalPlannerNode(HimosNode):
         # would push a good one out unanswered.
         self.create_service(PlanGlobal, T.PLAN_GLOBAL.rel, self.on_request, qos_profile=RELIABLE)
         self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.PLAN_GLOBAL.name], {})
+        self.rejected = 0
+        self._rejected_recent = Recent()
+        self.last_solve_s: float | None = None
+        self.last_nodes: int | None = None
+        self.diagnostics = NodeDiagnostics(self, self.health)
         self.get_logger().info("ready: /himos/plan_global")
+
+    def health(self) -> Health:
+        h = Health("global_planner")
+        h.value("calls", self.calls)
+        h.check("last_solve_s", self.last_solve_s, "last solve [s]")
+        h.value("active_nodes", self.last_nodes if self.last_nodes is not None else "n/a")
+        h.value("beliefs_kept", len(self._beliefs))
+        h.value("rejected", self.rejected)
+        h.check("rejected_recent", self._rejected_recent.count(), "rejected requests in 10 s")
+        return h
 
     def destroy_node(self) -> None:
         self._belief_spin.stop()
@@ -120,8 +141,13 @@ class GlobalPlannerNode(HimosNode):
                     raise MessageError("a visited position is not finite")
             belief_msg = self._belief_for(request.belief_stamp)
             belief = belief_from_msg(belief_msg, self.params, self.grid)
+            t0 = time.perf_counter()
             directive = serve_plan(self.planner, pose, belief, t_rem, visits)
+            self.last_solve_s = time.perf_counter() - t0
+            self.last_nodes = int(directive.stats.n_nodes)
         except (MessageError, ValueError) as exc:
+            self.rejected += 1
+            self._rejected_recent.add()
             self.get_logger().warning(f"rejected request: {exc}")
             response.success = False
             response.message = str(exc)

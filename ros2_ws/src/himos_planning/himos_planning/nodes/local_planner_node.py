@@ -24,16 +24,27 @@ Publishes, besides the command:
 
 If the global planner does not answer within ``global_timeout`` seconds (e.g. it is being
 restarted), the local planner continues on information alone and asks again 20 s later.
+
+**Safe stop** (issue 25).  The node sends only valid commands: a planner call that fails is
+answered with zero velocity, and in real time a planner that has sent no valid command for
+N_exec steps gets zero velocity commanded in its place, counted and logged
+(himos_planning/safety.py).  When the node stops for any reason it can see (SIGINT, SIGTERM,
+SIGHUP, the launcher's death: himos_core/ros/common.py ``run_node``), it first commands zero
+velocity for every step it had commanded ahead and the next one, and waits (up to 0.3 s) until
+the readers have them.  /diagnostics: solve time p50/p95, late and degraded plans, belief age,
+zero commands (himos_core/health.py).
 """
 from __future__ import annotations
 
 import math
 import sys
 import threading
+import time
 
 import numpy as np
 from geometry_msgs.msg import Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -44,14 +55,20 @@ from himos_core.ros import topics as T
 from himos_core.ros.common import (HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError,
                                    resolve_map_path, run_node)
 from himos_core.ros.convert import BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_core.health import Growth, Health, Recent, percentile
+from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
-from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan
+from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan, MissionStatus
 from himos_msgs.srv import PlanGlobal
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
 from himos_planning.planners import PLANNERS, make_planner
 from himos_planning.realtime import AheadDriver, step_fn
+from himos_planning.safety import CommandGuard, GuardedPlanner
+
+
+ACK_WAIT = 0.3     # s the safe stop waits for its zero commands to be acknowledged
 
 
 def unavailable_directive(pose: np.ndarray) -> Directive:
@@ -145,6 +162,15 @@ class LocalPlannerNode(HimosNode):
         self._n_directives = 0
         self.steps = 0
         self.rejected = 0
+        self.guard = CommandGuard(self.params.local_planner.n_exec)
+        self._send_lock = threading.Lock()
+        self._halted = False                    # stopped: only the safe stop's zero commands go out
+        self._last_sent_k: int | None = None
+        self._belief_at: float | None = None    # wall time the latest belief arrived
+        self._status: MissionStatus | None = None
+        self._late = Growth()
+        self._degraded, self._zeros = Recent(), Recent()
+        self._overdue_since: int | None = None
 
         # The control callback waits for the global planner's reply, so the client lives on a
         # helper node whose own executor receives it (common.BackgroundSpin says why not threads).
@@ -162,17 +188,96 @@ class LocalPlannerNode(HimosNode):
         if name == "himos":
             writers[T.PLAN_GLOBAL.name] = self.client
         self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.ODOM.name], writers)
+        # Late plans are the simulator's count (for /diagnostics only; not part of the handshake).
+        self.create_subscription(MissionStatus, T.MISSION_STATUS.rel, self.on_status, RELIABLE)
+        self.diagnostics = NodeDiagnostics(self, self.health)
         self.get_logger().info(f"planner {name} on {self.world.name}, budget {self.budget:.0f} s")
 
     def destroy_node(self) -> None:
         if self.driver is not None:
-            self.driver.stop()
+            self.driver.stop(timeout=2.0)
         self._client_spin.stop()
         super().destroy_node()
+
+    # -- safe stop and health ----------------------------------------------------------------
+    def on_stop(self, reason: str) -> None:
+        """Zero velocity for every step commanded ahead and the next one, before the node goes
+        (module docstring); run by run_node while the graph is still up."""
+        if self.driver is not None:
+            self.driver.stop(timeout=0)      # the worker publishes nothing more
+        with self._send_lock:
+            self._halted = True
+            if not self._started:
+                return
+            dt = self.params.vehicle.dt
+            k_now = int(round(self._last_t / dt))
+            k_last = self._last_sent_k if self._last_sent_k is not None else k_now - 1
+            first = k_now if self.mode == "realtime" else k_last + 1
+            steps = range(first, max(k_now, k_last + 1) + 1)
+            for k in steps:
+                self._publish_cmd(k * dt, np.zeros(3))
+        t0 = time.monotonic()
+        # DDS sends at once; an acknowledgement may wait for the writer's next heartbeat, so the
+        # wait is short (the zero commands reached the simulator and the bag in every test).
+        acked = self.pub_cmd.wait_for_all_acked(Duration(seconds=ACK_WAIT))
+        self.get_logger().warning(f"safe stop ({reason}): zero velocity commanded for t = "
+                                  f"{steps[0] * dt:.1f} .. {steps[-1] * dt:.1f} s; "
+                                  + (f"acknowledged by its {self.pub_cmd.get_subscription_count()} readers in "
+                                     f"{time.monotonic() - t0:.3f} s" if acked else
+                                     f"sent to {self.pub_cmd.get_subscription_count()} readers (not all acknowledged "
+                                     f"within {ACK_WAIT} s)"))
+
+    def on_status(self, msg: MissionStatus) -> None:
+        self._status = msg
+        self._late.update(msg.late_plans)
+
+    def _running(self) -> bool:
+        st = self._status
+        return self._started and (st is None or st.state == MissionStatus.STATE_RUNNING) \
+            and self._last_t < self.budget - 1e-9
+
+    def health(self) -> Health:
+        h = Health("local_planner")
+        h.value("planner", self.planner_name)
+        h.value("mode", self.mode)
+        h.value("t", float(max(self._last_t, 0.0)))
+        h.value("commands", self.steps)
+        solves = list(getattr(getattr(self.planner, "timings", None), "local_solve_s", []) or [])[-60:]
+        h.value("solves", len(getattr(getattr(self.planner, "timings", None), "local_solve_s", []) or []))
+        p50 = percentile(solves, 50)
+        h.check("solve_p50_s", p50, "local solve p50 [s]")
+        h.check("solve_p95_s", percentile(solves, 95), "local solve p95 [s] (last 60)")
+        st = self._status
+        h.value("late_plans", st.late_plans if st is not None else 0)
+        h.check("late_recent", self._late.count(), "late plans in 10 s")
+        plans = getattr(self.planner, "plans", []) if isinstance(self.planner, HierarchicalPlanner) else []
+        h.value("degraded_plans", sum(1 for _, p in list(plans) if getattr(p, "degraded", False)))
+        h.check("degraded_recent", self._degraded.count(), "degraded plans in 10 s")
+        age = None if self._belief_at is None else time.monotonic() - self._belief_at
+        h.check("belief_age_s", age, "belief age [s]", graded=self._running())
+        h.value("zero_commands", self.guard.zero_commands)
+        h.check("zero_commands_recent", self._zeros.count(), "zero commands (no valid plan) in 10 s")
+        if self.guard.last_problem:
+            h.value("last_problem", self.guard.last_problem)
+        if self.planner_name == "himos":
+            h.value("global_failures", self.backend.failures)
+        if self.driver is not None:
+            h.value("restarts_behind", self.driver.stats.behind)
+        return h
+
+    def _zero_commanded(self, t: float, why: str) -> None:
+        """A zero command goes out in place of the planner's (CommandGuard): count it, say so (the
+        first of a run of them, then every 20th)."""
+        first = self._zeros.count() == 0
+        self._zeros.add()
+        if first or self.guard.zero_commands % 20 == 0:
+            self.get_logger().error(f"zero velocity commanded for t = {t:.1f} s ({self.guard.zero_commands} so far): "
+                                    f"{why}")
 
     # -- inputs ------------------------------------------------------------------------------
     def on_belief(self, msg: BeliefState) -> None:
         self._belief = msg
+        self._belief_at = time.monotonic()
         self._try_step()
 
     def on_odom(self, msg: Odometry) -> None:
@@ -200,6 +305,8 @@ class LocalPlannerNode(HimosNode):
         except MessageError as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected update at t = {t:.1f} s: {exc}; holding still")
+            self.guard.zero_sent(f"rejected update: {exc}")
+            self._zeros.add()
             self._send(t, np.zeros(3))
             return
         if not self._started:
@@ -210,29 +317,49 @@ class LocalPlannerNode(HimosNode):
             self._realtime_update(t, pose, belief)
             return
         self.graph.busy(f"planning t = {t:.1f} s")
-        u = np.asarray(self.planner.control(t, pose, belief), dtype=float)
+        k = int(round(t / self.params.vehicle.dt))
+        u, why = self.guard.command(lambda: self.planner.control(t, pose, belief), k)
+        if why is not None:
+            self._zero_commanded(t, why)
         self._send(t, u)
         self.steps += 1
         self._publish_planner_state(t, pose)
 
     def _send(self, t: float, u: np.ndarray) -> None:
+        with self._send_lock:
+            if self._halted:
+                return
+            self._publish_cmd(t, u)
+        if self.mode == "lockstep":
+            self.graph.answered(t)
+
+    def _publish_cmd(self, t: float, u: np.ndarray) -> None:
         cmd = TwistStamped()
         cmd.header.stamp = to_time(t)
         cmd.header.frame_id = "base_link"
         cmd.twist.linear.x, cmd.twist.linear.y, cmd.twist.angular.z = float(u[0]), float(u[1]), float(u[2])
         self.pub_cmd.publish(cmd)
         self._last_cmd = cmd
-        if self.mode == "lockstep":
-            self.graph.answered(t)
+        k = int(round(t / self.params.vehicle.dt))
+        self._last_sent_k = k if self._last_sent_k is None else max(self._last_sent_k, k)
 
     # -- real time ---------------------------------------------------------------------------
     def _realtime_update(self, t: float, pose: np.ndarray, belief) -> None:
+        dt = self.params.vehicle.dt
         if self.driver is None:
-            self.driver = AheadDriver(self.planner, step_fn(), self.params.vehicle.dt, self.lookahead,
-                                      self.budget, self._send_ahead)
+            planner = GuardedPlanner(self.planner, self.guard, dt, self._zero_commanded)
+            self.driver = AheadDriver(planner, step_fn(), dt, self.lookahead, self.budget, self._send_ahead)
         elif self.driver.error is not None:
             raise RuntimeError(f"planner failed in the real-time worker: {self.driver.error!r}")
         self.driver.update(t, pose, belief)
+        k = int(round(t / dt))
+        if self.guard.overdue(k):
+            # No valid command for N_exec steps up to this one (safety.py): zero, counted, said.
+            last = self.guard.last_valid_k
+            why = f"no valid plan for {k - last} steps (last valid command for t = {last * dt:.1f} s)"
+            self.guard.zero_sent(why)
+            self._zero_commanded(t, why)
+            self._send(t, np.zeros(3))
         self.graph.answered(t)
 
     def _send_ahead(self, t: float, u: np.ndarray) -> None:
@@ -252,6 +379,8 @@ class LocalPlannerNode(HimosNode):
         if len(plans) > self._n_plans:
             self._n_plans = len(plans)
             plan = plans[-1][1]
+            if getattr(plan, "degraded", False):
+                self._degraded.add()
             msg, path = local_plan_to_msgs(plan, t, self.params.local_planner.n_exec, self.params.vehicle.dt)
             self.pub_plan.publish(msg)
             self.pub_path.publish(path)

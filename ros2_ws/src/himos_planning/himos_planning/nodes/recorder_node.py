@@ -12,9 +12,15 @@ mission time on a wall-clock epoch (the recorder's start), so ``ros2 bag play`` 
 ``himos replay`` reproduce the mission's own timeline, at any rate.  The full-precision
 /himos/belief/state (360 kB per update) is not recorded by default: it is a pure function of the
 recorded observations, and ``himos evaluate`` recomputes it.
+
+On a stop (SIGINT, SIGTERM, SIGHUP, the launcher's death; himos_core/ros/common.py ``run_node``)
+the recorder closes its bag before it exits: every file complete, ``custom_data.complete: true``.
+/diagnostics: the open file, bytes and messages written, free disk space at the bag, seconds since
+the last message while the mission runs, write errors (himos_core/health.py).
 """
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 
@@ -22,9 +28,11 @@ import yaml
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from himos_core.health import ERROR, Health
 from himos_core.param_keys import flatten
 from himos_core.ros import topics as T
 from himos_core.ros.common import HimosNode, ParameterError, run_node
+from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember
 from himos_core.ros.params import ALL_SECTIONS, declare_params
 from himos_planning.recording.bag import BagWriter
@@ -35,13 +43,20 @@ OPTIONAL = {T.BELIEF_STATE.name: T.BELIEF_STATE.type}
 # Topics published transient-local (state and display layers); the rest is volatile, and a
 # subscription must not ask for more durability than the publisher offers.
 _LATCHED_TOPICS = {t.name for t in T.TOPICS if t.transient_local}
-_UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray", "tf2_msgs/msg/TFMessage"}
+# Logged at the latest mission time: no stamp, or (/diagnostics) a stamp on the node's clock, which
+# in real time is the wall clock, not the mission's.
+_UNSTAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "visualization_msgs/msg/MarkerArray", "tf2_msgs/msg/TFMessage",
+                    "diagnostic_msgs/msg/DiagnosticArray"}
 
 
 _import = T.import_type
 
 
 class RecorderNode(HimosNode):
+    # When the launcher dies every node stops at once: record 0.5 s more, so that the bag has the
+    # simulator's STOPPED status and the local planner's zero commands (run_node).
+    LINGER_AFTER_PARENT = 0.5
+
     def __init__(self, **kwargs):
         super().__init__("himos_recorder", **kwargs)
         self.declare_parameter("bag", "")
@@ -84,6 +99,12 @@ class RecorderNode(HimosNode):
             self.writer.add_topic(self._resolved[topic], known[topic], T.BY_NAME[topic].offered_qos)
             self._subscribe(topic)
         self.graph = GraphMember(self, wanted, {})
+        self.messages = 0
+        self.write_errors = 0
+        self._last_error = ""
+        self._last_message_at: float | None = None
+        self._mission_state: int | None = None     # MissionStatus.state of the latest status
+        self.diagnostics = NodeDiagnostics(self, self.health)
         self.get_logger().info(f"recording {len(wanted)} topics to {bag}")
 
     def _subscribe(self, topic: str) -> None:
@@ -108,11 +129,47 @@ class RecorderNode(HimosNode):
                 nsec = int.from_bytes(data[8:12], "little")
                 stamp_ns = sec * 1_000_000_000 + nsec
                 self.mission_ns = max(self.mission_ns, stamp_ns)
-            self.writer.write(self._resolved[topic], self.epoch_ns + stamp_ns, data)
-            if topic == T.MISSION_STATUS.name and not self.graph.running:
-                self.graph.answered(stamp_ns * 1e-9)   # the mission runs: no more announcements
+            try:
+                self.writer.write(self._resolved[topic], self.epoch_ns + stamp_ns, data)
+            except (OSError, ValueError) as exc:        # e.g. a full disk: say so, keep the node up
+                self.write_errors += 1
+                if self.write_errors == 1 or self.write_errors % 100 == 0:
+                    self.get_logger().error(f"cannot write {topic} ({self.write_errors} errors): {exc}")
+                self._last_error = str(exc)
+                return
+            self.messages += 1
+            self._last_message_at = time.monotonic()
+            if topic == T.MISSION_STATUS.name:
+                # MissionStatus: header (stamp 8 bytes, frame_id string), then the uint8 state
+                n = int.from_bytes(data[12:16], "little")
+                if 16 + n < len(data):
+                    self._mission_state = data[16 + n]
+                if not self.graph.running:
+                    self.graph.answered(stamp_ns * 1e-9)   # the mission runs: no more announcements
 
         return write
+
+    def health(self) -> Health:
+        h = Health("himos_recorder")
+        w = self.writer
+        h.value("bag", str(w.path))
+        h.value("open_file", w.file.path if w.file is not None else "(closed)")
+        try:
+            size = sum(p.stat().st_size for p in w.path.glob("*.mcap"))
+            free = shutil.disk_usage(w.path).free / 2**20
+        except OSError:
+            size, free = None, None
+        h.value("bytes", size if size is not None else "n/a")
+        h.value("messages", self.messages)
+        h.value("files_closed", len(w.closed_files))
+        h.check("free_disk_mib", free, "free disk at the bag [MiB]")
+        running = self._mission_state == 0                      # MissionStatus.STATE_RUNNING
+        idle = None if self._last_message_at is None else time.monotonic() - self._last_message_at
+        h.check("idle_s", idle, "seconds since the last message", graded=running)
+        h.value("write_errors", self.write_errors)
+        if self.write_errors:
+            h.raise_to(ERROR, f"{self.write_errors} messages could not be written: {self._last_error}")
+        return h
 
     def destroy_node(self):
         self.writer.close()

@@ -21,6 +21,8 @@ from himos_planning.recording.bag import bag_namespace, read_messages, typestore
 
 TOPICS = {T.MISSION_STATUS.name, T.DLC.name, T.ODOM.name, T.TRUTH_SUBSTRATE.name, T.TRUTH_CORAL.name}
 _TRUTH = {t.name for t in T.TRUTH_TOPICS}
+#: MissionStatus.state -> name (himos_msgs/msg/MissionStatus.msg)
+STATES = {0: "running", 1: "finished", 2: "failed", 3: "stopped"}
 
 
 def _t(stamp) -> float:
@@ -37,7 +39,7 @@ def _grid(msg) -> tuple[GridSpec, np.ndarray]:
 def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str | Path | None = None) -> dict:
     bag = Path(bag)
     store = typestore()
-    status, truth = None, {}
+    status, truth, last = None, {}, None
     # By stamp: an update the simulator resent (lockstep, himos_core/ros/lockstep.py) counts once.
     dlc: dict[float, tuple[float, int, int]] = {}
     odom: dict[float, list[float]] = {}
@@ -48,7 +50,8 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
         msg = store.deserialize_cdr(raw, msgtype)
         counts[topic] = counts.get(topic, 0) + 1
         if topic == T.MISSION_STATUS.name:
-            if msg.state != 2 or status is None:  # a FAILED report from the launcher keeps the numbers
+            last = msg                            # the bag's last word: how the mission ended
+            if msg.state not in (2, 3) or status is None:  # FAILED / STOPPED reports keep the numbers
                 status = msg
         elif topic == T.DLC.name:
             dlc[_t(msg.header.stamp)] = (_t(msg.header.stamp), int(msg.newly_sampled), int(msg.sampled_total))
@@ -88,6 +91,8 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
                "matches_live_run": reported == recomputed, "final_time_s": timeline[-1][0],
                "updates": len(timeline),
                "resent_updates": int(getattr(status, "resent_updates", 0)) if status is not None else 0,
+               "final_state": STATES.get(int(last.state), str(last.state)) if last is not None else None,
+               "final_message": str(last.message) if last is not None else "",
                "complete": (bag / "metadata.yaml").exists() and "complete: 'true'" in
                (bag / "metadata.yaml").read_text()}
     if json_out:
@@ -123,6 +128,8 @@ def main(args) -> int:
     print(f"{s['bag']}: sampled {s['sampled']} / {s['total_targets']} (ratio {s['ratio']:.3f}) by "
           f"t = {s['final_time_s']:.1f} s; live run reported {s['reported_sampled']} "
           f"({'match' if s['matches_live_run'] else 'MISMATCH'}); bag {'complete' if s['complete'] else 'cut short'}")
+    if s["final_state"] not in (None, "finished"):
+        print(f"  mission {s['final_state'].upper()}: {s['final_message']}")
     for topic, n in sorted(s["messages"].items()):
         print(f"  {topic}: {n} messages")
     if args.plot:

@@ -28,11 +28,23 @@ Time modes (parameter ``mode``):
                         the mission status.
     realtime            a 2 Hz wall-clock timer, started by the first command, steps the vehicle
                         with the command stamped for that step, which may arrive any time before;
-                        a step without its command holds the previous one and counts as a late
-                        plan (MissionStatus.late_plans).
+                        a step without its command counts as a late plan (MissionStatus.late_plans)
+                        and holds the previous command, as a vehicle controller holds its last
+                        cmd_vel, but only while that command is younger than vehicle.cmd_timeout
+                        (its stamp against the step's time, as ros2_control's diff_drive_controller
+                        judges a stale command): after that the vehicle stops, and the step counts
+                        in MissionStatus.stopped_steps.  A planner that dies therefore leaves the
+                        vehicle moving at most cmd_timeout past the last step it commanded.  In
+                        lockstep every step waits for its own command, so a command is never
+                        stale and the timeout never applies (a lockstep run equals ``himos run``).
+
+On a stop (SIGINT, SIGTERM, SIGHUP, the launcher's death) before the budget is spent, the node
+publishes a last MissionStatus STOPPED that says why.  /diagnostics: late plans, stopped steps,
+resent updates and stalls (himos_core/health.py).
 
 Parameters: map (file or suite name), start [x, y, yaw], budget [s], seed, params_file ('' =
-shipped file), mode, wait_for_nodes, resend_after [s], stall_report [s].  Invalid parameters
+shipped file), mode, wait_for_nodes, resend_after [s], stall_report [s], and the parameter
+file's world, vehicle (vehicle.cmd_timeout among them), sensors and frames values.  Invalid parameters
 stop the node at start with one error line.
 """
 from __future__ import annotations
@@ -44,6 +56,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
 
@@ -53,6 +66,8 @@ from himos_core.ros.common import (HimosNode, LATCHED, LATEST, RELIABLE, Paramet
                                    run_node, steady_clock)
 from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transform, body_twist, dlc_to_msg, from_time,
                                     observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time)
+from himos_core.health import WARN, Health, Recent
+from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GRAPH_QOS, start_blockers, who_is_late
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
@@ -99,6 +114,10 @@ class SimNode(HimosNode):
         self.n_steps = int(math.floor(self.budget / self.dt + 1e-9))
         self.rejected = 0
         self.late = 0
+        self.stopped = 0                         # realtime: late steps stopped by the command timeout
+        self.cmd_timeout = self.params.vehicle.cmd_timeout
+        self._latest_k = 0                       # realtime: the step of the last command executed
+        self._late_recent, self._stopped_recent = Recent(), Recent()
         self.resent = 0
         self.resends: list[tuple[float, str]] = []   # (mission time, why) of every resend
         self._commands: dict[int, np.ndarray] = {}   # realtime: step index -> command for it
@@ -148,6 +167,7 @@ class SimNode(HimosNode):
         self._start_timer = self.create_timer(0.1, self._first_update, clock=steady_clock())
         self._tick = None
         self._watch = None
+        self.diagnostics = NodeDiagnostics(self, self.health)
 
     # -- start-up ----------------------------------------------------------------------------
     def on_graph_state(self, msg: NodeState) -> None:
@@ -201,17 +221,19 @@ class SimNode(HimosNode):
         self.finished = self.sim.steps >= self.n_steps
         self.publish_status()
 
-    def publish_status(self, message: str = "") -> None:
+    def publish_status(self, message: str = "", state: int | None = None) -> None:
         st = MissionStatus()
         st.header.stamp = to_time(self.sim.t)
         st.header.frame_id = FRAME
-        st.state = MissionStatus.STATE_FINISHED if self.finished else MissionStatus.STATE_RUNNING
+        st.state = state if state is not None else \
+            MissionStatus.STATE_FINISHED if self.finished else MissionStatus.STATE_RUNNING
         st.elapsed = self.sim.t
         st.budget = self.budget
         st.sampled = self.sim.sampled
         st.total_targets = self.world.total_targets
         st.confirmation_ratio = self.sim.sampled / max(self.world.total_targets, 1)
         st.late_plans = self.late
+        st.stopped_steps = self.stopped
         st.resent_updates = self.resent
         extras = []
         if self.sim.vehicle.clipped:
@@ -220,6 +242,8 @@ class SimNode(HimosNode):
             extras.append(f"{self.rejected} commands rejected")
         if self.late:
             extras.append(f"{self.late} late plans")
+        if self.stopped:
+            extras.append(f"{self.stopped} steps stopped by the command timeout")
         if self.resent:
             extras.append(f"{self.resent} updates resent")
         st.message = "; ".join([message] + extras if message else extras)
@@ -295,10 +319,50 @@ class SimNode(HimosNode):
             del self._commands[old]
         if u is None:
             self.late += 1
-            u = self._latest
+            self._late_recent.add()
+            if (k - self._latest_k) * self.dt >= self.cmd_timeout - 1e-9:
+                # the last command is stale: the controller stops the vehicle (module docstring)
+                if not self._stopped_recent.count():
+                    self.get_logger().warning(
+                        f"no command for t = {k * self.dt:.1f} s, the last one (t = {self._latest_k * self.dt:.1f} s) "
+                        f"is older than cmd_timeout = {self.cmd_timeout:g} s: vehicle stopped")
+                self.stopped += 1
+                self._stopped_recent.add()
+                u = np.zeros(3)
+            else:
+                u = self._latest
+        else:
+            self._latest_k = k
         self._latest = u
         self.sim.step(u)
         self.publish_update()
+
+    # -- stop and health ---------------------------------------------------------------------
+    def on_stop(self, reason: str) -> None:
+        """The graph stops before the budget is spent: the last status says why (run_node)."""
+        if self.started and not self.finished:
+            self.publish_status(f"{self.get_name()}: {reason} at t = {self.sim.t:.1f} s", MissionStatus.STATE_STOPPED)
+            self.pub_status.wait_for_all_acked(Duration(seconds=0.3))
+
+    def health(self) -> Health:
+        h = Health("himos_sim")
+        h.value("mode", self.mode)
+        h.value("state", "finished" if self.finished else "running" if self.started else "starting")
+        h.value("t", float(self.sim.t))
+        h.value("sampled", f"{self.sim.sampled} / {self.world.total_targets}")
+        h.value("late_plans", self.late)
+        h.value("stopped_steps", self.stopped)
+        h.value("resent_updates", self.resent)
+        h.value("clipped_commands", self.sim.vehicle.clipped)
+        h.value("rejected_commands", self.rejected)
+        h.check("late_recent", self._late_recent.count(), "late plans in 10 s")
+        h.check("stopped_recent", self._stopped_recent.count(), "steps stopped by the command timeout in 10 s")
+        if self._stall and not self.finished:
+            h.raise_to(WARN, self._stall)
+        if not self.started:
+            blockers = self.start_blockers()
+            h.value("waiting_for", "; ".join(blockers) or "nobody")
+        return h
 
 
 def main(args=None) -> int:
