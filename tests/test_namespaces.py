@@ -51,7 +51,9 @@ def test_no_node_creates_an_absolute_name():
 
     src = Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
     for path in list(src.rglob("nodes/*.py")) + [src / "himos_core/himos_core/ros/lockstep.py",
-                                                  src / "himos_sim/himos_sim/launcher.py"]:
+                                                  src / "himos_core/himos_core/ros/diagnostics.py",
+                                                  src / "himos_sim/himos_sim/launcher.py",
+                                                  src / "himos_sim/himos_sim/mission_control.py"]:
         text = path.read_text()
         assert not re.search(r"create_(publisher|subscription|service|client)\([^)]*T\.[A-Z_]+\.name", text), path
         assert not re.search(r"create_(publisher|subscription|service|client)\([^,]+,\s*[\"']/", text), path

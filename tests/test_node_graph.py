@@ -320,11 +320,22 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
         _stop(proc)
     assert proc.returncode == 1
     assert "node belief_mapper exited" in err
-    # The bag written so far stays readable, and says the mission failed.
+    # The bag written so far stays readable, and says the mission failed: its last MissionStatus
+    # is the launcher's FAILED one, naming the node, with the figures of the last update.
+    from himos_msgs.msg import MissionStatus
+    from himos_planning.recording.bag import read_messages, typestore
     from himos_sim.experiments.evaluate import evaluate_bag
 
+    store = typestore()
+    statuses = [store.deserialize_cdr(raw, mt) for _, mt, _, raw in read_messages(bag, {T.MISSION_STATUS.name})]
+    final = statuses[-1]
+    assert final.state == MissionStatus.STATE_FAILED, [(s.state, s.message) for s in statuses[-3:]]
+    assert final.message == "node belief_mapper exited with code -9"
+    seen_by_launcher = {(s.elapsed, s.sampled) for s in statuses if s.state == MissionStatus.STATE_RUNNING}
+    assert final.elapsed > 0 and (final.elapsed, final.sampled) in seen_by_launcher
     s = evaluate_bag(bag)
-    assert s["sampled"] >= 0 and s["final_time_s"] > 0
+    assert s["final_state"] == "failed" and s["final_message"] == final.message and s["complete"]
+    assert s["final_time_s"] > 0 and s["matches_live_run"]
     _no_leftovers(bag.parent / "bag.logs", seen)
 
 

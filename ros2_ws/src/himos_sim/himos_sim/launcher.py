@@ -8,13 +8,16 @@ the final ratio and the bag path, and exits 0.  The global planner is restarted 
 state is rebuilt from the belief and from the visited list every request carries; the local
 planner continues on information alone meanwhile), at most ``MAX_RESTARTS`` times.  If any other
 node exits early, the launcher says which, publishes a FAILED mission status, stops the rest and
-exits 1.  No child outlives the launcher: every
-child is signalled (SIGINT, then SIGKILL after a grace period) on every way out, Ctrl-C included.
+exits 1.  SIGINT, SIGTERM and SIGHUP stop the graph in the same order, and the launcher exits
+128 + the signal's number, saying why; if the launcher itself dies, SIGKILL included, every node
+notices within a second and stops by itself (himos_core/ros/common.py).  ``--serve`` serves the
+``himos_msgs/action/Survey`` action instead: each goal is a mission flown by the same code
+(himos_sim/mission_control.py, the one home of mission control).
 
 Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID``, unless set, claimed with
 :func:`himos_core.ros.env.claim_domain` for the launcher's lifetime, so no other mission or test
 run on this host has it), with discovery confined to this host, so parallel missions never
-cross-talk.
+cross-talk; ``--serve`` uses the domain of its environment (the mission executive's).
 Node logs go to ``<log dir>/<node>.log``; ``<log dir>/pids.json`` holds the launcher's pid and its
 current children's (``{"launcher": pid, "children": {node: pid}}``), rewritten atomically on every
 start and restart, so that a test or a user can find exactly this mission's processes.
@@ -22,34 +25,14 @@ start and restart, so that a test or a user can find exactly this mission's proc
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import shutil
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-from himos_core.ros import topics as T
-from himos_core.ros.env import apply_discovery_defaults
-from himos_sim.mission_graph import graph_namespace, mission_graph
-
-RESTARTABLE = {"global_planner"}
-MAX_RESTARTS = 3
-FOLLOWER = "himos_mission"   # the launcher's own node, which follows the mission status
-STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_recorder")
-
-
-def _executable(name: str) -> str:
-    """The entry point next to this interpreter (the venv), else on PATH (a colcon install)."""
-    local = Path(sys.executable).parent / name
-    if local.exists():
-        return str(local)
-    found = shutil.which(name)
-    if found is None:
-        raise FileNotFoundError(f"entry point '{name}' not found (is the workspace installed?)")
-    return found
+from himos_core.ros.common import StopRequest, install_stop_handlers
+from himos_sim.mission_control import (FOLLOWER, MAX_RESTARTS, RESTARTABLE, STOP_ORDER, Mission,  # noqa: F401
+                                       MissionControl, MissionSpec, Outcome, exit_code)
+from himos_sim.mission_graph import graph_namespace
 
 
 def parse_overrides(items) -> dict:
@@ -76,70 +59,16 @@ def parse_overrides(items) -> dict:
     return out
 
 
-def _ros_args(params: dict) -> list[str]:
-    out = ["--ros-args"]
-    for key, value in params.items():
-        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value) and value:
-            value = "[" + ",".join("'" + v.replace("'", "''") + "'" for v in value) + "]"
-        elif isinstance(value, (list, tuple)):
-            value = "[" + ",".join(repr(float(v)) for v in value) + "]"
-        elif isinstance(value, bool):
-            value = "true" if value else "false"
-        elif isinstance(value, str):
-            value = "'" + value.replace("'", "''") + "'"  # a YAML string, also when empty
-        out += ["-p", f"{key}:={value}"]
-    return out
+def _parse_area(text: str) -> list[float]:
+    import math
 
-
-class Mission:
-    """The child processes of one mission and their orderly end."""
-
-    def __init__(self, args: argparse.Namespace):
-        self.args = args
-        self.children: dict[str, subprocess.Popen] = {}
-        self.params: dict[str, dict] = {}
-        self.extra_args: dict[str, list[str]] = {}
-        self.restarts: dict[str, int] = {}
-        self.log_dir = Path(args.log_dir or (str(args.bag) + ".logs" if args.bag else "out/mission_logs"))
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.env = apply_discovery_defaults(dict(os.environ))
-        if "ROS_DOMAIN_ID" not in self.env:
-            from himos_core.ros.env import claim_domain
-
-            self.env["ROS_DOMAIN_ID"] = str(claim_domain())
-        self.env.setdefault("PYTHONUNBUFFERED", "1")
-        self._write_pids()       # replaces the pids of an earlier mission that used this log dir
-
-    def start(self, name: str, params: dict, extra_args: list[str] = ()) -> None:
-        self.params[name] = params
-        self.extra_args[name] = list(extra_args)
-        log = open(self.log_dir / f"{name}.log", "a")
-        self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params) + list(extra_args), stdout=log,
-                                               stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
-        self._write_pids()
-
-    def _write_pids(self) -> None:
-        """``<log dir>/pids.json``: this launcher's pid and its running children's, atomically."""
-        doc = {"launcher": os.getpid(),
-               "children": {n: p.pid for n, p in self.children.items() if p.returncode is None}}
-        tmp = self.log_dir / f".pids.json.{os.getpid()}.tmp"
-        tmp.write_text(json.dumps(doc, indent=1) + "\n")
-        os.replace(tmp, self.log_dir / "pids.json")
-
-    def dead(self) -> list[tuple[str, int]]:
-        return [(n, p.returncode) for n, p in self.children.items() if p.poll() is not None]
-
-    def stop(self, grace: float = 10.0) -> None:
-        for name in STOP_ORDER:
-            proc = self.children.get(name)
-            if proc is None or proc.poll() is not None:
-                continue
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=grace)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=5)
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"area must be four numbers X0,Y0,X1,Y1, got '{text}'")
+    return values
 
 
 def add_subcommand(sub) -> None:
@@ -151,10 +80,13 @@ def add_subcommand(sub) -> None:
     p.add_argument("--map", default="easy_01", help="map file (YAML) or suite map name")
     p.add_argument("--start", type=parse_pose, default=None, help="start pose X,Y,YAW (default: suite start 0)")
     p.add_argument("--budget", type=float, default=2000.0, help="mission time budget [s]")
+    p.add_argument("--area", type=_parse_area, default=None, metavar="X0,Y0,X1,Y1",
+                   help="survey only this rectangle of the map [m] (the map cut to it; default: the whole map)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--params", default="", help="parameter file (default: the shipped one)")
     p.add_argument("--mode", default="lockstep", choices=["lockstep", "realtime"])
-    p.add_argument("--bag", default=None, help="record a rosbag2 MCAP bag into this folder (must not exist)")
+    p.add_argument("--bag", default=None, help="record a rosbag2 MCAP bag into this folder (must not exist); "
+                   "with --serve, the folder of every goal's bag (default out/survey)")
     p.add_argument("--log-dir", default=None, help="node logs (default: <bag>.logs or out/mission_logs)")
     p.add_argument("--timeout", type=float, default=7200.0, help="wall-time limit of the whole mission [s]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -163,27 +95,16 @@ def add_subcommand(sub) -> None:
     p.add_argument("--namespace", default="", help="ROS namespace of the whole graph (e.g. auv1), so several "
                    "missions share one ROS domain (set ROS_DOMAIN_ID for them)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
+    p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
+                   "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    from himos_core.world.catalogue import resolve_map_path
-    from himos_core.world.map_io import MapError, load_map
-
-    try:
-        world = load_map(resolve_map_path(args.map))
-    except MapError as exc:
-        print(f"himos mission: {exc}", file=sys.stderr)
-        return 2
-    if args.start is None:
-        from himos_sim.runner.run_cli import default_start
-
-        args.start = default_start(world)
-    if args.bag and Path(args.bag).exists():
-        print(f"himos mission: {args.bag} exists already; a bag is never overwritten", file=sys.stderr)
-        return 2
-    if args.plot and not args.bag:
-        print("himos mission: --plot draws from the bag; give --bag too", file=sys.stderr)
+    stop = StopRequest()
+    install_stop_handlers(stop)      # SIGINT, SIGTERM, SIGHUP: an orderly stop, however early
+    if args.plot and (args.serve or not args.bag):
+        print("himos mission: --plot draws from the bag; give --bag (and no --serve)", file=sys.stderr)
         return 2
     try:
         graph_namespace(args.namespace)
@@ -191,33 +112,64 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"himos mission: {exc}", file=sys.stderr)
         return 2
-    mission = Mission(args)
-    graph = mission_graph(planner=args.planner, map_path=str(resolve_map_path(args.map)), start=args.start,
-                          budget=args.budget, seed=args.seed, mode=args.mode, params_file=args.params or "",
-                          bag=str(args.bag) if args.bag else None, extra_waits=[FOLLOWER],
-                          namespace=args.namespace, overrides=overrides)
-    status = None
+    spec = MissionSpec(planner=args.planner, map=args.map, budget=args.budget,
+                       start=None if args.start is None else [float(v) for v in args.start], area=args.area,
+                       seed=args.seed,
+                       mode=args.mode, params_file=args.params or "", bag=str(args.bag) if args.bag else None,
+                       log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace)
+    if args.serve:
+        return serve(spec, Path(args.bag or "out/survey"), stop)
     try:
-        for spec in graph:
-            mission.start(spec.executable, spec.params, spec.ros_args)
-        status = _follow(mission, args)
-    except KeyboardInterrupt:
-        print("himos mission: interrupted", file=sys.stderr)
-        status = {"ok": False, "reason": "interrupted"}
+        from himos_sim.mission_control import prepare
+
+        prepare(spec)                 # bad input: one line and exit code 2, before any node starts
+    except ValueError as exc:
+        print(f"himos mission: {exc}", file=sys.stderr)
+        return 2
+    control = MissionControl(args.namespace)
+    try:
+        out = control.run(spec, stop, feedback=_progress(args.budget), feedback_period=0.0,
+                          log=lambda line: print(line, file=sys.stderr, flush=True))
     finally:
-        mission.stop()
-    if not status["ok"]:
-        print(f"himos mission: FAILED: {status['reason']} (logs: {mission.log_dir})", file=sys.stderr)
-        return 1
-    print(f"{args.planner} on {world.name}: sampled {status['sampled']} / {status['total']} targets "
-          f"(ratio {status['ratio']:.3f}) in {args.budget:.0f} s; wall {status['wall']:.0f} s")
+        control.close()
+    return report(out, args, spec)
+
+
+def _progress(budget: float):
+    """The progress lines of ``himos mission`` (every budget / 20, at least 10 s of mission time)."""
+    state = {"next": 0.0}
+
+    def feedback(st, directive) -> None:
+        if st is not None and st.elapsed >= state["next"]:
+            print(f"  t = {st.elapsed:7.1f} / {st.budget:.0f} s   sampled {st.sampled} / {st.total_targets}",
+                  file=sys.stderr, flush=True)
+            state["next"] = st.elapsed + max(budget / 20, 10.0)
+
+    return feedback
+
+
+def report(out: Outcome, args, spec: MissionSpec) -> int:
+    """The status line and the exit code (mission_control.exit_code)."""
+    rc = exit_code(out)
+    summary = f"sampled {out.sampled} / {out.total} targets (ratio {out.ratio:.3f})"
+    if out.outcome == "failed":
+        print(f"himos mission: FAILED: {out.reason} (logs: {spec.logs})", file=sys.stderr)
+        return rc
+    if out.outcome == "stopped":
+        print(f"himos mission: STOPPED: {out.reason}; {summary}; graph stopped in order, bag closed; "
+              f"exit code {rc}", file=sys.stderr)
+        if args.bag:
+            print(f"bag: {args.bag}")
+        return rc
+    print(f"{args.planner} on {out.world}: {summary} in {args.budget:.0f} s; wall {out.wall:.0f} s")
     if args.mode == "realtime":
         from himos_core.params import load_params
 
         steps = int(round(args.budget / load_params(args.params or None).vehicle.dt))
-        print(f"late plans: {status['late']} of {steps} steps")
-    if status["resent"]:
-        print(f"updates resent: {status['resent']}")
+        print(f"late plans: {out.late} of {steps} steps" + (f"; vehicle stopped by the command timeout on "
+                                                            f"{out.stopped_steps}" if out.stopped_steps else ""))
+    if out.resent:
+        print(f"updates resent: {out.resent}")
     if args.bag:
         print(f"bag: {args.bag}")
         if args.plot:
@@ -225,72 +177,29 @@ def main(args: argparse.Namespace) -> int:
 
             evaluate_bag(args.bag, plot=args.plot)
             print(f"drew {args.plot}")
-    return 0
+    return rc
 
 
-def _follow(mission: Mission, args: argparse.Namespace) -> dict:
-    """Spin a small node on the mission status until the end, a dead child or the timeout."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
+def serve(template: MissionSpec, bag_root: Path, stop: StopRequest) -> int:
+    """``himos mission --serve``: the Survey action until a stop signal (a running goal is then
+    stopped in order and gets its result, CANCELED); exit code 128 + the signal's number."""
+    from himos_core.ros import topics as T
+    from himos_sim.mission_control import SurveyServer
 
-    from himos_core.ros.common import RELIABLE
-    from himos_core.ros.lockstep import GraphMember
-    from himos_msgs.msg import MissionStatus
-
-    os.environ.update({k: v for k, v in mission.env.items() if k.startswith("ROS_")})
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    node = Node(FOLLOWER, context=context, namespace=graph_namespace(args.namespace)[0] or None)
-    last: list = [None]
-    node.create_subscription(MissionStatus, T.MISSION_STATUS.rel, lambda m: last.__setitem__(0, m), RELIABLE)
-    graph = GraphMember(node, [T.MISSION_STATUS.name], {})
-    stall_seen = ""
-    pub = node.create_publisher(MissionStatus, T.MISSION_STATUS.rel, RELIABLE)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    t0 = time.monotonic()
-    next_report = 0.0
+    control = MissionControl(template.namespace, claim=False)
+    server = SurveyServer(control, template, bag_root, stop)
+    name = T.SURVEY.under(graph_namespace(template.namespace)[0] or "/")
+    print(f"himos mission: serving {name} (himos_msgs/action/Survey): {template.planner} on {template.map}, "
+          f"{template.mode}, bags in {bag_root}/; ROS_DOMAIN_ID={control.env.get('ROS_DOMAIN_ID', '0')}",
+          file=sys.stderr, flush=True)
     try:
-        while True:
-            executor.spin_once(timeout_sec=0.2)
-            st = last[0]
-            if st is not None and st.state == MissionStatus.STATE_FINISHED:
-                # Let the recorder take the last messages before the graph stops.
-                time.sleep(1.0)
-                return {"ok": True, "sampled": st.sampled, "total": st.total_targets,
-                        "ratio": st.confirmation_ratio, "wall": time.monotonic() - t0,
-                        "late": st.late_plans, "resent": st.resent_updates}
-            if st is not None and not graph.running:
-                graph.answered(st.elapsed)       # the mission runs: no more announcements
-            if st is not None and st.message.startswith("stalled") and st.message != stall_seen:
-                stall_seen = st.message
-                print(f"himos mission: {st.message}", file=sys.stderr, flush=True)
-            dead = mission.dead()
-            for name, code in list(dead):
-                if name in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:
-                    mission.restarts[name] = mission.restarts.get(name, 0) + 1
-                    print(f"himos mission: node {name} exited with code {code}; restarting it "
-                          f"({mission.restarts[name]}/{MAX_RESTARTS})", file=sys.stderr, flush=True)
-                    mission.start(name, mission.params[name], mission.extra_args[name])
-                    dead.remove((name, code))
-            if dead:
-                name, code = dead[0]
-                reason = f"node {name} exited with code {code}"
-                fail = MissionStatus(state=MissionStatus.STATE_FAILED, message=reason)
-                if st is not None:
-                    fail.elapsed, fail.budget, fail.sampled = st.elapsed, st.budget, st.sampled
-                    fail.total_targets, fail.confirmation_ratio = st.total_targets, st.confirmation_ratio
-                pub.publish(fail)
-                executor.spin_once(timeout_sec=0.5)
-                return {"ok": False, "reason": reason}
-            if time.monotonic() - t0 > args.timeout:
-                return {"ok": False, "reason": f"timeout after {args.timeout:.0f} s wall"}
-            if st is not None and st.elapsed >= next_report:
-                print(f"  t = {st.elapsed:7.1f} / {st.budget:.0f} s   sampled {st.sampled} / {st.total_targets}",
-                      file=sys.stderr, flush=True)
-                next_report = st.elapsed + max(args.budget / 20, 10.0)
+        while not stop.event.wait(0.2):
+            pass
+        print(f"himos mission: {stop.reason}: "
+              + ("stopping the running goal" if server.busy else "no goal running"), file=sys.stderr, flush=True)
+        server.wait(timeout=120.0)
+        time.sleep(1.0)                 # let the client take the result
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        server.destroy()
+        control.close()
+    return 128 + stop.signal if stop.signal else 0

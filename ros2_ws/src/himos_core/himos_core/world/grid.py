@@ -87,3 +87,33 @@ class SeabedWorld:
     @property
     def total_targets(self) -> int:
         return int(self.targets.sum())
+
+
+def crop_world(world: SeabedWorld, area) -> SeabedWorld:
+    """``world`` cut to the rectangle ``area`` = [x_min, y_min, x_max, y_max] (map frame, m),
+    widened to whole cells and kept inside the map; its grid keeps the map frame (the origin
+    moves to the area's corner).  ValueError (one line) for an area outside the map or too small."""
+    import math
+
+    vals = [float(v) for v in area]
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"area must be 4 finite numbers [x_min, y_min, x_max, y_max], got {list(area)!r}")
+    x0, y0, x1, y1 = vals
+    g = world.grid
+    ex0, ex1, ey0, ey1 = g.extent
+    if not (x0 < x1 and y0 < y1):
+        raise ValueError(f"area [{x0:g}, {y0:g}, {x1:g}, {y1:g}] is empty: x_min < x_max and y_min < y_max are needed")
+    res = g.resolution
+    c0 = max(int(math.floor((x0 - g.origin_x) / res + 1e-9)), 0)
+    c1 = min(int(math.ceil((x1 - g.origin_x) / res - 1e-9)), g.width)
+    r0 = max(int(math.floor((y0 - g.origin_y) / res + 1e-9)), 0)
+    r1 = min(int(math.ceil((y1 - g.origin_y) / res - 1e-9)), g.height)
+    if c1 - c0 < 1 or r1 - r0 < 1:
+        raise ValueError(f"area [{x0:g}, {y0:g}, {x1:g}, {y1:g}] lies outside the map "
+                         f"[{ex0:g}, {ey0:g}, {ex1:g}, {ey1:g}]")
+    sub = GridSpec(width=c1 - c0, height=r1 - r0, resolution=res,
+                   origin_x=g.origin_x + c0 * res, origin_y=g.origin_y + r0 * res)
+    cut = (slice(r0, r1), slice(c0, c1))
+    return SeabedWorld(sub, world.substrate[cut], world.targets[cut], world.coral_region[cut],
+                       name=f"{world.name}_area", meta={**world.meta, "area": [sub.extent[0], sub.extent[2],
+                                                                            sub.extent[1], sub.extent[3]]})

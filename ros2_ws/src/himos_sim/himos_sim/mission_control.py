@@ -1,0 +1,519 @@
+"""Mission control, in one place (issue 25): start a mission graph, follow it, stop it in order.
+
+``himos mission`` (launcher.py) flies the mission of its command line through
+:meth:`MissionControl.run`, and ``himos mission --serve`` serves the ``himos_msgs/action/Survey``
+action whose goals go through the same method (:class:`SurveyServer`).  A run:
+
+1. builds the mission (:func:`prepare`): the map, cut to the goal's area if it has one (written as
+   a map file into the log folder: every node loads the same world), the start pose, the graph;
+2. starts the nodes as child processes (:class:`Mission`), each told the launcher's pid
+   (``HIMOS_PARENT_PID``) so that it stops by itself when the launcher dies, however it dies
+   (himos_core/ros/common.py ``watch_parent``);
+3. follows /himos/mission/status on the launcher's own node (:class:`Follower`, ``himos_mission``),
+   restarts a dead global planner (up to ``MAX_RESTARTS`` times), reports feedback once a second,
+   and ends on the mission's end, a dead node, the wall-time limit, or a stop request (SIGINT,
+   SIGTERM, SIGHUP, or a cancelled goal);
+4. stops the nodes in :data:`STOP_ORDER`: planners first (the local planner commands zero velocity
+   on its way out), then the mapper and the simulator; then, for a mission that did not finish,
+   publishes the last MissionStatus (FAILED or STOPPED, with the reason), so that it is the bag's
+   last word; then the recorder, which closes the bag.
+
+Exit codes of ``himos mission`` (:func:`exit_code`): 0 finished, 1 failed (a node died, the
+wall-time limit), 2 bad input, 128 + N stopped by signal N after an orderly stop (130 SIGINT,
+143 SIGTERM, 129 SIGHUP), the bag complete.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from himos_core.ros import topics as T
+from himos_core.ros.common import PARENT_ENV, StopRequest
+from himos_core.ros.env import apply_discovery_defaults
+from himos_sim.mission_graph import graph_namespace, mission_graph
+
+RESTARTABLE = {"global_planner"}
+MAX_RESTARTS = 3
+FOLLOWER = "himos_mission"   # the launcher's own node, which follows the mission status
+STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_recorder")
+FEEDBACK_PERIOD = 1.0        # s of wall time between two feedback reports
+POLL = 0.2                   # s between two looks at the mission
+
+
+def _executable(name: str) -> str:
+    """The entry point next to this interpreter (the venv), else on PATH (a colcon install)."""
+    local = Path(sys.executable).parent / name
+    if local.exists():
+        return str(local)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f"entry point '{name}' not found (is the workspace installed?)")
+    return found
+
+
+def _ros_args(params: dict) -> list[str]:
+    out = ["--ros-args"]
+    for key, value in params.items():
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value) and value:
+            value = "[" + ",".join("'" + v.replace("'", "''") + "'" for v in value) + "]"
+        elif isinstance(value, (list, tuple)):
+            value = "[" + ",".join(repr(float(v)) for v in value) + "]"
+        elif isinstance(value, bool):
+            value = "true" if value else "false"
+        elif isinstance(value, str):
+            value = "'" + value.replace("'", "''") + "'"  # a YAML string, also when empty
+        out += ["-p", f"{key}:={value}"]
+    return out
+
+
+@dataclass
+class MissionSpec:
+    """One mission: what ``himos mission``'s arguments or a Survey goal with the server's settings say."""
+
+    planner: str
+    map: str
+    budget: float
+    start: list | None = None       # None: start pose 0 of the (cut) map
+    area: list | None = None        # [x_min, y_min, x_max, y_max] or None
+    seed: int = 0
+    mode: str = "lockstep"
+    params_file: str = ""
+    bag: str | None = None
+    log_dir: str | None = None
+    timeout: float = 7200.0
+    overrides: dict = field(default_factory=dict)
+    namespace: str = ""
+
+    @property
+    def logs(self) -> Path:
+        return Path(self.log_dir or (str(self.bag) + ".logs" if self.bag else "out/mission_logs"))
+
+
+@dataclass
+class Outcome:
+    """How a mission ended: ``finished``, ``stopped`` (on request) or ``failed``; its figures."""
+
+    outcome: str
+    reason: str = ""
+    sampled: int = 0
+    total: int = 0
+    ratio: float = 0.0
+    elapsed: float = 0.0
+    late: int = 0
+    stopped_steps: int = 0
+    resent: int = 0
+    wall: float = 0.0
+    bag: str = ""
+    signal: int | None = None
+    world: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == "finished"
+
+
+def exit_code(outcome: Outcome) -> int:
+    """0 finished; 1 failed; 128 + N stopped by signal N; 1 stopped otherwise (a cancel)."""
+    if outcome.outcome == "finished":
+        return 0
+    if outcome.outcome == "stopped" and outcome.signal:
+        return 128 + int(outcome.signal)
+    return 1
+
+
+def prepare(spec: MissionSpec):
+    """The mission's world file, world, start pose and node graph; ValueError (one line) on bad input."""
+    import numpy as np
+
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.grid import crop_world
+    from himos_core.world.map_io import MapError, load_map, save_map
+    from himos_sim.runner.run_cli import default_start
+
+    import math
+
+    if not (isinstance(spec.budget, (int, float)) and math.isfinite(spec.budget) and spec.budget > 0):
+        raise ValueError(f"budget must be a positive number of seconds, got {spec.budget!r}")
+    try:
+        map_path = resolve_map_path(spec.map)
+        world = load_map(map_path)
+    except MapError as exc:
+        raise ValueError(str(exc)) from None
+    if spec.bag and Path(spec.bag).exists():
+        raise ValueError(f"{spec.bag} exists already; a bag is never overwritten")
+    graph_namespace(spec.namespace)
+    if spec.area:
+        world = crop_world(world, spec.area)
+        spec.logs.mkdir(parents=True, exist_ok=True)
+        map_path = save_map(world, spec.logs / "area" / "map.yaml")
+    if spec.start is None or len(spec.start) == 0:
+        start = default_start(world)
+    else:
+        start = np.asarray([float(v) for v in spec.start])
+        x0, x1, y0, y1 = world.grid.extent
+        if start.shape != (3,) or not np.all(np.isfinite(start)):
+            raise ValueError(f"start must be 3 finite numbers [x, y, yaw], got {list(spec.start)!r}")
+        if not (x0 <= start[0] <= x1 and y0 <= start[1] <= y1):
+            raise ValueError(f"start ({start[0]:g}, {start[1]:g}) lies outside the "
+                             f"{'area' if spec.area else 'map'} [{x0:g}, {y0:g}, {x1:g}, {y1:g}]")
+    graph = mission_graph(planner=spec.planner, map_path=str(map_path), start=start, budget=float(spec.budget),
+                          seed=int(spec.seed), mode=spec.mode, params_file=spec.params_file or "",
+                          bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER],
+                          namespace=spec.namespace, overrides=spec.overrides)
+    return world, start, graph
+
+
+class Mission:
+    """The child processes of one mission and their orderly end.
+
+    Node logs go to ``<log dir>/<node>.log``; ``<log dir>/pids.json`` holds the launcher's pid and its
+    current children's (``{"launcher": pid, "children": {node: pid}}``), rewritten atomically on every
+    start and restart, so that a test or a user can find exactly this mission's processes.
+    """
+
+    def __init__(self, log_dir: Path, env: dict):
+        self.children: dict[str, subprocess.Popen] = {}
+        self.params: dict[str, dict] = {}
+        self.extra_args: dict[str, list[str]] = {}
+        self.restarts: dict[str, int] = {}
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.env = dict(env)
+        self.env.setdefault("PYTHONUNBUFFERED", "1")
+        # Every node stops by itself when this process dies (himos_core/ros/common.py watch_parent).
+        self.env[PARENT_ENV] = str(os.getpid())
+        self._write_pids()       # replaces the pids of an earlier mission that used this log dir
+
+    def start(self, name: str, params: dict, extra_args: list[str] = ()) -> None:
+        self.params[name] = params
+        self.extra_args[name] = list(extra_args)
+        log = open(self.log_dir / f"{name}.log", "a")
+        # A session of its own: a terminal's Ctrl-C reaches the launcher only, which stops the
+        # nodes in order; the launcher's death reaches each node through HIMOS_PARENT_PID.
+        self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params) + list(extra_args), stdout=log,
+                                               stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        log.close()
+        self._write_pids()
+
+    def _write_pids(self) -> None:
+        """``<log dir>/pids.json``: this launcher's pid and its running children's, atomically."""
+        doc = {"launcher": os.getpid(),
+               "children": {n: p.pid for n, p in self.children.items() if p.returncode is None}}
+        tmp = self.log_dir / f".pids.json.{os.getpid()}.{threading.get_ident()}.tmp"
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+        os.replace(tmp, self.log_dir / "pids.json")
+
+    def dead(self) -> list[tuple[str, int]]:
+        return [(n, p.returncode) for n, p in self.children.items() if p.poll() is not None]
+
+    def stop(self, grace: float = 10.0, before_recorder=None) -> None:
+        """SIGINT to each node in :data:`STOP_ORDER`, waiting for it (SIGKILL after ``grace``);
+        ``before_recorder()`` runs just before the recorder is stopped."""
+        for name in STOP_ORDER:
+            if name == "himos_recorder" and before_recorder is not None:
+                before_recorder()
+            proc = self.children.get(name)
+            if proc is None or proc.poll() is not None:
+                continue
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=5)
+
+
+class Follower:
+    """The launcher's own node ``himos_mission``: follows the mission status and the directive,
+    and publishes the launcher's last status.  Spun by an executor of its own in a thread, so the
+    launcher's main thread only polls (and takes its signals at once)."""
+
+    def __init__(self, namespace: str = "", env: dict | None = None):
+        import rclpy
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+
+        from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin
+        from himos_msgs.msg import GlobalDirective, MissionStatus
+
+        if env is not None:
+            os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(FOLLOWER, context=self.context, namespace=graph_namespace(namespace)[0] or None)
+        self._lock = threading.Lock()
+        self.status = None
+        self.directive = None
+        self.node.create_subscription(MissionStatus, T.MISSION_STATUS.rel, self._on_status, RELIABLE)
+        self.node.create_subscription(GlobalDirective, T.GLOBAL_DIRECTIVE.rel, self._on_directive, LATEST)
+        self.pub_status = self.node.create_publisher(MissionStatus, T.MISSION_STATUS.rel, RELIABLE)
+        self.graph = None
+        self._spin = BackgroundSpin(self.node, owns_node=False)
+
+    def _on_status(self, msg) -> None:
+        with self._lock:
+            if msg.state not in (2, 3) or self.status is None:    # not our own FAILED / STOPPED
+                self.status = msg
+
+    def _on_directive(self, msg) -> None:
+        with self._lock:
+            self.directive = msg
+
+    def begin(self) -> None:
+        """A new mission: forget the last one's reports, announce afresh (the simulator waits for it)."""
+        from himos_core.ros.lockstep import GraphMember
+
+        with self._lock:
+            self.status, self.directive = None, None
+        if self.graph is not None:
+            self.graph.close()
+        self.graph = GraphMember(self.node, [T.MISSION_STATUS.name], {})
+
+    def latest(self):
+        with self._lock:
+            return self.status, self.directive
+
+    def publish_final(self, state: int, reason: str) -> None:
+        """The launcher's last MissionStatus (FAILED or STOPPED, with the reason and the last figures)."""
+        from rclpy.duration import Duration
+
+        from himos_msgs.msg import MissionStatus
+
+        st, _ = self.latest()
+        msg = MissionStatus(state=state, message=reason)
+        if st is not None:
+            msg.header.stamp = st.header.stamp
+            msg.elapsed, msg.budget, msg.sampled = st.elapsed, st.budget, st.sampled
+            msg.total_targets, msg.confirmation_ratio = st.total_targets, st.confirmation_ratio
+            msg.late_plans, msg.stopped_steps, msg.resent_updates = st.late_plans, st.stopped_steps, st.resent_updates
+        self.pub_status.publish(msg)
+        self.pub_status.wait_for_all_acked(Duration(seconds=0.5))
+
+    def close(self) -> None:
+        import rclpy
+
+        self._spin.stop()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class MissionControl:
+    """Runs missions one after another for one launcher process (module docstring)."""
+
+    def __init__(self, namespace: str = "", claim: bool = True):
+        self.env = apply_discovery_defaults(dict(os.environ))
+        if claim and "ROS_DOMAIN_ID" not in self.env:
+            from himos_core.ros.env import claim_domain
+
+            # Each mission of `himos mission` runs in a ROS domain of its own (README).
+            self.env["ROS_DOMAIN_ID"] = str(claim_domain())
+        self.namespace = namespace
+        self.follower = Follower(namespace, self.env)
+
+    def close(self) -> None:
+        self.follower.close()
+
+    def run(self, spec: MissionSpec, stop: StopRequest, feedback=None, log=None,
+            feedback_period: float = FEEDBACK_PERIOD) -> Outcome:
+        """Fly ``spec`` until it ends or ``stop`` is requested; ``feedback(status, directive)`` every
+        ``feedback_period`` s; ``log(line)`` for progress lines (stalls, restarts).  Bad input:
+        ValueError before any node starts."""
+        from himos_msgs.msg import MissionStatus
+
+        say = log or (lambda line: None)
+        world, _, graph = prepare(spec)
+        mission = Mission(spec.logs, self.env)
+        self.follower.begin()
+        out = Outcome("failed", world=world.name, bag=str(spec.bag or ""))
+        t0 = time.monotonic()
+        try:
+            for node in graph:
+                mission.start(node.executable, node.params, node.ros_args)
+            out = self._follow(mission, spec, stop, feedback, say, t0, feedback_period)
+        except Exception as exc:  # noqa: BLE001 - the graph must still be stopped
+            out = Outcome("failed", f"launcher error: {exc!r}")
+            raise
+        finally:
+            final = {"failed": MissionStatus.STATE_FAILED, "stopped": MissionStatus.STATE_STOPPED}.get(out.outcome)
+            mission.stop(before_recorder=(lambda: self.follower.publish_final(final, out.reason))
+                         if final is not None else None)
+            st, _ = self.follower.latest()
+            if st is not None:
+                out.sampled, out.total, out.ratio = int(st.sampled), int(st.total_targets), float(st.confirmation_ratio)
+                out.elapsed, out.late, out.resent = float(st.elapsed), int(st.late_plans), int(st.resent_updates)
+                out.stopped_steps = int(st.stopped_steps)
+            out.wall = time.monotonic() - t0
+            out.world, out.bag = world.name, str(spec.bag or "")
+        return out
+
+    def _follow(self, mission: Mission, spec: MissionSpec, stop: StopRequest, feedback, say, t0: float,
+                feedback_period: float) -> Outcome:
+        from himos_msgs.msg import MissionStatus
+
+        stall_seen = ""
+        next_feedback = 0.0
+        while True:
+            st, directive = self.follower.latest()
+            if st is not None and st.state == MissionStatus.STATE_FINISHED:
+                time.sleep(1.0)      # let the recorder take the last messages before the graph stops
+                return Outcome("finished")
+            if st is not None and self.follower.graph is not None and not self.follower.graph.running:
+                self.follower.graph.answered(st.elapsed)       # the mission runs: no more announcements
+            if stop:
+                at = f" at t = {st.elapsed:.1f} s" if st is not None else " before the mission started"
+                return Outcome("stopped", f"{stop.reason}{at}", signal=stop.signal)
+            if st is not None and st.message.startswith("stalled") and st.message != stall_seen:
+                stall_seen = st.message
+                say(f"himos mission: {st.message}")
+            dead = mission.dead()
+            for name, code in list(dead):
+                if name in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:
+                    mission.restarts[name] = mission.restarts.get(name, 0) + 1
+                    say(f"himos mission: node {name} exited with code {code}; restarting it "
+                        f"({mission.restarts[name]}/{MAX_RESTARTS})")
+                    mission.start(name, mission.params[name], mission.extra_args[name])
+                    dead.remove((name, code))
+            if dead:
+                name, code = dead[0]
+                return Outcome("failed", f"node {name} exited with code {code}")
+            now = time.monotonic()
+            if now - t0 > spec.timeout:
+                return Outcome("failed", f"timeout after {spec.timeout:.0f} s wall")
+            if feedback is not None and now >= next_feedback:
+                next_feedback = now + feedback_period
+                feedback(st, directive)
+            stop.event.wait(POLL)
+
+
+# -- the Survey action ------------------------------------------------------------------------
+class SurveyServer:
+    """``himos_msgs/action/Survey`` on ``<namespace>/himos/survey``: one goal at a time (another
+    is rejected while a mission flies), each flown by :meth:`MissionControl.run` with the server's
+    planner, map, seed and mode; feedback at 1 Hz; a cancel is a graceful stop (outcome CANCELED,
+    the bag complete).  ``template`` holds the server's settings; each goal gets its own bag
+    ``<bag root>/survey_<n>`` and log folder.
+
+    rclpy's single-threaded executor cannot wait inside an execute callback and still take a
+    cancel request, and a coroutine that awaits re-runs in a busy loop (ros2/rclpy#1452), so the
+    goal is deferred as rclpy's examples do (server_defer.py): the accept callback marks it
+    executing and hands it to a worker thread, which flies the mission and finally lets rclpy run
+    a short execute callback that returns the result.
+    """
+
+    def __init__(self, control: MissionControl, template: MissionSpec, bag_root: Path, stop: StopRequest):
+        from rclpy.action import ActionServer, CancelResponse, GoalResponse
+
+        from himos_msgs.action import Survey
+
+        self.control, self.template, self.bag_root, self.stop = control, template, Path(bag_root), stop
+        self.Survey = Survey
+        self._busy = threading.Lock()
+        self._count = 0
+        self._current: tuple | None = None             # (goal handle, StopRequest) of the running goal
+        self._threads: list[threading.Thread] = []
+        self._GoalResponse, self._CancelResponse = GoalResponse, CancelResponse
+        self.server = ActionServer(control.follower.node, Survey, T.SURVEY.rel, execute_callback=self._conclude,
+                                   goal_callback=self._on_goal, cancel_callback=self._on_cancel,
+                                   handle_accepted_callback=self._on_accepted)
+
+    def _on_goal(self, goal):
+        if not self._busy.acquire(blocking=False):
+            return self._GoalResponse.REJECT          # one mission at a time
+        if self.stop:
+            self._busy.release()
+            return self._GoalResponse.REJECT
+        return self._GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle):
+        return self._CancelResponse.ACCEPT
+
+    def _on_accepted(self, goal_handle) -> None:
+        from rclpy.action.server import GoalEvent
+
+        goal_handle._update_state(GoalEvent.EXECUTE)   # executing from now on (class docstring)
+        thread = threading.Thread(target=self._fly, args=(goal_handle,), name="survey", daemon=True)
+        self._threads.append(thread)
+        thread.start()
+
+    def _fly(self, goal_handle) -> None:
+        Survey = self.Survey
+        goal = goal_handle.request
+        result = Survey.Result(outcome=Survey.Result.OUTCOME_FAILED)
+        try:
+            self._count += 1
+            bag = self.bag_root / f"survey_{self._count:03d}_{time.strftime('%Y%m%d-%H%M%S')}"
+            spec = MissionSpec(**{**self.template.__dict__, "budget": float(goal.budget),
+                                  "start": list(goal.start) or None, "area": list(goal.area) or None,
+                                  "bag": str(bag), "log_dir": None})
+            stop = StopRequest()
+            self._current = (goal_handle, stop)
+            watcher = threading.Thread(target=self._watch_cancel, args=(goal_handle, stop), daemon=True)
+            watcher.start()
+
+            def feedback(st, directive) -> None:
+                fb = Survey.Feedback()
+                if st is not None:
+                    fb.t, fb.budget, fb.sampled = float(st.elapsed), float(st.budget), int(st.sampled)
+                    fb.total_targets, fb.late_plans = int(st.total_targets), int(st.late_plans)
+                else:
+                    fb.budget = float(goal.budget)
+                if directive is not None:
+                    fb.has_directive, fb.directive = True, directive
+                goal_handle.publish_feedback(fb)
+
+            try:
+                out = self.control.run(spec, stop, feedback=feedback,
+                                       log=lambda line: print(line, file=sys.stderr, flush=True))
+            except ValueError as exc:
+                out = Outcome("failed", f"invalid goal: {exc}")
+            code = {"finished": Survey.Result.OUTCOME_FINISHED, "stopped": Survey.Result.OUTCOME_CANCELED}
+            result = Survey.Result(outcome=code.get(out.outcome, Survey.Result.OUTCOME_FAILED), message=out.reason,
+                                   elapsed=out.elapsed, sampled=out.sampled, total_targets=out.total,
+                                   ratio=out.ratio, late_plans=out.late, bag=out.bag)
+            print(f"himos mission: goal {self._count}: {out.outcome}{': ' + out.reason if out.reason else ''}; "
+                  f"sampled {out.sampled} / {out.total}; bag {out.bag}", file=sys.stderr, flush=True)
+        except Exception as exc:  # noqa: BLE001 - the goal must still get its result
+            result.message = f"server error: {exc!r}"
+        finally:
+            self._current = None
+            goal_handle._himos_result = result
+            # The result goes out through rclpy's own execute path, now quick (class docstring).
+            self.server.notify_execute(goal_handle, None)
+            self._busy.release()
+
+    def _watch_cancel(self, goal_handle, stop: StopRequest) -> None:
+        while not stop.event.wait(POLL):
+            if goal_handle.is_cancel_requested:
+                stop.request("goal cancelled")
+            elif self.stop:
+                stop.request(f"server {self.stop.reason}", self.stop.signal)
+
+    def _conclude(self, goal_handle):
+        result = getattr(goal_handle, "_himos_result", None) or self.Survey.Result(
+            outcome=self.Survey.Result.OUTCOME_FAILED, message="no result")
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.outcome == self.Survey.Result.OUTCOME_FINISHED:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    @property
+    def busy(self) -> bool:
+        return self._current is not None
+
+    def wait(self, timeout: float) -> None:
+        for thread in self._threads:
+            thread.join(timeout)
+
+    def destroy(self) -> None:
+        self.server.destroy()
