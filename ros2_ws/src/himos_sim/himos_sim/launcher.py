@@ -187,12 +187,13 @@ def serve(template: MissionSpec, bag_root: Path, stop: StopRequest) -> int:
     from himos_sim.mission_control import SurveyServer
 
     control = MissionControl(template.namespace, claim=False)
-    server = SurveyServer(control, template, bag_root, stop)
-    name = T.SURVEY.under(graph_namespace(template.namespace)[0] or "/")
-    print(f"himos mission: serving {name} (himos_msgs/action/Survey): {template.planner} on {template.map}, "
-          f"{template.mode}, bags in {bag_root}/; ROS_DOMAIN_ID={control.env.get('ROS_DOMAIN_ID', '0')}",
-          file=sys.stderr, flush=True)
+    server = None
     try:
+        server = SurveyServer(control, template, bag_root, stop)
+        name = T.SURVEY.under(graph_namespace(template.namespace)[0] or "/")
+        print(f"himos mission: serving {name} (himos_msgs/action/Survey): {template.planner} on {template.map}, "
+              f"{template.mode}, bags in {bag_root}/; ROS_DOMAIN_ID={control.env.get('ROS_DOMAIN_ID', '0')}",
+              file=sys.stderr, flush=True)
         while not stop.event.wait(0.2):
             pass
         print(f"himos mission: {stop.reason}: "
@@ -200,6 +201,7 @@ def serve(template: MissionSpec, bag_root: Path, stop: StopRequest) -> int:
         server.wait(timeout=120.0)
         time.sleep(1.0)                 # let the client take the result
     finally:
-        server.destroy()
+        if server is not None:
+            server.destroy()
         control.close()
     return 128 + stop.signal if stop.signal else 0

@@ -87,6 +87,10 @@ class Service:
     def rel(self) -> str:
         return self.name.lstrip("/")
 
+    def under(self, namespace: str = "/") -> str:
+        """The full name of this service in ``namespace``."""
+        return "/" + "/".join(p for p in (namespace.strip("/"), self.rel) if p)
+
 
 def strip_namespace(full_name: str, namespace: str = "/") -> str:
     """The root-namespace name of a topic recorded in ``namespace`` (inverse of :meth:`Topic.under`)."""
