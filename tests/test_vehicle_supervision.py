@@ -391,3 +391,61 @@ def test_the_survey_action_takes_goals_reports_feedback_cancels_and_returns_resu
     assert "serving /himos/survey" in err
     for p in seen:
         assert not (p.is_running() and p.status() != psutil.STATUS_ZOMBIE), p
+
+
+@pytest.mark.timeout(300)
+def test_a_failing_planner_call_is_answered_with_zero_velocity_and_the_mission_goes_on():
+    """Lockstep, in one process: the planner raises once; that step gets zero velocity, counted."""
+    from himos_sim.nodes.composed import run_composed
+
+    def inject(nodes):
+        planner = nodes["local_planner"].planner
+        real = planner.control
+
+        def control(t, pose, belief):
+            if t == 3.0:
+                raise RuntimeError("solver crashed")
+            return real(t, pose, belief)
+
+        planner.control = control
+
+    out = run_composed("easy_01", [3.0, 3.0, 0.7853981633974483], 10.0, 0, planner="boustrophedon",
+                       before_start=inject, timeout=240)
+    local = out["local_planner"]
+    assert local.guard.zero_commands == 1 and "RuntimeError('solver crashed')" in local.guard.last_problem
+    traj = {round(t, 3): (x, y, yaw) for t, x, y, yaw in out["trajectory"]}
+    assert traj[3.5] == traj[3.0] and traj[3.0] != traj[2.5] and traj[4.0] != traj[3.5]
+    assert len(out["trajectory"]) == 21
+
+
+@pytest.mark.timeout(300)
+def test_a_hung_planner_in_real_time_gets_zero_velocity_after_n_exec_steps():
+    """Real time, in one process: the planner hangs 4 s in one call; after N_exec steps without a
+    valid command the node commands zero velocity, counts it, and the mission goes on."""
+    from himos_sim.nodes.composed import run_composed
+
+    def inject(nodes):
+        planner = nodes["local_planner"].planner
+        real = planner.control
+        hung = []
+
+        def control(t, pose, belief):
+            if t >= 5.0 and not hung:
+                hung.append(t)
+                time.sleep(4.0)
+            return real(t, pose, belief)
+
+        planner.control = control
+
+    out = run_composed("easy_01", [3.0, 3.0, 0.7853981633974483], 25.0, 0, planner="boustrophedon",
+                       mode="realtime", before_start=inject, timeout=240)
+    local, sim = out["local_planner"], out["nodes"]["himos_sim"]
+    n_exec = PARAMS.local_planner.n_exec
+    print(f"zero commands {local.guard.zero_commands}, late {sim.late}, stopped {sim.stopped}: "
+          f"{local.guard.last_problem}")
+    assert local.guard.zero_commands >= 1
+    m = re.search(r"no valid plan for (\d+) steps", local.guard.last_problem)
+    assert m and int(m.group(1)) >= n_exec, local.guard.last_problem
+    assert sim.stopped >= 1 and sim.late >= sim.stopped
+    traj = out["trajectory"]
+    assert traj[-1][0] == 25.0 and traj[-1][1:3] != traj[-10][1:3]            # it flew on afterwards
