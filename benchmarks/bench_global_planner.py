@@ -11,8 +11,13 @@
    (50 .. 400 m) - the analogue of the paper's time-cost surface.
 
     .venv/bin/python benchmarks/bench_global_planner.py [--budget 2000] [--repeats 3] [--quick]
+    .venv/bin/python benchmarks/bench_global_planner.py --before 436c49f   # older code, then this tree
 
-Writes benchmarks/results/global_planner.json.
+Writes benchmarks/results/global_planner.json.  ``--before COMMIT`` (issue 23) runs the three
+missions first on the code at COMMIT (a git worktree, before_after.py), then on this tree, back to
+back, and writes benchmarks/results/global_planner_before_after.json: median and p95 solve time
+of both, the ratios, the load average around each run, and whether every call decided the same
+(|V_opt|, route, D_rem, ILS rounds of every call equal).
 
 BLAS threads: the GP's Cholesky / triangular solves are small (<= 1000 x 1000).  Multithreaded
 OpenBLAS on such matrices degrades badly when the cores are shared (measured here: a 200-point
@@ -26,6 +31,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")   # before numpy is imported (module docstring)
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -158,7 +164,12 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=2000.0, help="mission time budget [s]")
     ap.add_argument("--repeats", type=int, default=3, help="repeats per cost-surface cell")
     ap.add_argument("--quick", action="store_true", help="one mission, small surface (smoke test)")
+    ap.add_argument("--before", metavar="COMMIT", help="run the missions on COMMIT's code, then on this tree")
+    ap.add_argument("--json", help=argparse.SUPPRESS)    # a --before run: the missions only, to this file
     args = ap.parse_args()
+    if args.before:
+        before_after(args)
+        return
 
     params = load_params()
     gparams = planner_params()
@@ -182,6 +193,10 @@ def main() -> None:
         "n_nodes_max": int(max(c["n_nodes"] for m in missions for c in m["calls"])),
         "calls_per_mission": [len(m["calls"]) for m in missions],
     }
+    if args.json:
+        Path(args.json).write_text(json.dumps({"mission_summary": mission_summary, "missions": missions,
+                                               "decisions": _decisions(missions)}))
+        return
     ms = mission_summary["solve"]
     print(f"\nmission global calls: n={ms['n']}  median={ms['median_s'] * 1e3:.1f} ms  "
           f"p95={ms['p95_s'] * 1e3:.1f} ms  max={ms['max_s'] * 1e3:.1f} ms  "
@@ -231,6 +246,41 @@ def main() -> None:
         "surface": surface,
     })
     print(f"\nwrote {path}")
+
+
+def _decisions(missions) -> list:
+    """What every call decided, for comparing two trees' code (not timed quantities)."""
+    return [[c["t"], c["n_nodes"], c["n_candidates"], c["d_rem"], c["iterations"], c["route_len"], c["exhausted"]]
+            for m in missions for c in m["calls"]]
+
+
+def before_after(args) -> None:
+    """The three missions on ``args.before``'s code, then on this tree (before_after.py)."""
+    from before_after import compare, run, worktree
+
+    sub = ["--budget", str(args.budget)] + (["--quick"] if args.quick else [])
+    script = Path(__file__).resolve()
+    before = run(script, sub, worktree(args.before), "before")
+    after = run(script, sub, None, "after")
+    solve = [[c["solve_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
+    op = [[c["op_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
+    gp = [[c["gp_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
+    record = {"before_commit": args.before, "budget_s": args.budget,
+              "identical_decisions": before["decisions"] == after["decisions"],
+              "solve": compare(*solve), "op": compare(*op), "gp": compare(*gp),
+              "load_average": {"before_run": [before["load_average_before_run"], before["load_average_after_run"]],
+                               "after_run": [after["load_average_before_run"], after["load_average_after_run"]]},
+              "calls": len(solve[1]), "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
+    for name in ("solve", "op", "gp"):
+        c = record[name]
+        print(f"{name:6s} before median {1e3 * c['before']['median_s']:6.1f} ms, p95 {1e3 * c['before']['p95_s']:6.1f} ms"
+              f" | after median {1e3 * c['after']['median_s']:6.1f} ms, p95 {1e3 * c['after']['p95_s']:6.1f} ms"
+              f" | ratio median {c['ratio_median']:.2f}, p95 {c['ratio_p95']:.2f}")
+    la = record["load_average"]
+    print(f"load (1 min) before run {la['before_run'][0][0]:.2f} -> {la['before_run'][1][0]:.2f}, after run "
+          f"{la['after_run'][0][0]:.2f} -> {la['after_run'][1][0]:.2f}; identical decisions: "
+          f"{record['identical_decisions']} ({record['calls']} calls)")
+    print(f"wrote {save('global_planner_before_after', record)}")
 
 
 if __name__ == "__main__":

@@ -8,13 +8,23 @@ should never bind on the reference machine).  One-time costs
 (building an NLP for a horizon length, ~0.05 s each, cached per shape) are reported separately.
 
     .venv/bin/python benchmarks/bench_local_planner.py [--map paper_hard_01] [--budget 2000] [--no-save]
+    .venv/bin/python benchmarks/bench_local_planner.py --before 436c49f     # older code, then this tree
 
 Prints the distribution and writes benchmarks/results/local_planner.json (median, p95, max,
 iterations, statuses, fallbacks, and the global planner's calls of the same mission).
+
+``--before COMMIT`` (issue 23) flies the same mission first on the code at COMMIT (a git worktree,
+before_after.py) and then on this tree, back to back, and writes
+benchmarks/results/local_planner_before_after.json: median and p95 wall and CPU time per local
+solve and per global call of both, their ratios, the load average around each run, and whether
+the two missions are bit-identical (SHA-256 of the trajectory and of every plan's controls).
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import os
 import sys
 import time
 from collections import Counter
@@ -42,7 +52,11 @@ def main() -> int:
     ap.add_argument("--budget", type=float, default=2000.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-save", action="store_true", help="print only (e.g. for another tree's code)")
+    ap.add_argument("--before", metavar="COMMIT", help="fly the mission on COMMIT's code, then on this tree")
+    ap.add_argument("--json", help=argparse.SUPPRESS)    # a --before run's record, with the raw samples
     args = ap.parse_args()
+    if args.before:
+        return before_after(args)
     params = load_params()
     world = load_map(resolve_map_path(args.map))
     start = np.array(suite_start_poses(args.map)[args.start])
@@ -112,8 +126,15 @@ def main() -> int:
         "global": summary(result.global_solve_s),
         "local_timeouts": planner.local_timeouts,
         "directives": len(planner.directives),
+        "load_average_end": list(os.getloadavg()),
+        "trajectory_sha256": _digest([result.trajectory]),
+        "plans_u_sha256": _digest([p.u for p in plans]),
     }
-    path = None if args.no_save else save("local_planner", record)
+    if args.json:
+        raw = {"local_solve_s": [p.solve_time for p in plans], "local_cpu_s": cpu_s,
+               "global_solve_s": list(result.global_solve_s)}
+        Path(args.json).write_text(json.dumps({**record, "samples": raw}))
+    path = None if args.no_save or args.json else save("local_planner", record)
     loc = record["local"]
     print(f"local planner on {args.map}, {args.budget:.0f} s: {loc['n']} solves; median {loc['median_s']:.3f} s, "
           f"p95 {loc['p95_s']:.3f} s, max {loc['max_s']:.3f} s; cut by work {loc['cut_by_work']}, by the "
@@ -127,6 +148,48 @@ def main() -> int:
           f"local timeouts {planner.local_timeouts}; ratio {result.ratio:.3f}")
     if path is not None:
         print(f"wrote {path}")
+    return 0
+
+
+def _digest(arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(np.asarray(a, dtype=np.float64)).tobytes())
+    return h.hexdigest()
+
+
+def before_after(args) -> int:
+    """The mission on ``args.before``'s code, then on this tree (before_after.py)."""
+    from before_after import compare, run, worktree
+
+    sub = ["--map", args.map, "--start", str(args.start), "--budget", str(args.budget), "--seed", str(args.seed)]
+    script = Path(__file__).resolve()
+    before = run(script, sub, worktree(args.before), "before")
+    after = run(script, sub, None, "after")
+    sb, sa = before.pop("samples"), after.pop("samples")
+    record = {
+        "map": args.map, "start": args.start, "budget_s": args.budget, "seed": args.seed, "before_commit": args.before,
+        "identical_missions": (before["trajectory_sha256"] == after["trajectory_sha256"]
+                               and before["plans_u_sha256"] == after["plans_u_sha256"]),
+        "local_wall": compare(sb["local_solve_s"], sa["local_solve_s"]),
+        "local_cpu": compare(sb["local_cpu_s"], sa["local_cpu_s"]),
+        "global_wall": compare(sb["global_solve_s"], sa["global_solve_s"]),
+        "load_average": {"before_run": [before["load_average_before_run"], before["load_average_after_run"]],
+                         "after_run": [after["load_average_before_run"], after["load_average_after_run"]]},
+        "before": before, "after": after,
+    }
+    for name in ("local_wall", "local_cpu", "global_wall"):
+        c = record[name]
+        print(f"{name:12s} before median {c['before']['median_s']:.4f} s, p95 {c['before']['p95_s']:.4f} s | after "
+              f"median {c['after']['median_s']:.4f} s, p95 {c['after']['p95_s']:.4f} s | ratio median "
+              f"{c['ratio_median']:.2f}, p95 {c['ratio_p95']:.2f}")
+    la = record["load_average"]
+    print(f"load (1 min) before run {la['before_run'][0][0]:.2f} -> {la['before_run'][1][0]:.2f}, after run "
+          f"{la['after_run'][0][0]:.2f} -> {la['after_run'][1][0]:.2f}; missions bit-identical: "
+          f"{record['identical_missions']}")
+    if not args.no_save:
+        print(f"wrote {save('local_planner_before_after', record)}")
+        save("local_planner", after)
     return 0
 
 

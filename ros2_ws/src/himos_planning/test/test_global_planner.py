@@ -287,6 +287,48 @@ def test_ils_routes_respect_the_budget_on_large_instances():
         assert res.reward == pytest.approx(r[res.route].sum())
 
 
+def _same_result(a, b) -> bool:
+    return (np.array_equal(a.route, b.route) and a.reward == b.reward and a.length == b.length
+            and a.iterations == b.iterations and a.n_candidates == b.n_candidates and a.work == b.work)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_ils_takes_the_numpy_searchs_path(seed):
+    """Issue 23: the compiled moves (op_kernels) evaluate the same entries in the same order and
+    pick the same moves as the numpy search, so route, length (to the bit), ILS rounds and the
+    work counter are equal - also when the work budget cuts the search, as in every online call."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(20, 500))
+    pts = rng.uniform(0, 50, (n, 2))
+    r = rng.uniform(0, 4, n) * (rng.random(n) < 0.7)
+    start, budget = rng.uniform(0, 50, 2), float(rng.uniform(10, 250))
+    for work_budget in (15e6, 2e6):
+        kw = dict(max_iterations=P.ils_max_iterations, patience=P.ils_patience, grasp_starts=P.grasp_starts,
+                  rcl_size=P.grasp_rcl_size, perturb_max=P.perturb_max, work_budget=work_budget, time_cap=60.0)
+        a = solve_op(start, pts, r, budget, np.random.default_rng(seed), compiled=True, **kw)
+        b = solve_op(start, pts, r, budget, np.random.default_rng(seed), compiled=False, **kw)
+        assert _same_result(a, b), (n, budget, work_budget)
+        assert a.route.size > 0
+
+
+def test_compiled_op_moves_contain_no_fused_multiply_add():
+    """(a + b) - c contracted into an FMA would round differently from numpy's operations."""
+    import numba
+
+    from himos_planning.global_planner import op_kernels
+
+    op_kernels.warm_up()
+    names = [n for n in dir(op_kernels) if isinstance(getattr(op_kernels, n), numba.core.registry.CPUDispatcher)]
+    assert len(names) >= 5
+    for name in names:
+        cached = getattr(op_kernels, name)
+        fresh = numba.njit(error_model="numpy")(cached.py_func)
+        for sig in cached.signatures:
+            fresh.compile(sig)
+            asm = fresh.inspect_asm(sig).lower()
+            assert not any(op in asm for op in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")), name
+
+
 def test_op_degenerate_inputs():
     pts = np.array([[3.0, 4.0], [6.0, 8.0]])
     assert solve_op([0, 0], pts, [1.0, 1.0], 4.9).route.size == 0                # nothing in reach

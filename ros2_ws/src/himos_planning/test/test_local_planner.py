@@ -12,9 +12,10 @@ from himos_core.sensors import SectorFov, SquareFootprint, flc_model, fls_model
 from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
 from himos_planning.local_planner.belief_dynamics import h_proxy, p_samp, pool_mean, snapshot
-from himos_planning.local_planner.objective import InfoObjective
+from himos_planning.local_planner.objective import DERIV_THRESHOLD, InfoObjective, _pairs as objective_pairs
 from himos_planning.local_planner.planner import FALLBACK_STRAIGHT, LocalPlanner
-from himos_planning.local_planner.soft_fov import Jet, dlc_alpha, geometry, linear_eta, sector_alpha
+from himos_planning.local_planner.soft_fov import (HESS_INDEX, Jet, dlc_alpha, geometry, linear_eta, scout_jet,
+                                                   sector_alpha)
 from himos_planning.local_planner.warm_starts import clip_plan, rollout, straight_line
 
 P = load_params()
@@ -228,6 +229,133 @@ def test_objective_derivatives_equal_finite_differences():
     assert np.allclose(hess, hess.T)
 
 
+class _ReferenceObjective:
+    """J_scout + J_samp and its derivatives as computed before issue 23: numpy over the Jet form
+    of soft_fov.py (geometry, scout_jet, dlc_alpha), two passes per evaluation, nothing kept.
+    The production objective (compiled kernels, a kept value pass, shared FLS/FLC geometry) must
+    equal it bit for bit; the tests here also use it as an objective independent of the planner's."""
+
+    def __init__(self, snap, x0, horizon, params, cull=True):
+        lp, s = params.local_planner, params.sensors
+        self.p, self.horizon, self.snap, self.fls, self.flc, self.side = lp, horizon, snap, s.fls, s.flc, s.dlc.side
+        step, p0 = params.vehicle.v_max * params.vehicle.dt, np.asarray(x0, dtype=float)[:2]
+        self.pairs = {
+            "fls": objective_pairs(snap.act_xy, p0, horizon, step, s.fls.range + lp.cull_sigmas / lp.gamma_d, cull),
+            "flc": objective_pairs(snap.act_xy, p0, horizon, step, s.flc.range + lp.cull_sigmas / lp.gamma_d, cull),
+            "dlc": objective_pairs(snap.cand_xy, p0, horizon, step,
+                                   math.sqrt(2.0) * (s.dlc.side / 2.0 + lp.cull_sigmas * lp.epsilon), cull)}
+        self.h0 = {"fls": h_proxy(snap.lam0_fls)[0], "flc": h_proxy(snap.lam0_flc)[0]}
+
+    def _jet(self, which, poses, pairs, derivatives):
+        geo = geometry(poses, pairs.xy, derivatives=derivatives, step=pairs.k)
+        if which == "dlc":
+            return dlc_alpha(geo, self.side, self.p.epsilon).scale(self.p.eta_down)
+        s = self.fls if which == "fls" else self.flc
+        return scout_jet(geo, s.range, s.half_fov, s.error_slope, self.p.gamma_d, self.p.gamma_a, self.p.d_floor)
+
+    def _pieces(self, poses, derivatives):
+        for which in ("fls", "flc", "dlc"):
+            pairs = self.pairs[which]
+            if pairs.k.size == 0:
+                yield which, 0.0, None, None, pairs
+                continue
+            jet = self._jet(which, poses, pairs, False)
+            lam0 = np.zeros(pairs.n_cells) if which == "dlc" else (
+                self.snap.lam0_fls if which == "fls" else self.snap.lam0_flc)
+            lam = lam0 + np.bincount(pairs.i, weights=jet.val, minlength=pairs.n_cells)
+            if which == "dlc":
+                ps, d1, d2 = p_samp(lam, self.p.lambda_samp)
+                w = -self.p.w_samp
+                phi, d1, d2 = w * ps, w * d1, w * d2
+            else:
+                w = self.p.w_sub if which == "fls" else self.p.w_search
+                h, d1, d2 = h_proxy(lam)
+                phi, d1, d2 = w * (h - self.h0[which]), w * d1, w * d2
+            if derivatives:
+                pairs = pairs.subset(jet.val > DERIV_THRESHOLD)
+                jet = self._jet(which, poses, pairs, True) if pairs.k.size else None
+            yield which, float(phi.sum()), jet, (d1, d2), pairs
+
+    def value(self, poses):
+        v = {w: val for w, val, *_ in self._pieces(np.asarray(poses, dtype=float), False)}
+        return v["fls"] + v["flc"] + v["dlc"]
+
+    def derivatives(self, poses):
+        poses = np.asarray(poses, dtype=float)
+        H = self.horizon
+        total, grad, hess, blocks = 0.0, np.zeros((H, 3)), np.zeros((3 * H, 3 * H)), np.zeros((H, 6))
+        for _, val, jet, ds, pairs in self._pieces(poses, True):
+            if jet is None:
+                continue
+            total += val
+            w1 = ds[0][pairs.i]
+            for c in range(3):
+                grad[:, c] += np.bincount(pairs.k, weights=w1 * jet.grad[c], minlength=H)
+            for e in range(6):
+                blocks[:, e] += np.bincount(pairs.k, weights=w1 * jet.hess[e], minlength=H)
+            used, local = np.unique(pairs.i, return_inverse=True)
+            G = np.zeros((used.size, 3 * H))
+            for c in range(3):
+                G[local, 3 * pairs.k + c] = jet.grad[c]
+            hess += G.T @ (G * ds[1][used][:, None])
+        idx = 3 * np.arange(H)
+        for e, (a, b) in enumerate(HESS_INDEX):
+            hess[idx + a, idx + b] += blocks[:, e]
+            if a != b:
+                hess[idx + b, idx + a] += blocks[:, e]
+        return total, grad, hess
+
+
+def _bits(a) -> bytes:
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64)).tobytes()
+
+
+@pytest.mark.parametrize("cull", [True, False])
+def test_objective_equals_the_reference_implementation_bit_for_bit(cull):
+    """Issue 23: the compiled objective computes the Jet form's floating-point operations in its
+    order, so J, the gradient and the Hessian are the reference's to the last bit (zeros' signs
+    included), at the plans the planner evaluates and at the same plan twice (the kept value pass)."""
+    world, belief, x0 = _mission_snapshot(seed=1)
+    rng = np.random.default_rng(5)
+    for delta, H, radius in ((LP.delta, 20, 24.0), (0.5, 8, 15.0), (0.5, 37, 30.0)):
+        snap = snapshot(belief, delta, LP.pool_factor, centre=x0, radius=radius)
+        new, ref = InfoObjective(snap, x0, H, P, cull=cull), _ReferenceObjective(snap, x0, H, P, cull=cull)
+        plans = [straight_line(x0, x0[:2] + [4.0, -2.0], H, 0.5, 1.0, 0.5),
+                 clip_plan(rng.uniform([-0.5, -0.5, -1], [0.5, 0.5, 1], (H, 3)), 0.5, 1.0)]
+        for u in plans:
+            xs = rollout(x0, u, 0.5)[1:]
+            for _ in range(2):                 # the second evaluation reads the kept value pass
+                assert _bits(new.value(xs)) == _bits(ref.value(xs))
+                got, want = new.derivatives(xs), ref.derivatives(xs)
+                assert _bits(got[0]) == _bits(want[0])
+                assert _bits(got[1]) == _bits(want[1])
+                assert _bits(got[2]) == _bits(want[2])
+    assert len(snap.cand_xy) > 0                 # the DLC term was part of it
+
+
+def test_compiled_kernels_contain_no_fused_multiply_add():
+    """Contracting a * b + c into one FMA rounds once instead of twice: the kernels would no
+    longer equal numpy's separate operations.  numba does not contract without fastmath; the
+    machine code of every kernel, compiled afresh (cached code cannot be inspected) for the
+    signatures the objective uses, has no FMA instruction."""
+    import numba
+
+    from himos_planning.local_planner import kernels
+
+    kernels.warm_up()
+    names = [n for n in dir(kernels) if isinstance(getattr(kernels, n), numba.core.registry.CPUDispatcher)]
+    assert len(names) >= 10
+    for name in names:
+        cached = getattr(kernels, name)
+        fresh = numba.njit(error_model="numpy")(cached.py_func)
+        assert cached.signatures, name
+        for sig in cached.signatures:
+            fresh.compile(sig)
+            asm = fresh.inspect_asm(sig).lower()
+            assert "vmulsd" in asm or "vmulpd" in asm or "mulsd" in asm, name      # real code was inspected
+            assert not any(op in asm for op in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")), name
+
+
 # -- the NLP and the planner -------------------------------------------------------------------
 def _toy_belief(size_m=20.0):
     n = int(size_m / 0.25)
@@ -248,15 +376,38 @@ def _check_feasible(plan, x0):
     assert np.allclose(rollout(x0, plan.u, P.vehicle.dt), plan.x, atol=1e-6)
 
 
+def _check_never_worse(planner, plan):
+    """The executed plan is never worse in J than any of its candidates, recomputed from the
+    controls: J of ``plan.u`` and of every recorded warm start through the reference objective
+    (not the planner's own figures) plus the NLP's J_reg at the cycle's parameters."""
+    rec = planner.recorded[-1]
+    x0, H, p = rec["x0"], rec["horizon"], rec["p"]
+    nlp = planner.nlp(H)
+    ref = _ReferenceObjective(rec["snapshot"], x0, H, P)
+
+    def cost(u):
+        x = rollout(x0, u, P.vehicle.dt)
+        j = ref.value(x[1:]) + float(nlp.j_reg(nlp.pack(x, u), p))
+        return j if math.isfinite(j) else math.inf
+
+    j_exec = cost(plan.u)
+    tol = 1e-9 * max(1.0, abs(j_exec))
+    assert j_exec == pytest.approx(plan.cost, rel=1e-12, abs=1e-12) or not math.isfinite(plan.cost)
+    for name, u in rec["candidates"].items():
+        assert j_exec <= cost(u) + tol, name
+    assert j_exec <= min(plan.candidate_costs.values()) + tol
+
+
 def test_known_map_no_candidates_goes_to_v_next():
     belief = _known(_toy_belief())
     planner = LocalPlanner(belief.grid, P_DET)
+    planner.recorded = []
     x0 = np.array([5.0, 5.0, 0.0])
     v_next = np.array([8.0, 9.0])
     plan = planner.plan(x0, belief, v_next, t_local_remaining=12.0)
     _check_feasible(plan, x0)
     assert np.hypot(*(plan.x[-1, :2] - v_next)) < 0.5
-    assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+    _check_never_worse(planner, plan)
 
 
 def test_confident_candidate_beside_the_vehicle_is_flown_over():
@@ -313,7 +464,7 @@ def test_mission_plans_are_feasible_and_never_worse_than_their_candidates():
         plan = planner.plan(sim.pose, belief, np.array([30.0, 35.0]), t_local_remaining=60.0 - 2 * cycle,
                             u_prev=u_prev)
         _check_feasible(plan, sim.pose)
-        assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+        _check_never_worse(planner, plan)
         assert set(plan.candidate_costs) >= {"straight"} and (cycle == 0 or "shifted" in plan.candidate_costs)
         for u in plan.u[:LP.n_exec]:
             sim.step(u)
@@ -326,10 +477,11 @@ def test_solver_failure_falls_back_to_a_feasible_candidate():
     world, belief, x0 = _mission_snapshot(seed=3)
     tight = dataclasses.replace(P, local_planner=dataclasses.replace(LP, max_iter=1))
     planner = LocalPlanner(world.grid, tight)
+    planner.recorded = []
     plan = planner.plan(x0, belief, np.array([40.0, 40.0]), t_local_remaining=30.0)
     _check_feasible(plan, x0)
     assert planner.stats.failures == 1
-    assert plan.cost <= min(plan.candidate_costs.values()) + 1e-12
+    _check_never_worse(planner, plan)
     # A poisoned objective (NaN everywhere) cannot reach the vehicle: the straight line is used.
     belief.l_s[:] = np.nan
     with np.errstate(invalid="ignore"):
@@ -350,13 +502,14 @@ def test_work_budget_cuts_a_solve_at_the_same_iterate_every_time():
     budget = used / 3.0
     cut_params = dataclasses.replace(P_DET, local_planner=dataclasses.replace(P_DET.local_planner,
                                                                               work_budget=budget))
-    plans = [LocalPlanner(world.grid, cut_params).plan(x0, belief, np.array([40.0, 40.0]), 30.0)
-             for _ in range(2)]
-    a, b = plans
+    planners = [LocalPlanner(world.grid, cut_params) for _ in range(2)]
+    for planner in planners:
+        planner.recorded = []
+    a, b = (planner.plan(x0, belief, np.array([40.0, 40.0]), 30.0) for planner in planners)
     assert a.solver_status == "User_Requested_Stop" and a.iterations < ref.iterations
     assert a.iterations == b.iterations and np.array_equal(a.u, b.u) and a.cost == b.cost
     _check_feasible(a, x0)
-    assert a.cost <= min(a.candidate_costs.values()) + 1e-12
+    _check_never_worse(planners[0], a)
 
 
 def test_bad_pose_is_rejected():

@@ -4,7 +4,8 @@
 * :mod:`.node_stats` AggregateNodeStats: rho_i, nu_i^2 of the micro nodes (line 6)
 * :mod:`.gp`         heteroscedastic GP, TrainGP and the posterior mu_i, sigma_i^2 (line 7)
 * :mod:`.reward`     CalcInfoReward, Eq. (5) (lines 8-9)
-* :mod:`.op_solver`  SolveOP: ILS with GRASP construction (line 11); :mod:`.op_exact` the exact solvers of the tests
+* :mod:`.op_solver`  SolveOP: ILS with GRASP construction (line 11), its moves compiled in :mod:`.op_kernels`;
+  :mod:`.op_exact` the exact solvers of the tests
 * :mod:`.planner`    GlobalPlanner.plan -> Directive(v_next, T_local, ...) (lines 10-13); Directive,
   PlanStats and HasReached are :mod:`himos_core.planner_api`
 * :mod:`.params`     GlobalPlannerParams and its validating loader

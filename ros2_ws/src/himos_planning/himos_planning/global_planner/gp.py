@@ -86,10 +86,11 @@ class GPModel:
 
 def train_gp(points: np.ndarray, rho: np.ndarray, nu2: np.ndarray, length_scale: float,
              signal_variance: float, prior_mean: float, jitter: float,
-             gram: np.ndarray | None = None) -> GPModel:
+             gram: np.ndarray | None = None, overwrite_gram: bool = False) -> GPModel:
     """TrainGP(D): factor K + R + jitter I and solve for (K + R)^-1 (rho - m0).
 
-    ``gram`` may pass the precomputed K = k(points, points) (M x M); it is not modified.
+    ``gram`` may pass the precomputed K = k(points, points) (M x M); it is not modified unless
+    ``overwrite_gram`` (a C-ordered float64 array the caller no longer needs: saves a copy).
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     rho = np.asarray(rho, dtype=np.float64).ravel()
@@ -101,8 +102,12 @@ def train_gp(points: np.ndarray, rho: np.ndarray, nu2: np.ndarray, length_scale:
         raise ValueError("GP data must be finite with nu2 >= 0")
     if m == 0:
         return GPModel(points, np.zeros(0), None, length_scale, signal_variance, prior_mean)
-    a = (sq_exp_kernel(points, points, length_scale, signal_variance) if gram is None
-         else np.array(gram, dtype=np.float64, copy=True))
+    if gram is None:
+        a = sq_exp_kernel(points, points, length_scale, signal_variance)
+    elif overwrite_gram and gram.dtype == np.float64 and gram.flags.c_contiguous and gram.flags.writeable:
+        a = gram
+    else:
+        a = np.array(gram, dtype=np.float64, copy=True)
     a[np.diag_indices(m)] += nu2 + jitter
     factor = cho_factor(a, lower=True, overwrite_a=True, check_finite=False)
     alpha = cho_solve(factor, rho - prior_mean, check_finite=False)

@@ -195,7 +195,7 @@ class MultiResolutionGraph:
         if self.n_all <= self.CACHE_LIMIT:
             if self._dist_all is None:
                 self._dist_all = _pairwise(self.centre, self.centre)
-            return self._dist_all[np.ix_(a, b)]
+            return self._dist_all[a][:, b]        # rows, then columns: ~3x faster than np.ix_, same numbers
         return _pairwise(self.centre[a], self.centre[b])
 
     # -- Alg. 1 lines 2-5 ------------------------------------------------------------------

@@ -27,6 +27,11 @@ open path is a path s -> ... -> T and every move is written once for the interio
 All randomness comes from the ``numpy.random.Generator`` passed in, so runs repeat exactly
 (as long as the wall-clock cap ``time_cap`` does not bind).
 
+The moves run compiled (:mod:`.op_kernels`, issue 23: ~3x faster per solve); they evaluate the
+same entries with the same operations and pick the same moves as the numpy methods of
+:class:`_Search`, which stay as the reference (``solve_op(..., compiled=False)``): the result,
+the ILS rounds and the work counter are equal (tested).
+
 The exact solvers for the tests and for small instances are in :mod:`.op_exact`.
 """
 from __future__ import annotations
@@ -38,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
+from himos_planning.global_planner import op_kernels
+
 __all__ = ["OPResult", "solve_op", "path_length"]
 
 _EPS = 1e-9          # length tolerance [m]: a route may exceed the budget by rounding only
@@ -45,6 +52,7 @@ _GAIN = 1e-12        # minimum reward / length improvement that counts
 #: effort charged per move evaluation on top of its matrix entries: the numpy call overhead of
 #: one evaluation (~0.1 ms) at the ~200 M entries/s this code reaches on large matrices
 _OVERHEAD = 20_000
+_NO_INS = np.zeros((0, 0))
 
 
 @dataclass(frozen=True)
@@ -86,7 +94,7 @@ class _Search:
     """State of one ILS run over n candidate nodes (local indices 0..n-1, S = n, T = n + 1)."""
 
     def __init__(self, dist: np.ndarray, start_dist: np.ndarray, rewards: np.ndarray, budget: float,
-                 rng: np.random.Generator):
+                 rng: np.random.Generator, compiled: bool = True):
         n = rewards.shape[0]
         self.n = n
         self.S, self.T = n, n + 1
@@ -99,6 +107,9 @@ class _Search:
         self.budget = float(budget)
         self.rng = rng
         self.work = 0          # matrix entries evaluated (deterministic effort counter)
+        self._triu: dict[int, tuple] = {}
+        # the moves compiled (op_kernels: the same moves, bit for bit) or in numpy (the reference)
+        self.compiled = compiled
 
     # -- helpers -------------------------------------------------------------------------
     def length(self, seq: np.ndarray) -> float:
@@ -135,6 +146,11 @@ class _Search:
         cand = self._unrouted(seq, forbid)
         if cand.size == 0:
             return seq, length, False, None
+        if self.compiled and rcl == 1:
+            seq, length, inserted, work, cost, same = op_kernels.fill_greedy(
+                self.E, self.r, seq, length, self.budget, cand, _EPS, _OVERHEAD)
+            self.work += work
+            return seq, length, inserted, ((cand, cost) if same and forbid is None else None)
         E, r = self.E, self.r
         cost = self._insertion_costs(seq, cand)
         self.work += cost.size + _OVERHEAD
@@ -197,6 +213,13 @@ class _Search:
         return np.asarray(seq_list, dtype=np.int64), length, inserted, cache
 
     # -- length-reducing moves -------------------------------------------------------------
+    def _pairs_ij(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(i, j) of the 2-opt moves 0 <= i < j < k (np.triu_indices(k, 1)), kept per k: building
+        them cost more than evaluating the moves."""
+        if k not in self._triu:
+            self._triu[k] = np.triu_indices(k, 1)
+        return self._triu[k]
+
     def two_opt(self, seq: np.ndarray, length: float) -> tuple[np.ndarray, float, bool]:
         """Best-improvement 2-opt on the open path (reversal of seq[i..j], 1 <= i < j <= k)."""
         E = self.E
@@ -204,17 +227,22 @@ class _Search:
         k = seq.size - 2
         if k < 2:
             return seq, length, False
-        iu = np.triu_indices(k, 1)
+        if self.compiled:
+            seq, length, moved, work = op_kernels.two_opt(E, seq, length, _OVERHEAD)
+            self.work += work
+            return seq, length, moved
+        iu0, iu1 = self._pairs_ij(k)
         while True:
             el = E[seq[:-1], seq[1:]]                              # k + 1 edges
-            d1 = E[seq[0:k]][:, seq[1:k + 1]]                  # E[seq[i-1], seq[j]]
-            d2 = E[seq[1:k + 1]][:, seq[2:k + 2]]              # E[seq[i], seq[j+1]]
-            delta = (d1 + d2)[iu] - el[iu[0]] - el[iu[1] + 1]
-            self.work += 2 * d1.size + _OVERHEAD
+            # E[seq[i-1], seq[j]] + E[seq[i], seq[j+1]] over i < j: the upper triangle of the
+            # k x k matrices of the full evaluation, gathered directly (the same sums)
+            a, b = seq[iu0], seq[iu1 + 1]
+            delta = (E[a, b] + E[seq[iu0 + 1], seq[iu1 + 2]]) - el[iu0] - el[iu1 + 1]
+            self.work += 2 * k * k + _OVERHEAD                     # the full evaluation's count
             best = int(np.argmin(delta))
             if delta[best] >= -1e-10:
                 break
-            i, j = iu[0][best] + 1, iu[1][best] + 1
+            i, j = iu0[best] + 1, iu1[best] + 1
             seq = seq.copy()
             seq[i:j + 1] = seq[i:j + 1][::-1]
             length += float(delta[best])
@@ -228,6 +256,10 @@ class _Search:
         k = seq.size - 2
         if k < 2:
             return seq, length, False
+        if self.compiled:
+            seq, length, moved, work = op_kernels.relocate(E, seq, length, _OVERHEAD)
+            self.work += work
+            return seq, length, moved
         ar = np.arange(k)
         while True:
             v = seq[1:k + 1]
@@ -268,6 +300,11 @@ class _Search:
         cand, ins = cache if cache is not None else (self._unrouted(seq), None)
         if cand.size == 0:
             return seq, length, False
+        if self.compiled:
+            seq, swapped, work = op_kernels.replace(self.E, self.r, seq, length, self.budget, cand,
+                                                    _NO_INS if ins is None else ins, _EPS, _GAIN, _OVERHEAD)
+            self.work += work
+            return (seq, self.length(seq), True) if swapped else (seq, length, False)
         E, r = self.E, self.r
         v = seq[1:k + 1]
         rv, ru = r[v], r[cand]
@@ -352,7 +389,7 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
              rng: np.random.Generator | None = None, *, dist: np.ndarray | None = None,
              start_dist: np.ndarray | None = None, max_iterations: int = 200, patience: int = 50,
              grasp_starts: int = 2, rcl_size: int = 3, perturb_max: int = 4,
-             work_budget: float = 15e6, time_cap: float = 0.3) -> OPResult:
+             work_budget: float = 15e6, time_cap: float = 0.3, compiled: bool = True) -> OPResult:
     """SolveOP(V_opt, {r_i}, D_rem): ILS initialised by GRASP (module docstring).
 
     ``points`` (N x 2) and ``rewards`` (N,) describe the nodes; ``dist`` (N x N) and
@@ -362,7 +399,10 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
     ``work_budget`` cost-matrix entries evaluated (a deterministic proxy of CPU time that grows
     like k x n per move, so large instances run fewer rounds); ``time_cap`` [s] is a wall-clock
     safety stop.  GRASP starts beyond the first also respect the work budget.
+    ``compiled``: the moves in op_kernels (default) or in numpy (the reference; same result).
     """
+    if compiled:
+        op_kernels.warm_up()      # once per process, before the wall-clock cap starts
     t0 = time.perf_counter()
     rewards = np.asarray(rewards, dtype=np.float64).ravel()
     points, dist, start_dist = _distances(start, points, dist, start_dist)
@@ -373,7 +413,7 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
     cand = _candidates(rewards, start_dist, budget)
     if cand.size == 0:
         return OPResult(np.zeros(0, dtype=np.int64), 0.0, 0.0, 0, 0)
-    search = _Search(dist[np.ix_(cand, cand)], start_dist[cand], rewards[cand], budget, rng)
+    search = _Search(dist[cand][:, cand], start_dist[cand], rewards[cand], budget, rng, compiled)
     empty = np.array([search.S, search.T], dtype=np.int64)
     total = float(rewards[cand].sum())
 

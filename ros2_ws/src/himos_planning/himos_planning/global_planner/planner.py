@@ -64,6 +64,7 @@ import numpy as np
 
 from himos_core.planner_api import Directive, PlanStats, has_reached, reach_radius, t_local_of
 from himos_core.world.grid import GridSpec
+from himos_planning.global_planner import op_kernels
 from himos_planning.global_planner.gp import sq_exp_kernel, train_gp
 from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph
 from himos_planning.global_planner.node_stats import aggregate_node_stats, belief_layers
@@ -117,6 +118,7 @@ class GlobalPlanner:
         self._last_reach: tuple[int, np.ndarray] | None = None
         self._kernel_all: np.ndarray | None = None
         self.calls = 0
+        op_kernels.warm_up()      # the compiled OP moves, once per process (not in the first call)
 
     # -- visited set ----------------------------------------------------------------------
     def mark_visited(self, node_id: int, position: np.ndarray | None = None) -> None:
@@ -192,7 +194,7 @@ class GlobalPlanner:
         if g.n_all <= g.CACHE_LIMIT:
             if self._kernel_all is None:
                 self._kernel_all = sq_exp_kernel(g.centre, g.centre, p.gp_length_scale, p.gp_signal_variance)
-            return self._kernel_all[np.ix_(a, b)]
+            return self._kernel_all[a][:, b]      # rows, then columns: ~3x faster than np.ix_, same numbers
         return sq_exp_kernel(g.centre[a], g.centre[b], p.gp_length_scale, p.gp_signal_variance)
 
     def posterior(self, belief) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -205,7 +207,7 @@ class GlobalPlanner:
         micro = stats.ids
         gram = self._kernel(micro, micro) if micro.size else None
         gp = train_gp(stats.points, stats.rho, stats.nu2, p.gp_length_scale, p.gp_signal_variance,
-                      p.gp_prior_mean, p.gp_jitter, gram=gram)
+                      p.gp_prior_mean, p.gp_jitter, gram=gram, overwrite_gram=True)   # gram: a fresh gather
         cross = self._kernel(micro, ids) if micro.size else None
         mu, s2 = gp.predict(g.centre[ids], cross=cross)
         return ids, mu, s2

@@ -3,9 +3,17 @@
 * :class:`InfoState` - the current cycle's objective, its derivatives memoised by iterate, and
   the count of (step, cell) pair evaluations that the anytime cut is measured in;
 * :class:`ValueCallback` - J_info(x_1..x_H), for the line search;
-* :class:`DerivCallback` - J_info, its gradient and its exact Hessian, for IPOPT's ``grad_f`` and
-  ``hess_lag`` functions;
+* :class:`GradCallback` - J_info and its gradient, for IPOPT's ``grad_f`` function;
+* :class:`HessCallback` - the exact Hessian of J_info, for its ``hess_lag`` function;
 * :class:`WorkStop` - IPOPT's iteration callback: stop once the work budget is used.
+
+The three objective callbacks use CasADi's copy-free interface (``eval_buffer``): they read the
+iterate from CasADi's input buffer and write J, the gradient and the Hessian straight into its
+output buffers (column-major), instead of converting DMs to numpy and back.  That conversion
+copied element by element - about 3 ms for the 180 x 180 Hessian at H = 60, on every ``grad_f``
+call as well while one callback returned all three - for the same numbers (issue 23).  The
+gradient and the Hessian are separate callbacks, so ``grad_f``, which IPOPT calls about twice per
+iteration, no longer carries the Hessian; both read the same memoised derivatives.
 """
 from __future__ import annotations
 
@@ -88,6 +96,11 @@ class WorkStop(ca.Callback):
         return [0]
 
 
+def _array(buffer) -> np.ndarray:
+    """A float64 view of a CasADi eval_buffer memoryview (no copy)."""
+    return np.frombuffer(buffer, dtype=np.float64)
+
+
 class ValueCallback(ca.Callback):
     def __init__(self, info: InfoState):
         ca.Callback.__init__(self)
@@ -106,7 +119,16 @@ class ValueCallback(ca.Callback):
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(1, 1)
 
-    def eval(self, arg):
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        j = self.info.value(_array(arg[0]))
+        if res[0] is not None:             # None: the output is not needed by this call
+            _array(res[0])[0] = j
+        return 0
+
+    def eval(self, arg):   # CasADi's DM interface (not used by the solver: eval_buffer is)
         return [self.info.value(np.asarray(arg[0]).ravel())]
 
     # First-order derivative for CasADi's own bookkeeping (IPOPT's final multipliers); the
@@ -121,25 +143,73 @@ class ValueCallback(ca.Callback):
         return ca.Function(name, [x, out], [grad.T], inames, onames, opts)
 
 
-class DerivCallback(ca.Callback):
+class GradCallback(ca.Callback):
+    """(J_info, grad J_info) for IPOPT's grad_f function."""
+
     def __init__(self, info: InfoState):
         ca.Callback.__init__(self)
         self.info = info
-        self.construct(f"j_info_derivs_{info.horizon}", {"enable_fd": False})
+        self.construct(f"j_info_grad_{info.horizon}", {"enable_fd": False})
 
     def get_n_in(self):
         return 1
 
     def get_n_out(self):
-        return 3
+        return 2
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(3 * self.info.horizon, 1)
+
+    def get_sparsity_out(self, i):
+        return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(3 * self.info.horizon, 1)][i]
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        j, g, _ = self.info.derivatives(_array(arg[0]))
+        if res[0] is not None:             # None: the output is not needed by this call
+            _array(res[0])[0] = j
+        if res[1] is not None:
+            _array(res[1])[:] = g.ravel()
+        return 0
+
+    def eval(self, arg):
+        j, g, _ = self.info.derivatives(np.asarray(arg[0]).ravel())
+        return [j, g.ravel()]
+
+
+class HessCallback(ca.Callback):
+    """The exact Hessian of J_info (dense 3H x 3H) for IPOPT's hess_lag function."""
+
+    def __init__(self, info: InfoState):
+        ca.Callback.__init__(self)
+        self.info = info
+        self.construct(f"j_info_hess_{info.horizon}", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
 
     def get_sparsity_in(self, i):
         return ca.Sparsity.dense(3 * self.info.horizon, 1)
 
     def get_sparsity_out(self, i):
         n = 3 * self.info.horizon
-        return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(n, 1), ca.Sparsity.dense(n, n)][i]
+        return ca.Sparsity.dense(n, n)
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        h = self.info.derivatives(_array(arg[0]))[2]
+        if res[0] is None:
+            return 0
+        n = h.shape[0]
+        _array(res[0]).reshape(n, n)[:] = h.T    # column-major: the buffer's row c is column c of h
+        return 0
 
     def eval(self, arg):
-        j, g, h = self.info.derivatives(np.asarray(arg[0]).ravel())
-        return [j, g.ravel(), h]
+        return [self.info.derivatives(np.asarray(arg[0]).ravel())[2]]

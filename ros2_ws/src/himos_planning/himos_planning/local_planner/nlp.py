@@ -25,8 +25,9 @@ mission on hard_04 then ran out of T_local short of v_next.)
 What is built once per horizon length H and reused every cycle: the symbolic problem, the
 IPOPT instance, and the callbacks.  What changes per cycle: the parameter vector and the belief
 snapshot that the callbacks read (:class:`InfoObjective`).  J_info and its exact gradient and
-Hessian come from numpy (objective.py) through CasADi callbacks, and are handed to IPOPT as the
-``grad_f`` and ``hess_lag`` functions; the constraints and J_reg keep CasADi's own derivatives.
+Hessian come from objective.py through CasADi callbacks (callbacks.py: copy-free buffers), and
+are handed to IPOPT as the ``grad_f`` and ``hess_lag`` functions; the constraints and J_reg keep
+CasADi's own derivatives.
 """
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from himos_core.params import Params
-from himos_planning.local_planner.callbacks import DerivCallback, InfoState, ValueCallback, WorkStop
+from himos_planning.local_planner.callbacks import GradCallback, HessCallback, InfoState, ValueCallback, WorkStop
 from himos_planning.local_planner.objective import InfoObjective
 
 def parameter_slices(horizon: int) -> dict[str, slice]:
@@ -96,12 +97,14 @@ class LocalNlp:
         self.j_reg = ca.Function("j_reg", [w, p], [j_reg])
 
         self.info = InfoState(H)
-        self._cb_deriv = DerivCallback(self.info)
+        self._cb_grad = GradCallback(self.info)
+        self._cb_hess = HessCallback(self.info)
         self._cb_value = ValueCallback(self.info)
-        self._cb_value.deriv = self._cb_deriv
+        self._cb_value.deriv = self._cb_grad
         future = ca.vec(X[:, 1:])
         f = self._cb_value(future) + j_reg
-        j_info, g_info, h_info = self._cb_deriv(future)
+        j_info, g_info = self._cb_grad(future)
+        h_info = self._cb_hess(future)
         grad_reg = ca.gradient(j_reg, w)
         grad_f = ca.vertcat(ca.MX.zeros(3, 1), g_info, ca.MX.zeros(3 * H, 1)) + grad_reg
         lam_f = ca.MX.sym("lam_f")

@@ -23,6 +23,7 @@ import numpy as np
 from himos_core.params import Params
 from himos_core.world.grid import GridSpec
 from himos_planning.belief import Belief
+from himos_planning.local_planner import kernels
 from himos_planning.local_planner.belief_dynamics import snapshot
 from himos_planning.local_planner.nlp import LocalNlp, NlpSolution
 from himos_planning.local_planner.objective import InfoObjective
@@ -74,6 +75,7 @@ class LocalPlanner:
         # so that solver settings can be compared offline on real planning problems.
         self.recorded: list | None = None
         self.last_snapshot = None
+        kernels.warm_up()        # the compiled objective, once per process (not in the first cycle)
 
     def nlp(self, horizon: int) -> LocalNlp:
         """The NLP for a horizon length, built on first use and cached (one per shape).

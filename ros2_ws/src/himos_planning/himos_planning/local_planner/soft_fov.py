@@ -14,6 +14,8 @@ so every function here returns a :class:`Jet`: value, gradient (3) and Hessian (
 entries) per (pose, cell) pair, computed with the chain and product rules on numpy arrays.
 This is ~20x faster than evaluating the same expressions through CasADi's SX virtual machine
 (measured: 27 ms vs 1.3 ms for 16 000 pairs with derivatives), and needs no code generation.
+The objective's hot path (objective.py) runs the same operations compiled, in
+:mod:`.kernels`, bit for bit; the functions here are the readable form the tests compare it with.
 
 Three smoothings: ``||dp||`` is ``sqrt(dx^2 + dy^2 + d0^2)`` with d0 = BEARING_FLOOR = 5 cm (the
 bearing is undefined at the sensor origin); eta(d) is evaluated at ``sqrt(d^2 + d_floor^2)``
