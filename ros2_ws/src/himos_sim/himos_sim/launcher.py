@@ -156,8 +156,8 @@ def report(out: Outcome, args, spec: MissionSpec) -> int:
         print(f"himos mission: FAILED: {out.reason} (logs: {spec.logs})", file=sys.stderr)
         return rc
     if out.outcome == "stopped":
-        print(f"himos mission: STOPPED: {out.reason}; {summary}; graph stopped in order, bag closed; "
-              f"exit code {rc}", file=sys.stderr)
+        print(f"himos mission: STOPPED: {out.reason}; {summary}; graph stopped in order"
+              f"{', bag closed' if args.bag else ''}; exit code {rc}", file=sys.stderr)
         if args.bag:
             print(f"bag: {args.bag}")
         return rc

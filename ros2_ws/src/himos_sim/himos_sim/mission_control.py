@@ -295,7 +295,7 @@ class Follower:
             msg.total_targets, msg.confirmation_ratio = st.total_targets, st.confirmation_ratio
             msg.late_plans, msg.stopped_steps, msg.resent_updates = st.late_plans, st.stopped_steps, st.resent_updates
         self.pub_status.publish(msg)
-        self.pub_status.wait_for_all_acked(Duration(seconds=0.5))
+        self.pub_status.wait_for_all_acked(Duration(seconds=0.3))   # sent at once; an ack may wait for a heartbeat
 
     def close(self) -> None:
         import rclpy
