@@ -90,9 +90,11 @@ def run_mission(world: SeabedWorld, params, gparams: GlobalPlannerParams, budget
 
     def plan() -> None:
         nonlocal directive
+        c0 = time.process_time()
         directive = planner.plan(sim.pose, belief, budget - sim.t)
+        cpu = time.process_time() - c0
         s = directive.stats
-        calls.append({"t": sim.t, "solve_s": s.solve_time, "gp_s": s.gp_time, "op_s": s.op_time,
+        calls.append({"t": sim.t, "solve_s": s.solve_time, "cpu_s": cpu, "gp_s": s.gp_time, "op_s": s.op_time,
                       "graph_s": s.graph_time, "n_nodes": s.n_nodes, "n_micro": s.n_micro,
                       "n_candidates": s.n_candidates, "d_rem": s.d_rem, "iterations": s.iterations,
                       "route_len": len(directive.route_ids) + (0 if directive.exhausted else 1),
@@ -265,13 +267,14 @@ def before_after(args) -> None:
     solve = [[c["solve_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
     op = [[c["op_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
     gp = [[c["gp_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
+    cpu = [[c["cpu_s"] for m in r["missions"] for c in m["calls"]] for r in (before, after)]
     record = {"before_commit": args.before, "budget_s": args.budget,
               "identical_decisions": before["decisions"] == after["decisions"],
-              "solve": compare(*solve), "op": compare(*op), "gp": compare(*gp),
+              "solve": compare(*solve), "cpu": compare(*cpu), "op": compare(*op), "gp": compare(*gp),
               "load_average": {"before_run": [before["load_average_before_run"], before["load_average_after_run"]],
                                "after_run": [after["load_average_before_run"], after["load_average_after_run"]]},
               "calls": len(solve[1]), "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
-    for name in ("solve", "op", "gp"):
+    for name in ("solve", "cpu", "op", "gp"):
         c = record[name]
         print(f"{name:6s} before median {1e3 * c['before']['median_s']:6.1f} ms, p95 {1e3 * c['before']['p95_s']:6.1f} ms"
               f" | after median {1e3 * c['after']['median_s']:6.1f} ms, p95 {1e3 * c['after']['p95_s']:6.1f} ms"

@@ -39,6 +39,7 @@ from _common import save, summary  # noqa: E402
 from himos_core.params import load_params  # noqa: E402
 from himos_core.world.catalogue import resolve_map_path, suite_start_poses  # noqa: E402
 from himos_core.world.map_io import load_map  # noqa: E402
+from himos_planning.global_planner.planner import GlobalPlanner  # noqa: E402
 from himos_planning.hierarchy import HimosPlanner  # noqa: E402
 from himos_planning.local_planner import nlp as nlp_module  # noqa: E402
 from himos_planning.local_planner.planner import LocalPlanner  # noqa: E402
@@ -83,6 +84,16 @@ def main() -> int:
         return out
 
     LocalPlanner.plan = cpu_timed_plan
+    global_cpu_s: list[float] = []
+    original_gplan = GlobalPlanner.plan
+
+    def cpu_timed_gplan(self, *a, **k):
+        c0 = time.process_time()
+        out = original_gplan(self, *a, **k)
+        global_cpu_s.append(time.process_time() - c0)
+        return out
+
+    GlobalPlanner.plan = cpu_timed_gplan
     last = [time.perf_counter()]
 
     def progress(t, sampled):
@@ -93,6 +104,7 @@ def main() -> int:
     result = run_mission(world, planner, start, args.budget, args.seed, params, progress=progress)
     nlp_module.LocalNlp.__init__ = original_init
     LocalPlanner.plan = original_plan
+    GlobalPlanner.plan = original_gplan
 
     plans = [p for _, p in planner.plans]
     cap = params.local_planner.max_wall_time
@@ -124,6 +136,7 @@ def main() -> int:
                     "max": int(max(p.horizon for p in plans))},
         "nlp_builds": {"count": len(builds), "total_s": float(np.sum(builds)), **summary(builds)},
         "global": summary(result.global_solve_s),
+        "global_cpu": summary(global_cpu_s),
         "local_timeouts": planner.local_timeouts,
         "directives": len(planner.directives),
         "load_average_end": list(os.getloadavg()),
@@ -132,7 +145,7 @@ def main() -> int:
     }
     if args.json:
         raw = {"local_solve_s": [p.solve_time for p in plans], "local_cpu_s": cpu_s,
-               "global_solve_s": list(result.global_solve_s)}
+               "global_solve_s": list(result.global_solve_s), "global_cpu_s": global_cpu_s}
         Path(args.json).write_text(json.dumps({**record, "samples": raw}))
     path = None if args.no_save or args.json else save("local_planner", record)
     loc = record["local"]
@@ -174,11 +187,12 @@ def before_after(args) -> int:
         "local_wall": compare(sb["local_solve_s"], sa["local_solve_s"]),
         "local_cpu": compare(sb["local_cpu_s"], sa["local_cpu_s"]),
         "global_wall": compare(sb["global_solve_s"], sa["global_solve_s"]),
+        "global_cpu": compare(sb["global_cpu_s"], sa["global_cpu_s"]),
         "load_average": {"before_run": [before["load_average_before_run"], before["load_average_after_run"]],
                          "after_run": [after["load_average_before_run"], after["load_average_after_run"]]},
         "before": before, "after": after,
     }
-    for name in ("local_wall", "local_cpu", "global_wall"):
+    for name in ("local_wall", "local_cpu", "global_wall", "global_cpu"):
         c = record[name]
         print(f"{name:12s} before median {c['before']['median_s']:.4f} s, p95 {c['before']['p95_s']:.4f} s | after "
               f"median {c['after']['median_s']:.4f} s, p95 {c['after']['p95_s']:.4f} s | ratio median "

@@ -357,6 +357,34 @@ def test_compiled_kernels_contain_no_fused_multiply_add():
 
 
 # -- the NLP and the planner -------------------------------------------------------------------
+@pytest.mark.parametrize("horizon", [8, 23])
+def test_expanded_nlp_functions_equal_the_mx_ones_bit_for_bit(horizon):
+    """Issue 23: the constraints' Jacobian and the rest of the Lagrangian's Hessian are SX
+    expansions of the MX expressions; every function IPOPT calls gives the MX build's outputs
+    to the last bit, with the same sparsity (so MUMPS sees the same matrices)."""
+    from himos_planning.local_planner.nlp import LocalNlp
+
+    world, belief, x0 = _mission_snapshot(seed=1)
+    snap = snapshot(belief, 0.5, LP.pool_factor, centre=x0, radius=20.0)
+    fast, ref = (LocalNlp(horizon, P, world.grid.extent, expand=e) for e in (True, False))
+    rng = np.random.default_rng(7)
+    for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
+        fa, fb = fast.solver.get_function(name), ref.solver.get_function(name)
+        assert [fa.sparsity_out(i) for i in range(fa.n_out())] == [fb.sparsity_out(i) for i in range(fb.n_out())]
+        for _ in range(5):
+            x = rollout(x0, clip_plan(rng.uniform([-0.5, -0.5, -1], [0.5, 0.5, 1], (horizon, 3)), 0.5, 1.0), 0.5)
+            args = {"x": np.concatenate([x.ravel(), rng.normal(0, 0.3, 3 * horizon)]),
+                    "p": fast.parameters(x0, x0[:2] + 3.0, rng.normal(0, 0.2, 3), horizon)}
+            if name == "nlp_hess_l":
+                args.update(lam_f=rng.uniform(0.5, 2), lam_g=rng.normal(0, 3, fa.size1_in(3)))
+            for nlp in (fast, ref):
+                nlp.info.objective = InfoObjective(snap, x0, horizon, P)
+                nlp.info.reset()
+            got, want = fa.call(args), fb.call(args)
+            for key in want:
+                assert _bits(got[key].nonzeros()) == _bits(want[key].nonzeros()), (name, key)
+
+
 def _toy_belief(size_m=20.0):
     n = int(size_m / 0.25)
     grid = GridSpec(n, n, 0.25)

@@ -87,13 +87,27 @@ class WorkStop(ca.Callback):
         n = self._sizes.get(ca.nlpsol_out(i), 0)
         return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
 
-    def eval(self, arg):
+    def _stop(self) -> bool:
         if self.info.work >= self.budget:
-            return [1]
+            return True
         if time.monotonic() >= self.info.deadline:  # real time only: the plan is needed now
             self.info.deadline_hit = True
-            return [1]
-        return [0]
+            return True
+        return False
+
+    # The copy-free interface: the decision reads no input, so CasADi need not build six DMs of
+    # the iterate for it every iteration (~50 us each time).
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        stop = self._stop()
+        if res[0] is not None:
+            _array(res[0])[0] = 1.0 if stop else 0.0
+        return 0
+
+    def eval(self, arg):
+        return [1 if self._stop() else 0]
 
 
 def _array(buffer) -> np.ndarray:

@@ -23,7 +23,11 @@ was zero while v_next could still be reached within T_local; 26 of 70 directives
 mission on hard_04 then ran out of T_local short of v_next.)
 
 What is built once per horizon length H and reused every cycle: the symbolic problem, the
-IPOPT instance, and the callbacks.  What changes per cycle: the parameter vector and the belief
+IPOPT instance, and the callbacks.  The constraints' Jacobian and the Hessian of J_reg and the
+constraints (about 1 650 MX instructions at H = 20, 4 300 at 60, each a call of CasADi's MX
+virtual machine) are expanded into SX functions, which evaluate the same scalar operations in the
+same order - CasADi evaluates an MX operation and its SX expansion with the same templated
+routines - at a fraction of the cost (issue 23; the outputs are bit-identical, tested).  What changes per cycle: the parameter vector and the belief
 snapshot that the callbacks read (:class:`InfoObjective`).  J_info and its exact gradient and
 Hessian come from objective.py through CasADi callbacks (callbacks.py: copy-free buffers), and
 are handed to IPOPT as the ``grad_f`` and ``hess_lag`` functions; the constraints and J_reg keep
@@ -70,7 +74,10 @@ class LocalNlp:
     """The NLP for one horizon length H, built once (about 0.1 s) and solved every cycle."""
 
     def __init__(self, horizon: int, params: Params, extent: tuple[float, float, float, float],
-                 ipopt_overrides: dict | None = None):
+                 ipopt_overrides: dict | None = None, expand: bool = True):
+        """``expand``: evaluate the constraints' Jacobian and the rest of the Lagrangian's Hessian
+        as SX functions expanded from the MX expressions (module docstring); False builds them
+        as MX, as before issue 23 (the reference the tests compare with)."""
         self.horizon = H = horizon
         self.params = params
         lp, veh = params.local_planner, params.vehicle
@@ -111,12 +118,17 @@ class LocalNlp:
         lam_g = ca.MX.sym("lam_g", g.shape[0])
         h_info_full = ca.diagcat(ca.MX(3, 3), h_info, ca.MX(3 * H, 3 * H))
         h_rest = ca.hessian(lam_f * j_reg + ca.dot(lam_g, g), w)[0]
+        jac_g = None
+        if expand:
+            h_rest = ca.Function("h_rest", [w, p, lam_f, lam_g], [h_rest]).expand()(w, p, lam_f, lam_g)
+            jac_g = ca.Function("nlp_jac_g", [w, p], [g, ca.jacobian(g, w)], ["x", "p"], ["g", "jac_g_x"]).expand()
         hess = ca.triu(lam_f * h_info_full + h_rest)
         opts = {
             "iteration_callback": self._stop_callback(lp.work_budget if lp.work_budget > 0 else math.inf, g.shape[0]),
             "grad_f": ca.Function("nlp_grad_f", [w, p], [j_info + j_reg, grad_f], ["x", "p"], ["f", "grad_f_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [hess],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+            **({"jac_g": jac_g} if jac_g is not None else {}),
             "print_time": False,
             "error_on_fail": False,
             "ipopt": {
