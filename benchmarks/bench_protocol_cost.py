@@ -6,9 +6,13 @@ bench`` folders, any budget), measures per planner the wall time per mission sec
 median and p95 over the runs, with the 1-min load at the end of each run - and projects the
 protocol selected by ``himos bench`` (default: the paper suite's full protocol) onto ``--workers``
 processes; the runs that ``himos bench`` cuts from a longer run of the same mission (planners
-that never read the budget: their sweep points are prefixes) cost nothing.  A planner's runs are scaled by their budget; With Prior's offline route is a fixed
-share of every run (``with_prior.time_limit_s`` of wall clock), so it is taken out of the
-per-second rate and added per run.
+that never read the budget: their sweep points are prefixes) cost nothing.  A planner's runs are scaled by their budget; With Prior's offline route is a
+share of every run that does not scale with the budget, so it is taken out of the per-second rate
+(each record's own offline compute, the one entry of its ``global_solve_s``) and added per run:
+the counted solve's median (p95) time measured by ``bench_with_prior_route.py``
+(``benchmarks/results/with_prior_route.json``; without it, ``with_prior.time_limit_s``, the
+paper's 100 s of wall clock).  The projection assumes a cold route cache (every protocol run has
+its own map, start and budget; a rerun would read its routes from the cache).
 
     .venv/bin/python benchmarks/bench_protocol_cost.py results/paper_before [more folders]
         [--planner-map mcts=mcts_cheap] [--workers 2] [--bench-args "--starts 0,1 --no-sweep"]
@@ -20,6 +24,7 @@ benchmarks/results/protocol_cost.json.
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 from collections import defaultdict
@@ -35,6 +40,29 @@ from himos_sim.cli import build_parser  # noqa: E402
 from himos_sim.experiments import bench  # noqa: E402
 
 
+def offline_s(record: dict, fallback_s: dict[str, float]) -> float:
+    """The run's offline compute that does not scale with the budget: With Prior's route (the one
+    entry of its ``global_solve_s``; ``fallback_s`` if the record has none), 0 for the others."""
+    if record["planner"] not in fallback_s:
+        return 0.0
+    solves = record.get("global_solve_s") or []
+    return float(solves[0]) if solves else fallback_s[record["planner"]]
+
+
+def with_prior_route_cost(default_s: float) -> tuple[float, float, str]:
+    """(median, p95) seconds of With Prior's counted offline solve, and where they come from."""
+    path = Path(__file__).resolve().parent / "results" / "with_prior_route.json"
+    try:
+        pairs = json.loads(path.read_text())["pairs"].values()
+        solve = [p["counted"]["solve_s"] for p in pairs]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        solve = []
+    if not solve:
+        return default_s, default_s, f"with_prior.time_limit_s ({default_s:g} s; no {path.name})"
+    return (float(np.median(solve)), float(np.percentile(solve, 95)),
+            f"{path.name}: counted solve over {len(solve)} map/start pairs")
+
+
 def rates(records: list[dict], fixed_s: dict[str, float]) -> dict[str, dict]:
     """Per planner: wall seconds per mission second (median, p95) over its finished runs."""
     by = defaultdict(list)
@@ -42,7 +70,7 @@ def rates(records: list[dict], fixed_s: dict[str, float]) -> dict[str, dict]:
     for r in records:
         if r.get("error") or not r.get("run_wall_s") or not r.get("budget_s"):
             continue
-        fixed = fixed_s.get(r["planner"], 0.0)
+        fixed = offline_s(r, fixed_s)
         by[r["planner"]].append(max(r["run_wall_s"] - fixed, 0.0) / float(r["budget_s"]))
         if r.get("load_avg_1_5_15"):
             loads[r["planner"]].append(r["load_avg_1_5_15"][0])
@@ -63,6 +91,9 @@ def main() -> int:
     fixed = {"with_prior": params.with_prior.time_limit_s}
     records = [r for f in args.folders for r in bench.load_records(f)]
     measured = rates(records, fixed)
+    wp_median, wp_p95, wp_source = with_prior_route_cost(params.with_prior.time_limit_s)
+    per_run = {"with_prior": (wp_median, wp_p95)}
+    print(f"with_prior: offline route {wp_median:.1f} s per run median (p95 {wp_p95:.1f} s), from {wp_source}")
     mapping = dict(m.split("=", 1) for m in args.planner_map)
     selected = bench.specs_from_args(build_parser().parse_args(["bench", *shlex.split(args.bench_args)]), sys.stderr)
     # runs of budget-independent planners cut from a longer run of the same mission cost nothing
@@ -78,8 +109,8 @@ def main() -> int:
                                                "from": src, **{"rate": measured[src]}})
         e["runs"] += 1
         e["mission_s"] += s.budget_s
-        e["worker_s_median"] += measured[src]["median"] * s.budget_s + fixed.get(s.planner, 0.0)
-        e["worker_s_p95"] += measured[src]["p95"] * s.budget_s + fixed.get(s.planner, 0.0)
+        e["worker_s_median"] += measured[src]["median"] * s.budget_s + per_run.get(s.planner, (0.0, 0.0))[0]
+        e["worker_s_p95"] += measured[src]["p95"] * s.budget_s + per_run.get(s.planner, (0.0, 0.0))[1]
     total_med = sum(e["worker_s_median"] for e in per_planner.values())
     total_p95 = sum(e["worker_s_p95"] for e in per_planner.values())
     for p, e in per_planner.items():
@@ -95,6 +126,7 @@ def main() -> int:
           f"{total_med / 3600 / args.workers:.1f} h (p95 rates: {total_p95 / 3600 / args.workers:.1f} h)")
     path = save("protocol_cost", {"folders": args.folders, "bench_args": args.bench_args, "workers": args.workers,
                                   "planner_map": mapping, "measured": measured, "projected": per_planner,
+                                  "with_prior_route_s": {"median": wp_median, "p95": wp_p95, "from": wp_source},
                                   "missing": sorted(missing), "runs_selected": len(selected),
                                   "runs_cut_from_longer": len(derived), "total_worker_h_median": total_med / 3600,
                                   "total_wall_h_median": total_med / 3600 / args.workers,

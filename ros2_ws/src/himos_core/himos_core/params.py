@@ -302,11 +302,15 @@ class MctsParams:
 class WithPriorParams:
     """The With Prior upper bound (Sec. VI): one offline orienteering route on the true density.
 
-    ``time_limit_s``: compute limit of the offline solve (the paper: a generous 100 s).  The
-    project's ILS (GRASP starts ``ils_grasp_starts``, at most ``ils_max_iterations`` rounds,
+    The project's ILS (GRASP starts ``ils_grasp_starts``, at most ``ils_max_iterations`` rounds,
     ``ils_patience`` rounds without improvement, ``ils_work_budget`` million cost-matrix
-    entries - deterministic effort limits, far above the online planner's) may use up to
-    ``ils_share`` of the limit; OR-Tools' guided local search, started from its route, the rest.
+    entries - deterministic effort limits, far above the online planner's), then OR-Tools'
+    guided local search from its route, for ``ortools_solution_limit`` solutions (counted work:
+    the route repeats on any machine and can be cached); ``safety_limit_s`` is then the
+    wall-clock safety net of the whole solve, never meant to bind.  With
+    ``ortools_solution_limit`` 0 (the paper's literal rule) ``time_limit_s`` (the paper: a
+    generous 100 s) is the compute limit instead: the ILS may use up to ``ils_share`` of it,
+    the GLS the rest.
     """
 
     time_limit_s: float = 100.0
@@ -315,13 +319,17 @@ class WithPriorParams:
     ils_max_iterations: int = 10000
     ils_patience: int = 2000
     ils_work_budget: float = 10000.0
+    ortools_solution_limit: int = 0
+    safety_limit_s: float = 1000.0
 
     def check(self) -> None:
         _positive("with_prior.time_limit_s", self.time_limit_s)
+        _positive("with_prior.safety_limit_s", self.safety_limit_s)
         _positive("with_prior.ils_work_budget", self.ils_work_budget)
         if not 0.0 < self.ils_share < 1.0:
             raise ParamError(f"with_prior.ils_share must be in (0, 1), got {self.ils_share}")
-        for name, low in (("ils_grasp_starts", 1), ("ils_max_iterations", 0), ("ils_patience", 1)):
+        for name, low in (("ils_grasp_starts", 1), ("ils_max_iterations", 0), ("ils_patience", 1),
+                          ("ortools_solution_limit", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ParamError(f"with_prior.{name} must be an integer >= {low}, got {v!r}")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -13,8 +14,9 @@ from himos_core.sensors import SquareFootprint, flc_model, fls_model
 from himos_core.vehicle import step
 from himos_core.world.grid import GridSpec, SeabedWorld
 from himos_planning.baselines.mcts import ACTIONS, MctsPlanner
+from himos_planning.baselines import with_prior
 from himos_planning.baselines.with_prior import (RouteFollower, WithPriorPlanner, plan_prior_route, prior_graph,
-                                                 solve_prior_op)
+                                                 route_cache_dir, route_key, solve_prior_op, solve_prior_op_info)
 from himos_planning.belief import Belief
 from himos_planning.global_planner import solve_op_brute_force
 from himos_planning.global_planner.op_solver import path_length
@@ -125,12 +127,37 @@ def test_mcts_and_with_prior_param_blocks_are_validated():
     assert PARAMS.mcts.sims > PARAMS.mcts.sims_cheap > 0 and PARAMS.with_prior.time_limit_s > 0
     for block, key, bad in (("mcts", "discount", 1.5), ("mcts", "depth", 0), ("mcts", "c_uct", -1.0),
                             ("mcts", "rollout_forward", 2.0), ("mcts", "batch", 0),
-                            ("with_prior", "time_limit_s", 0.0)):
-        with pytest.raises(ParamError, match=f"{block}.{key}"):
+                            ("with_prior", "time_limit_s", 0.0), ("with_prior", "safety_limit_s", -5.0),
+                            ("with_prior", "ortools_solution_limit", -1),
+                            ("with_prior", "ortools_solution_limit", 2.5)):
+        with pytest.raises(ParamError, match=f"{block}.{key}") as err:
             params_from_dict({block: {key: bad}})
+        assert "\n" not in str(err.value)
+
+
+def test_with_prior_runs_on_counted_work_by_default():
+    # the parameter file's route is counted work, with a safety net far above the paper's 100 s
+    wp = PARAMS.with_prior
+    assert wp.ortools_solution_limit >= 1 and wp.time_limit_s == 100.0 and wp.safety_limit_s >= 5 * wp.time_limit_s
+    assert params_from_dict({"with_prior": {"ortools_solution_limit": 0}}).with_prior.ortools_solution_limit == 0
+    with pytest.raises(ParamError, match=r"^with_prior\.ortools_solution_limit must be an integer >= 0, got -3$"):
+        params_from_dict({"with_prior": {"ortools_solution_limit": -3}})
 
 
 # -- With Prior -----------------------------------------------------------------------------------
+@pytest.fixture(autouse=True)
+def _route_cache(tmp_path, monkeypatch):
+    """Every test gets an empty route cache of its own (never the user's ~/.cache)."""
+    monkeypatch.setenv("HIMOS_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache" / "with_prior"
+
+
+def _counted(limit: int = 300, safety: float = 60.0, **with_prior):
+    """Counted work at test size: a small solution limit and ILS, a safety net that never binds."""
+    small = {"ortools_solution_limit": limit, "safety_limit_s": safety, "ils_max_iterations": 200, "ils_patience": 50}
+    return dataclasses.replace(PARAMS, with_prior=dataclasses.replace(PARAMS.with_prior, **{**small, **with_prior}))
+
+
 def _reef(size_m: float = 20.0, seed: int = 1) -> SeabedWorld:
     """Blocky substrate (2 m patches) with sparse targets on it."""
     n = int(size_m / 0.25)
@@ -213,3 +240,131 @@ def test_with_prior_mission_visits_the_route_in_order():
         first.append(hit[hit >= (first[-1] if first else 0)][0])
     assert first == sorted(first)
     assert res.clipped_commands == 0
+
+
+# -- With Prior: counted work and the route cache -------------------------------------------------
+_START = np.array([3.0, 3.0, 0.0])
+
+
+def _solve(world, params, budget=300.0, start=_START, **kw):
+    return plan_prior_route(prior_graph(world.grid, params), world, params, start, budget, **kw)
+
+
+def test_counted_route_repeats_exactly():
+    world = _reef(24.0, seed=3)
+    a, b = (_solve(world, _counted()) for _ in range(2))
+    assert a.mode == "counted" and not a.clock_bound and not a.cached
+    assert 1 <= a.ortools_solutions <= 300 and a.ids.size > 5
+    assert a.ids.tolist() == b.ids.tolist() and a.reward == b.reward and a.length == b.length
+    assert a.ortools_solutions == b.ortools_solutions and a.ils_work == b.ils_work
+    assert a.length <= a.d_rem + 1e-6 and a.reward >= a.ils_reward
+
+
+def test_transit_matrix_gives_the_callback_search():
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0.0, 20.0, size=(60, 2))
+    rewards = rng.uniform(0.1, 1.0, size=60)
+    start = np.array([10.0, 10.0])
+    runs = [[] for _ in range(2)]
+    res = [solve_prior_op_info(start, pts, rewards, 45.0, 60.0, solution_limit=150, trace=tr, matrix=m)
+           for tr, m in zip(runs, (True, False))]
+    assert res[0].route.tolist() == res[1].route.tolist() and res[0].solutions == res[1].solutions == 150
+    untraced = solve_prior_op_info(start, pts, rewards, 45.0, 60.0, solution_limit=150)
+    assert untraced.route.tolist() == res[0].route.tolist()                     # tracing only observes
+    assert [t[0] for t in runs[0]] == [t[0] for t in runs[1]] and [t[2] for t in runs[0]] == [t[2] for t in runs[1]]
+    assert len(runs[0]) >= 2 and not res[0].clock_bound        # the search improved, and counted solutions ended it
+    # the last improvement numbered <= N is the route of limit N (what the benchmark reads off a trace)
+    k = runs[0][1][0]
+    short = solve_prior_op_info(start, pts, rewards, 45.0, 60.0, solution_limit=k)
+    assert float(rewards[short.route].sum()) == pytest.approx(runs[0][1][3], abs=1e-9)
+
+
+def test_route_cache_round_trip(_route_cache, capsys):
+    world = _reef(24.0, seed=3)
+    params = _counted()
+    fresh = _solve(world, params)
+    first = _solve(world, params, cache=True)
+    files = list(_route_cache.glob("*.json"))
+    assert route_cache_dir() == _route_cache and [f.stem for f in files] == [first.cache_key]
+    assert not first.cached and first.ids.tolist() == fresh.ids.tolist()
+    hit = _solve(world, params, cache=True)
+    assert hit.cached and hit.ids.tolist() == fresh.ids.tolist()
+    assert hit.reward == fresh.reward and hit.length == fresh.length and np.array_equal(hit.points, fresh.points)
+    assert hit.first_solve_s == first.solve_s and hit.solve_s < first.solve_s
+    assert capsys.readouterr().err == ""
+    # the planner reads it too: its offline compute is then the cache look-up
+    planner = WithPriorPlanner()
+    planner.make_global(MissionContext(world.grid, params, _START, 300.0, 0, truth=world))
+    assert planner.prior.cached and planner.prior.ids.tolist() == fresh.ids.tolist()
+
+
+def test_route_key_names_what_the_route_depends_on():
+    world = _reef(24.0, seed=3)
+    params = _counted()
+    graph = prior_graph(world.grid, params)
+    base = route_key(graph, world, params, _START, 300.0)
+    assert route_key(graph, world, params, _START + [0.0, 0.0, 1.0], 300.0) == base       # yaw is not used
+    assert route_key(graph, world, _counted(safety=30.0), _START, 300.0) == base             # the safety net
+    assert route_key(graph, world, _counted(time_limit_s=20.0, ils_share=0.3), _START, 300.0) == base
+    other = _reef(24.0, seed=4)
+    changed = [route_key(graph, world, params, _START + [0.5, 0.0, 0.0], 300.0),
+               route_key(graph, world, params, _START, 301.0),
+               route_key(graph, other, params, _START, 300.0),
+               route_key(graph, world, _counted(limit=301), _START, 300.0),
+               route_key(graph, world, _counted(ils_patience=51), _START, 300.0),
+               route_key(graph, world, dataclasses.replace(params, global_planner=dataclasses.replace(
+                   params.global_planner, beta=0.7)), _START, 300.0)]
+    assert len(set(changed + [base])) == 7
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "other_ids", "wrong_key"])
+def test_corrupt_cache_entry_warns_once_and_solves_again(_route_cache, capsys, damage):
+    world = _reef(24.0, seed=3)
+    params = _counted()
+    first = _solve(world, params, cache=True)
+    path = _route_cache / f"{first.cache_key}.json"
+    text = path.read_text()
+    if damage == "garbage":
+        path.write_bytes(b"\x00\xff not json")
+    elif damage == "truncated":
+        path.write_text(text[:len(text) // 2])
+    else:
+        doc = json.loads(text)
+        if damage == "other_ids":       # a well-formed entry, checksum and all, for a different route
+            doc["route"]["ids"] = doc["route"]["ids"][1:]
+            doc["route_sha256"] = with_prior._digest(doc["route"])
+        else:
+            doc["key"] = "0" * 64
+        path.write_text(json.dumps(doc))
+    capsys.readouterr()
+    again = _solve(world, params, cache=True)
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("with_prior: warning: route cache ") and "solving the route again" in err[0]
+    assert not again.cached and again.ids.tolist() == first.ids.tolist() and again.reward == first.reward
+    hit = _solve(world, params, cache=True)                  # rewritten: a clean hit, no warning
+    assert hit.cached and hit.ids.tolist() == first.ids.tolist() and capsys.readouterr().err == ""
+
+
+def test_a_bound_safety_net_is_reported_and_not_cached(_route_cache, capsys):
+    world = _reef(24.0, seed=3)
+    route = _solve(world, _counted(limit=10 ** 9, safety=0.3), cache=True)
+    err = capsys.readouterr().err.splitlines()
+    assert route.clock_bound and route.mode == "counted" and route.ortools_solutions < 10 ** 9
+    assert len(err) == 1 and "safety net bound the counted solve" in err[0]
+    assert not _route_cache.exists() or not list(_route_cache.glob("*.json"))
+    # wall-clock mode (the paper's literal rule) always ends on the clock, says so, and is never cached
+    clock = _solve(world, _counted(limit=0, time_limit_s=0.5), cache=True)
+    assert clock.mode == "wall_clock" and clock.clock_bound and capsys.readouterr().err == ""
+    assert not _route_cache.exists() or not list(_route_cache.glob("*.json"))
+
+
+def test_cache_can_be_switched_off(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("HIMOS_CACHE_DIR", "off")
+    assert route_cache_dir() is None
+    world, params = _reef(24.0, seed=3), _counted()
+    routes = [_solve(world, params, cache=True) for _ in range(2)]
+    assert not any(r.cached for r in routes) and routes[1].cache_key == "" and not list(tmp_path.iterdir())
+    monkeypatch.delenv("HIMOS_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert route_cache_dir() == tmp_path / "xdg" / "himos" / "with_prior"

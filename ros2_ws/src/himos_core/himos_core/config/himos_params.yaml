@@ -164,8 +164,8 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   heading_bins: 72          # 5 deg heading bins of the precomputed FLS/FLC tables
 
 with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior.py
-  time_limit_s: 100.0       # the paper: a generous 100 s for the offline OP
-  ils_share: 0.5            # chosen: at most half of it for the ILS, the rest for OR-Tools GLS from its route
+  time_limit_s: 100.0       # the paper: a generous 100 s for the offline OP (the compute limit when ortools_solution_limit is 0)
+  ils_share: 0.5            # chosen: at most half of it for the ILS, the rest for OR-Tools GLS from its route (wall-clock mode)
   # chosen: ILS effort limits (deterministic), far above the online planner's.  Tuned like every
   # planner's open values (`himos tune`, tuning.yaml, results/tuning/summary.md): the six tuning
   # maps paper_tune_medium_01..03 and paper_tune_hard_01..03, start 0, 1000 s, commit 8d241ec.
@@ -178,3 +178,13 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   ils_max_iterations: 10000
   ils_patience: 2000
   ils_work_budget: 10000.0  # million cost-matrix entries (~20-50 s on a 50 m map)
+  # chosen: counted work for OR-Tools' GLS (issue 23): its deterministic solution count instead of
+  # the clock, so the route repeats on any machine and is cached (baselines/with_prior.py).  On the
+  # tuning maps (paper_tune_* x starts 0, 1, 2000 s; bench_with_prior_route.py, one search traced
+  # to 1000 solutions, benchmarks/results/with_prior_route_tuning.json) the 100 s route's GLS got
+  # 63-258 solutions at load 4-6 (<= ~360 on a free core) and beat the ILS route on 2 of 18 pairs
+  # (at solutions 122 and 181); the counted search also did at 988.  Limit 200 matched the 100 s
+  # route on all 18 pairs, 1000 beat it on one; 750 is the smallest candidate >= 2x the free-core
+  # 100 s count, so the 100 s search is a prefix of the counted one.  0 = GLS until time_limit_s.
+  ortools_solution_limit: 750
+  safety_limit_s: 1000.0    # chosen: wall-clock net of the counted solve, ~6x its slowest tuning solve (~175 s niced at load 5)

@@ -9,25 +9,56 @@ under D_rem = T_total / c (c from ``global_planner.c``): an open path through th
 reward > 0 within D_rem of the start, maximising the collected reward, Euclidean length
 <= D_rem.
 
-**Solver** (:func:`plan_prior_route`), within the compute limit ``with_prior.time_limit_s``
-(the paper: a generous 100 s):
+**Solver** (:func:`plan_prior_route`):
 
 1. the project's ILS (:func:`solve_op`, GRASP + ILS) with deterministic effort limits far above
-   the online planner's (``with_prior.ils_*``: 4 GRASP starts, <= 10 000 rounds, patience
-   2000, 10^10 matrix entries; capped at ``ils_share`` = half of the limit);
+   the online planner's (``with_prior.ils_*``: 8 GRASP starts, <= 10 000 rounds, patience
+   2000, 10^10 matrix entries);
 2. Google OR-Tools routing (:func:`solve_prior_op`), the "standard solver" of the paper, started
    from the ILS route: one vehicle from a start node to a dummy end node whose arcs cost 0 (open
    path), a distance dimension of capacity D_rem, every region a disjunction (optional) with
    drop penalty = reward (scaled so that one unit of reward outweighs 1000 m of travel: the
-   objective is the OP's reward, travel only breaks ties), guided local search for the rest of
-   the limit.  Distances are integers in millimetres, rounded up, so the integer route length
-   bounds the true one.
+   objective is the OP's reward, travel only breaks ties), guided local search (GLS).  Distances
+   are integers in millimetres, rounded up, so the integer route length bounds the true one.
 
 The better route (in reward) is flown.  Why both: alone, OR-Tools (cheapest-insertion start,
 GLS, 10 s) reached 89.6 on hard_01 where the ILS reaches 96.9 (other first-solution strategies:
 70-88); started from the ILS route it never loses and improved it on hard_02 (79.4 -> 83.0).
-A solve bound by the wall-clock limit (the GLS, and the ILS if its cap binds) may differ between
-machines; the ILS part repeats exactly.
+
+**Counted work** (the default, ``with_prior.ortools_solution_limit`` > 0): the GLS stops after
+that many solutions (OR-Tools' deterministic ``solution_limit``) and the ILS on its effort
+limits, so the route is a function of its inputs: the same on any machine and under any load
+(a test solves twice).  The wall clock (``with_prior.safety_limit_s``) is then only a safety net
+for the whole solve - ILS and GLS, and each LNS neighbour's completion search of the GLS - chosen
+so that it never binds; :attr:`PriorRoute.clock_bound` says if it did (the route may then differ
+between machines, and one warning line is printed).  The paper's 100 s (``time_limit_s``) is not
+the net: the counted solve that matches the 100 s route takes about as much CPU, so under load it
+would bind.  How the solution limit was chosen, and what it costs against the 100 s route: the
+parameter file and ``benchmarks/bench_with_prior_route.py``.  In this mode OR-Tools reads its
+arc costs from a C++ matrix (``RegisterTransitMatrix``): the same integers as the Python
+callback, hence the same search (a test checks), 3.5-5 times faster per solution on 50 m maps.
+
+**Wall-clock mode** (``ortools_solution_limit: 0``, the paper's literal rule and the code
+before issue 23, kept unchanged as the benchmark's reference): the ILS may use up to
+``ils_share`` of ``time_limit_s`` (its effort limits usually stop it first), the GLS runs until
+the rest of the limit is spent, with a Python arc callback and OR-Tools' default 100 ms per LNS
+neighbour.  Such a route depends on the machine and its load; it is never cached.
+
+**Route cache.**  A counted route is stored, and found again, under a key of everything it is
+a function of: the map's substrate and grid (SHA-256 of the bits), the graph's split state, the
+start position, the mission budget, the with_prior values the counted solve reads (all but
+``time_limit_s``, ``ils_share`` and ``safety_limit_s``, which only matter when the clock binds -
+such routes are not stored), the global-planner values that shape the graph, the rewards and
+the ILS (``macro_size, micro_size, split_threshold, beta, c, seed, grasp_rcl_size,
+perturb_max``), the source text of
+the modules that compute it (this one, the graph, node statistics, reward and ILS modules) and
+the OR-Tools and numpy versions.  One JSON file per key in ``$HIMOS_CACHE_DIR/with_prior/``;
+without ``HIMOS_CACHE_DIR``, ``$XDG_CACHE_HOME/himos/with_prior/``, by default
+``~/.cache/himos/with_prior/``.  ``HIMOS_CACHE_DIR=off`` (or empty) disables the cache.  Deleting
+the folder is always safe.  A file that cannot be read, or whose key, checksum, node ids, reward
+or length do not match what the current inputs give, prints one warning line and the route is
+solved again (and the file rewritten); a file that cannot be written prints one warning line.
+:class:`WithPriorPlanner` uses the cache; :func:`plan_prior_route` only with ``cache=True``.
 
 **Execution.**  The same receding-horizon Local Planner as HIMoS (same parameters, same
 directives), through :class:`HimosPlanner` with :meth:`make_global` returning a
@@ -36,13 +67,21 @@ T_local = max(c ||e_next||, t_local_min) capped at T_rem as in Alg. 1 - and repo
 ``exhausted`` when the route is done (the local planner then continues on information only).
 HasReached is the global planner's (reach radius 1 m for a micro region); a node whose
 T_local runs out is skipped (HimosPlanner marks it visited), never revisited.  The offline
-solve time is the one entry of ``timings.global_solve_s``.
+compute of the run (the solve, or reading the cached route) is the one entry of
+``timings.global_solve_s``.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import math
+import os
+import sys
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -57,6 +96,17 @@ from himos_planning.hierarchy import HimosPlanner
 
 DIST_SCALE = 1000.0          # OR-Tools integer distances: millimetres
 REWARD_SCALE = 1.0e6         # drop penalty per unit of reward (= 1000 m of travel)
+#: Version of the cache files' layout and key; bump it when either changes.
+CACHE_VERSION = 1
+#: The with_prior / global_planner values a counted route depends on (module docstring).
+ROUTE_WITH_PRIOR_KEYS = ("ortools_solution_limit", "ils_grasp_starts", "ils_max_iterations", "ils_patience",
+                         "ils_work_budget")
+ROUTE_GLOBAL_KEYS = ("macro_size", "micro_size", "split_threshold", "beta", "c", "seed", "grasp_rcl_size",
+                     "perturb_max")
+#: Modules whose source decides the route (keyed by their text, so an edit invalidates the cache).
+_ROUTE_MODULES = ("himos_planning.baselines.with_prior", "himos_planning.global_planner.graph",
+                  "himos_planning.global_planner.node_stats", "himos_planning.global_planner.reward",
+                  "himos_planning.global_planner.op_solver")
 
 
 @dataclass(frozen=True)
@@ -69,10 +119,31 @@ class PriorRoute:
     length: float
     d_rem: float
     n_nodes: int            # nodes with reward > 0 within D_rem of the start (the OP instance)
-    solve_s: float           # rewards + OR-Tools solve (the offline compute)
+    solve_s: float           # the offline compute of this call: rewards + ILS + OR-Tools, or reading the cache
     solver: str             # 'ortools' | 'ils'
     ils_reward: float       # reward of the ILS route (OR-Tools' starting point)
     ortools_reward: float   # reward of OR-Tools' final route (-1 if none / infeasible)
+    mode: str = "counted"   # 'counted' (work limits) | 'wall_clock' (the paper's literal 100 s)
+    clock_bound: bool = False   # the wall clock ended the ILS or the GLS (always in wall-clock mode)
+    ils_s: float = 0.0          # wall time of the ILS [s]
+    ils_iterations: int = 0
+    ils_work: int = 0           # cost-matrix entries the ILS evaluated
+    ortools_s: float = 0.0      # wall time of OR-Tools' model and search [s]
+    ortools_solutions: int = 0  # solutions of the GLS (counted mode: <= ortools_solution_limit)
+    first_solve_s: float = 0.0  # solve time when the route was computed (= solve_s unless cached)
+    cached: bool = False        # read from the route cache
+    cache_key: str = ""         # its key (counted mode with the cache), else ""
+
+
+@dataclass(frozen=True)
+class OrToolsResult:
+    """:func:`solve_prior_op_info`'s answer: the route (indices), and how the search ended."""
+
+    route: np.ndarray
+    ok: bool
+    solutions: int          # solutions of the search (OR-Tools' own count)
+    wall_s: float
+    clock_bound: bool       # stopped by the wall clock rather than the solution limit
 
 
 def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget: float,
@@ -80,6 +151,19 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
                    initial: np.ndarray | None = None,
                    solution_limit: int | None = None) -> tuple[np.ndarray, bool]:
     """Open-path OP with OR-Tools routing (module docstring): (route as indices, solved?).
+
+    See :func:`solve_prior_op_info`, which also says how the search ended.
+    """
+    res = solve_prior_op_info(start, points, rewards, budget, time_limit_s, dist, initial, solution_limit)
+    return res.route, res.ok
+
+
+def solve_prior_op_info(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget: float,
+                        time_limit_s: float, dist: np.ndarray | None = None,
+                        initial: np.ndarray | None = None,
+                        solution_limit: int | None = None, trace: list | None = None, *,
+                        matrix: bool | None = None) -> OrToolsResult:
+    """Open-path OP with OR-Tools routing (module docstring).
 
     ``points`` (N x 2), ``rewards`` (N,) > 0, ``budget`` = D_rem [m].  Nodes farther than the
     budget from the start must have been removed by the caller (they are dropped anyway).
@@ -90,15 +174,28 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
     ``RoutingSearchParameters.solution_limit``) rather than at ``time_limit_s``.  The search is
     then deterministic: the same route on any machine and under any load.  ``time_limit_s``
     (also given to each LNS neighbour's completion search, ``lns_time_limit``, 100 ms by
-    default) is then only a safety net, to be chosen so that it never binds.  Without it (the
-    default, as in :func:`plan_prior_route`) the wall-clock ``time_limit_s`` ends the search.
+    default) is then only a safety net, to be chosen so that it never binds; the arc costs come
+    from a C++ matrix (the same integers as the Python callback, so the same search, faster).
+    Without it (wall-clock mode, the code before issue 23, unchanged) the wall-clock
+    ``time_limit_s`` ends the search.
+
+    ``trace``: a list to append ``(solution number, wall s, objective, reward)`` to at every
+    solution that improves the objective (observation only: the search is the same).  With a
+    solution limit N the answer is the last of them numbered <= N, so one traced search shows
+    the route of every smaller limit (``benchmarks/bench_with_prior_route.py``).  ``matrix``: arc
+    costs from the C++ matrix (True) or the Python callback (False); default: the matrix exactly
+    when there is a solution limit.
     """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
+    t0 = time.perf_counter()
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     n = points.shape[0]
     if n == 0:
-        return np.zeros(0, dtype=np.int64), True
+        return OrToolsResult(np.zeros(0, dtype=np.int64), True, 0, 0.0, False)
+    if solution_limit is not None and (isinstance(solution_limit, bool) or int(solution_limit) != solution_limit
+                                       or solution_limit < 1):
+        raise ValueError(f"solution_limit must be an integer >= 1, got {solution_limit!r}")
     start = np.asarray(start, dtype=float).reshape(2)
     if dist is None:
         dist = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])
@@ -114,10 +211,13 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
     manager = pywrapcp.RoutingIndexManager(n + 2, 1, [0], [n + 1])
     routing = pywrapcp.RoutingModel(manager)
 
-    def arc(i, j):
-        return rows[manager.IndexToNode(i)][manager.IndexToNode(j)]
+    if not (solution_limit is not None if matrix is None else matrix):
+        def arc(i, j):
+            return rows[manager.IndexToNode(i)][manager.IndexToNode(j)]
 
-    cb = routing.RegisterTransitCallback(arc)
+        cb = routing.RegisterTransitCallback(arc)
+    else:
+        cb = routing.RegisterTransitMatrix(rows)
     routing.SetArcCostEvaluatorOfAllVehicles(cb)
     cap = int(math.floor(budget * DIST_SCALE))
     routing.AddDimension(cb, 0, cap, True, "distance")
@@ -127,22 +227,46 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
     sp = pywrapcp.DefaultRoutingSearchParameters()
     sp.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
     sp.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
-    sp.time_limit.FromMilliseconds(max(1, int(round(time_limit_s * 1000.0))))
+    limit_ms = max(1, int(round(time_limit_s * 1000.0)))
+    sp.time_limit.FromMilliseconds(limit_ms)
     if solution_limit is not None:
-        if solution_limit < 1:
-            raise ValueError(f"solution_limit must be >= 1, got {solution_limit}")
         sp.solution_limit = int(solution_limit)
         sp.lns_time_limit.CopyFrom(sp.time_limit)
+    if trace is not None:
+        best = [math.inf]
+        t_cb = time.perf_counter()
+
+        def on_solution():
+            cost = routing.CostVar().Value()
+            if cost < best[0]:
+                best[0] = cost
+                idx, got = routing.NextVar(routing.Start(0)).Value(), 0.0
+                while not routing.IsEnd(idx):
+                    node = manager.IndexToNode(idx)
+                    got += float(rewards[node - 1]) if 1 <= node <= n else 0.0
+                    idx = routing.NextVar(idx).Value()
+                trace.append((int(routing.solver().Solutions()), time.perf_counter() - t_cb, int(cost), got))
+
+        routing.AddAtSolutionCallback(on_solution)
     sol = None
+    t_search = time.perf_counter()
     if initial is not None and len(initial):
         routing.CloseModelWithParameters(sp)
         start_sol = routing.ReadAssignmentFromRoutes([[int(k) + 1 for k in initial]], True)
         if start_sol is not None:
+            t_search = time.perf_counter()
             sol = routing.SolveFromAssignmentWithParameters(start_sol, sp)
     if sol is None:
+        t_search = time.perf_counter()
         sol = routing.SolveWithParameters(sp)
+    searched = time.perf_counter() - t_search
+    solutions = int(routing.solver().Solutions())
+    # The GLS never ends by itself: short of the solution limit, the clock stopped it (a tiny
+    # instance without any move is the exception, hence the elapsed-time condition).
+    bound = solution_limit is None or (solutions < solution_limit and searched >= 0.99 * limit_ms / 1000.0)
+    wall = time.perf_counter() - t0
     if sol is None:
-        return np.zeros(0, dtype=np.int64), False
+        return OrToolsResult(np.zeros(0, dtype=np.int64), False, solutions, wall, bound)
     route = []
     idx = routing.Start(0)
     while not routing.IsEnd(idx):
@@ -150,7 +274,7 @@ def solve_prior_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
         if 1 <= node <= n:
             route.append(node - 1)
         idx = sol.Value(routing.NextVar(idx))
-    return np.asarray(route, dtype=np.int64), True
+    return OrToolsResult(np.asarray(route, dtype=np.int64), True, solutions, wall, bound)
 
 
 def prior_graph(ctx_grid, params: Params) -> MultiResolutionGraph:
@@ -172,41 +296,203 @@ def prior_rewards(graph: MultiResolutionGraph, truth: SeabedWorld, params: Param
     return ids, r
 
 
+# -- the route cache (module docstring) ---------------------------------------------------------
+def route_cache_dir() -> Path | None:
+    """Folder of the cached routes: ``$HIMOS_CACHE_DIR/with_prior``, else
+    ``${XDG_CACHE_HOME:-~/.cache}/himos/with_prior``; None when ``HIMOS_CACHE_DIR`` is ``off``,
+    ``none``, ``0`` or empty (no cache)."""
+    env = os.environ.get("HIMOS_CACHE_DIR")
+    if env is not None:
+        if env.strip().lower() in ("", "off", "none", "0"):
+            return None
+        return Path(env).expanduser() / "with_prior"
+    base = os.environ.get("XDG_CACHE_HOME") or "~/.cache"
+    return Path(base).expanduser() / "himos" / "with_prior"
+
+
+@functools.lru_cache(maxsize=1)
+def _code_sha256() -> str:
+    import importlib
+
+    h = hashlib.sha256()
+    for name in _ROUTE_MODULES:
+        mod = importlib.import_module(name)
+        h.update(name.encode() + b"\0" + Path(mod.__file__).read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _sha256_bits(a: np.ndarray) -> str:
+    a = np.ascontiguousarray(a, dtype=bool)
+    return hashlib.sha256(repr(a.shape).encode() + np.packbits(a).tobytes()).hexdigest()
+
+
+def route_key_inputs(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
+                     budget: float) -> dict:
+    """Everything a counted route is a function of (module docstring), as a JSON-able mapping."""
+    import ortools
+
+    g = graph.grid
+    xy = np.asarray(start, dtype=float).reshape(-1)[:2]
+    return {
+        "version": CACHE_VERSION,
+        "substrate_sha256": _sha256_bits(truth.substrate),
+        "grid": [int(g.width), int(g.height), float(g.resolution), float(g.origin_x), float(g.origin_y)],
+        "split_sha256": _sha256_bits(graph.split),
+        "start_xy": [float(xy[0]), float(xy[1])],
+        "budget_s": float(budget),
+        "with_prior": {k: getattr(params.with_prior, k) for k in ROUTE_WITH_PRIOR_KEYS},
+        "global_planner": {k: getattr(params.global_planner, k) for k in ROUTE_GLOBAL_KEYS},
+        "code_sha256": _code_sha256(),
+        "ortools": ortools.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def _digest(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()
+
+
+def route_key(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
+              budget: float) -> str:
+    """The cache key of a counted route: SHA-256 of :func:`route_key_inputs`."""
+    return _digest(route_key_inputs(graph, truth, params, start, budget))
+
+
+_STORED = ("reward", "length", "d_rem", "n_nodes", "solver", "ils_reward", "ortools_reward", "mode", "clock_bound",
+           "ils_s", "ils_iterations", "ils_work", "ortools_s", "ortools_solutions", "first_solve_s")
+
+
+def _warn(message: str) -> None:
+    print(f"with_prior: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _store(path: Path, key: str, inputs: dict, route: PriorRoute) -> None:
+    body = {"ids": [int(i) for i in route.ids], **{k: getattr(route, k) for k in _STORED}}
+    doc = {"version": CACHE_VERSION, "key": key, "inputs": inputs, "route": body, "route_sha256": _digest(body)}
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem[:16]}.", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "w") as fh:
+            json.dump(doc, fh, indent=1)
+        os.replace(tmp, path)            # atomic: a reader never sees half a file
+    except OSError as exc:
+        _warn(f"route cache {path}: not written ({exc.strerror or exc}); the route is solved each time")
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _load(path: Path, key: str, ids: np.ndarray, r: np.ndarray, xy: np.ndarray, pts_all: np.ndarray,
+          d_rem: float) -> dict | None:
+    """The stored route, checked against the current inputs; None (and one warning line) if the file
+    is unreadable or does not match; None without a word if there is none."""
+    try:
+        raw_bytes = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        _warn(f"route cache {path}: unreadable ({exc.strerror or exc}); solving the route again")
+        return None
+    try:
+        doc = json.loads(raw_bytes.decode("utf-8"))
+        body = doc["route"]
+        if doc.get("version") != CACHE_VERSION or doc.get("key") != key:
+            raise ValueError("its key is not this route's")
+        if doc.get("route_sha256") != _digest(body):
+            raise ValueError("checksum mismatch")
+        raw = body["ids"]
+        if not all(isinstance(i, int) and not isinstance(i, bool) for i in raw):
+            raise ValueError("node ids are not integers")
+        route_ids = np.asarray(raw, dtype=np.int64)
+        pos = np.searchsorted(ids, route_ids)
+        if (route_ids.size and (pos.max() >= ids.size or np.any(ids[np.minimum(pos, ids.size - 1)] != route_ids))
+                or np.unique(route_ids).size != route_ids.size):
+            raise ValueError("node ids are not distinct micro regions of this graph")
+        reward = float(r[pos].sum())
+        length = path_length(xy, pts_all[pos], np.arange(pos.size))
+        if reward != body["reward"] or length != body["length"] or length > d_rem + 1e-6 or np.any(r[pos] <= 0):
+            raise ValueError("its reward or length is not what the map gives")
+        for k in _STORED:
+            body[k]                                           # noqa: B018  (present)
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        _warn(f"route cache {path}: corrupt ({exc}); solving the route again")
+        return None
+    return {**body, "pos": pos}
+
+
+# -- the solve ---------------------------------------------------------------------------------
 def plan_prior_route(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
-                     budget: float, time_limit_s: float | None = None) -> PriorRoute:
+                     budget: float, time_limit_s: float | None = None, cache: bool = False,
+                     trace: list | None = None) -> PriorRoute:
     """The offline route from ``start`` for a mission of ``budget`` seconds (module docstring).
 
-    The compute limit ``time_limit_s`` (default ``with_prior.time_limit_s``) is shared: the ILS
-    may use up to ``ils_share`` of it (its deterministic effort limits usually stop it first),
-    OR-Tools' guided local search, started from the ILS route, the rest.
+    ``time_limit_s``: the solve's wall-clock limit.  With ``with_prior.ortools_solution_limit`` > 0
+    (counted work) the safety net of the whole solve, default ``with_prior.safety_limit_s``; with
+    0 (wall-clock mode, the code before issue 23) the compute limit, default
+    ``with_prior.time_limit_s``, shared: the ILS may use up to ``ils_share`` of it, OR-Tools'
+    guided local search, started from the ILS route, the rest.
+
+    ``cache``: look the route up in, and store it to, the route cache (:func:`route_cache_dir`;
+    counted routes only, and only those the clock did not bind).  ``trace``: the GLS's improving
+    solutions (:func:`solve_prior_op_info`; a traced solve bypasses the cache).
     """
     wp = params.with_prior
-    limit = wp.time_limit_s if time_limit_s is None else float(time_limit_s)
+    counted = wp.ortools_solution_limit > 0
+    limit = (wp.safety_limit_s if counted else wp.time_limit_s) if time_limit_s is None else float(time_limit_s)
     t0 = time.perf_counter()
     gp = params.global_planner
     ids, r = prior_rewards(graph, truth, params)
     d_rem = budget / gp.c
-    xy = np.asarray(start, dtype=float)[:2]
+    xy = np.asarray(start, dtype=float).reshape(-1)[:2]
     pts = graph.centre[ids]
+    key, inputs, path = "", None, None
+    if cache and counted and trace is None:
+        folder = route_cache_dir()
+        if folder is not None:
+            inputs = route_key_inputs(graph, truth, params, start, budget)
+            key = _digest(inputs)
+            path = folder / f"{key}.json"
+            hit = _load(path, key, ids, r, xy, pts, d_rem)
+            if hit is not None:
+                pos = hit.pop("pos")
+                return PriorRoute(ids=ids[pos], points=pts[pos], solve_s=time.perf_counter() - t0, cached=True,
+                                  cache_key=key, **{k: hit[k] for k in _STORED})
     sd = np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])
     cand = np.flatnonzero((r > 0) & (sd <= d_rem))
     dist = graph.distances(ids[cand], ids[cand])
+    ils_cap = limit if counted else wp.ils_share * limit
+    t_ils = time.perf_counter()
     ils = solve_op(xy, pts[cand], r[cand], d_rem, np.random.default_rng(gp.seed), dist=dist,
                    start_dist=sd[cand], max_iterations=wp.ils_max_iterations, patience=wp.ils_patience,
                    grasp_starts=wp.ils_grasp_starts, rcl_size=gp.grasp_rcl_size, perturb_max=gp.perturb_max,
-                   work_budget=wp.ils_work_budget * 1e6, time_cap=wp.ils_share * limit)
+                   work_budget=wp.ils_work_budget * 1e6, time_cap=ils_cap)
+    ils_s = time.perf_counter() - t_ils
+    ils_bound = ils_s > ils_cap           # solve_op checks its cap once per round
     rest = max(limit - (time.perf_counter() - t0), 0.05 * limit)
-    route, ok = solve_prior_op(xy, pts[cand], r[cand], d_rem, rest, dist=dist, initial=ils.route)
+    ort = solve_prior_op_info(xy, pts[cand], r[cand], d_rem, rest, dist=dist, initial=ils.route,
+                              solution_limit=wp.ortools_solution_limit if counted else None, trace=trace)
+    route = ort.route
     solve_s = time.perf_counter() - t0
     solver = "ortools"
-    feasible = ok and path_length(xy, pts[cand], route) <= d_rem + 1e-6
+    feasible = ort.ok and path_length(xy, pts[cand], route) <= d_rem + 1e-6
     rew = float(r[cand][route].sum()) if feasible else -1.0
     if rew < ils.reward - 1e-9:
         route, solver = ils.route, "ils"
     sel = cand[route]
-    return PriorRoute(ids=ids[sel], points=pts[sel], reward=float(r[sel].sum()),
-                      length=path_length(xy, pts[cand], route), d_rem=float(d_rem), n_nodes=int(cand.size),
-                      solve_s=solve_s, solver=solver, ils_reward=float(ils.reward), ortools_reward=rew)
+    bound = ils_bound or ort.clock_bound
+    out = PriorRoute(ids=ids[sel], points=pts[sel], reward=float(r[sel].sum()),
+                     length=path_length(xy, pts[cand], route), d_rem=float(d_rem), n_nodes=int(cand.size),
+                     solve_s=solve_s, solver=solver, ils_reward=float(ils.reward), ortools_reward=rew,
+                     mode="counted" if counted else "wall_clock", clock_bound=bool(bound), ils_s=ils_s,
+                     ils_iterations=int(ils.iterations), ils_work=int(ils.work), ortools_s=ort.wall_s,
+                     ortools_solutions=ort.solutions, first_solve_s=solve_s, cache_key=key)
+    if counted and bound:
+        _warn(f"the {limit:g} s wall-clock safety net bound the counted solve ({'ILS' if ils_bound else 'OR-Tools'},"
+              f" {ort.solutions} of {wp.ortools_solution_limit} solutions after {solve_s:.1f} s): this route may"
+              f" differ between machines and is not cached")
+    elif path is not None:
+        _store(path, key, inputs, out)
+    return out
 
 
 class RouteFollower:
@@ -251,16 +537,18 @@ class WithPriorPlanner(HimosPlanner):
     name = "with_prior"
     needs_ground_truth = True
 
-    def __init__(self, time_limit_s: float | None = None) -> None:
+    def __init__(self, time_limit_s: float | None = None, cache: bool = True) -> None:
         super().__init__()
         self._time_limit = time_limit_s
+        self._cache = cache                      # the route cache (module docstring)
         self.prior: PriorRoute | None = None
 
     def make_global(self, ctx: MissionContext) -> RouteFollower:
         if ctx.truth is None:
             raise ValueError("With Prior needs the ground truth (needs_ground_truth = True)")
         graph = prior_graph(ctx.grid, ctx.params)
-        self.prior = plan_prior_route(graph, ctx.truth, ctx.params, ctx.start, ctx.budget, self._time_limit)
+        self.prior = plan_prior_route(graph, ctx.truth, ctx.params, ctx.start, ctx.budget, self._time_limit,
+                                      cache=self._cache)
         return RouteFollower(graph, self.prior, ctx.params)
 
     @property
