@@ -5,7 +5,7 @@ For every map of ``--suite`` (default ``paper``: the 12 protocol maps) and start
 
 * **counted**: :func:`plan_prior_route` as the planner now runs it - the ILS on its effort limits,
   then OR-Tools' GLS for ``with_prior.ortools_solution_limit`` solutions (``--limit`` overrides),
-  ``time_limit_s`` only a safety net (``clock_bound`` says if it bound); cache off;
+  ``safety_limit_s`` only a safety net (``clock_bound`` says if it bound); cache off;
 * **wall_clock**: the same with ``ortools_solution_limit: 0``, i.e. the code before issue 23:
   ILS (capped at ``ils_share`` of 100 s), then the GLS until 100 s of wall clock are spent.
 
@@ -107,7 +107,7 @@ def main() -> int:
                     help="counted solution limit (default: with_prior.ortools_solution_limit of the file)")
     ap.add_argument("--trace", type=int, default=None, help="run the counted solve at this limit, traced")
     ap.add_argument("--safety", type=float, default=None,
-                    help="the counted solve's wall-clock safety net [s] (default: with_prior.time_limit_s)")
+                    help="the counted solve's wall-clock safety net [s] (default: with_prior.safety_limit_s)")
     ap.add_argument("--name", default="with_prior_route", help="record name under benchmarks/results/")
     ap.add_argument("--fresh", action="store_true", help="ignore an existing record of that name")
     args = ap.parse_args()
@@ -115,7 +115,7 @@ def main() -> int:
     limit = args.trace or args.limit or params.with_prior.ortools_solution_limit
     if limit < 1:
         ap.error("the counted solve needs a solution limit >= 1 (the file has 0: wall-clock mode)")
-    safety = args.safety or params.with_prior.time_limit_s
+    safety = args.safety or params.with_prior.safety_limit_s
     counted = dataclasses.replace(params, with_prior=dataclasses.replace(
         params.with_prior, ortools_solution_limit=limit, time_limit_s=safety))
     clock = dataclasses.replace(params, with_prior=dataclasses.replace(params.with_prior, ortools_solution_limit=0))
