@@ -5,7 +5,10 @@ solve spends its time on (the anytime cut counts their pair evaluations).  This 
 one planning problem - the snapshot after 60 s of a HIMoS mission on a generated 50 m hard reef
 from the map centre, deterministic - and times the value and the derivatives at horizons of
 8, 24 and 48 steps over a straight plan, in CPU seconds (``time.process_time``), so that two
-versions of the code can be compared as a ratio measured in one sitting:
+versions of the code can be compared as a ratio measured in one sitting.  Every repeat moves the
+plan by 1e-9 m, so each value is a fresh evaluation (since issue 23 the objective keeps its last
+value pass), and the derivatives follow the value at the same plan, as in IPOPT's iterations;
+``derivatives_cold`` times them at a plan without a value pass first:
 
     .venv/bin/python benchmarks/bench_objective.py            # this tree
     PYTHONPATH=<other tree's packages> .venv/bin/python benchmarks/bench_objective.py --no-save
@@ -47,21 +50,26 @@ def main() -> int:
     for H in (8, 24, 48):
         obj = InfoObjective(snap, x0, H, params)
         poses = rollout(x0, straight_line(x0, x0[:2] + [6.0, 3.0], H, 0.5, 1.0, 0.5), 0.5)[1:]
-        tv, td = [], []
-        for _ in range(args.repeats):
+        tv, td, tc = [], [], []
+        for rep in range(args.repeats):
+            moved = poses + 1e-9 * (rep + 1)
             c0 = time.process_time()
-            obj.value(poses)
+            obj.value(moved)
             tv.append(time.process_time() - c0)
             c0 = time.process_time()
-            obj.derivatives(poses)
+            obj.derivatives(moved)
             td.append(time.process_time() - c0)
+            c0 = time.process_time()
+            obj.derivatives(moved - 2e-9)
+            tc.append(time.process_time() - c0)
         rec = {"pairs": obj.n_pairs,
                "value_ms": {"median": 1e3 * float(np.median(tv)), "p95": 1e3 * float(np.percentile(tv, 95))},
-               "derivatives_ms": {"median": 1e3 * float(np.median(td)), "p95": 1e3 * float(np.percentile(td, 95))}}
+               "derivatives_ms": {"median": 1e3 * float(np.median(td)), "p95": 1e3 * float(np.percentile(td, 95))},
+               "derivatives_cold_ms": {"median": 1e3 * float(np.median(tc)), "p95": 1e3 * float(np.percentile(tc, 95))}}
         record["horizons"][str(H)] = rec
         print(f"H = {H:2d}: {rec['pairs']:6d} pairs; value {rec['value_ms']['median']:.2f} ms "
               f"(p95 {rec['value_ms']['p95']:.2f}), derivatives {rec['derivatives_ms']['median']:.2f} ms "
-              f"(p95 {rec['derivatives_ms']['p95']:.2f}) CPU")
+              f"(p95 {rec['derivatives_ms']['p95']:.2f}), cold {rec['derivatives_cold_ms']['median']:.2f} ms CPU")
     if not args.no_save:
         print(f"wrote {save('objective', record)}")
     return 0
