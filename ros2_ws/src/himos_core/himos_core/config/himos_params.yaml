@@ -137,9 +137,10 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   # depth 12; the wall-clock median was 214 / 210 while the machine ran three other jobs), so
   # sims = 600 is the paper-faithful budget, deterministic and machine-independent.  0 = stop on
   # the wall clock after time_budget_s instead (the paper's literal rule; machine-dependent).
-  # The count stays 600 after the batched search (issue 14 keeps 600 as the faithful setting),
-  # although 0.5 s of wall clock now buys ~860 simulations here (bench_mcts.py, load ~3): sims: 0
-  # flies the literal 0.5 s rule, a stronger and machine-dependent MCTS.
+  # The count stays 600 with the compiled search (issue 23 keeps it as the faithful setting: what
+  # 0.5 s bought the numpy search, a prototype like the paper's), although 0.5 s of wall clock now
+  # buys ~2400 simulations here (bench_mcts.py, paper_hard_01, load ~3): sims: 0 flies the literal
+  # 0.5 s rule, a much stronger and machine-dependent MCTS.
   sims: 600
   sims_cheap: 120           # chosen: 1/5 of sims, for large sweeps (planner mcts_cheap)
   time_budget_s: 0.5        # the paper: 0.5 s per decision (used when sims = 0)
