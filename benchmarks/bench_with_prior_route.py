@@ -17,8 +17,11 @@ limit, and the summary prints, per candidate limit, on how many pairs it reaches
 route.  That is how the limit was chosen, on the tuning maps (never on the protocol maps):
 
     nice -n 10 .venv/bin/python benchmarks/bench_with_prior_route.py --suite tuning --starts 0,1 \\
-        --trace 3000 --name with_prior_route_tuning > /tmp/wp_tuning.log 2>&1 &
-    nice -n 10 .venv/bin/python benchmarks/bench_with_prior_route.py > /tmp/wp_paper.log 2>&1 &
+        --trace 1000 --safety 3000 --name with_prior_route_tuning > /tmp/wp_tuning.log 2>&1 &
+    nice -n 10 .venv/bin/python benchmarks/bench_with_prior_route.py --trace 750 > /tmp/wp_paper.log 2>&1 &
+
+(the second one checks the chosen limit, 750 = the file's, on the 12 protocol maps x 4 starts;
+tracing only observes, so its counted route is the planner's).
 
 Resumable: the record is written after every pair, and a (map, start) pair already in it is
 skipped (the settings must match the file's; ``--fresh`` starts over).  A pair costs ~100 s of
