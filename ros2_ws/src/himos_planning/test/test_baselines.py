@@ -315,6 +315,10 @@ def test_route_key_names_what_the_route_depends_on():
                route_key(graph, world, dataclasses.replace(params, global_planner=dataclasses.replace(
                    params.global_planner, beta=0.7)), _START, 300.0)]
     assert len(set(changed + [base])) == 7
+    # the code that computes the route keys it too: this module and the whole global planner package
+    names = {f.name for f in with_prior.route_sources()}
+    assert {"with_prior.py", "op_solver.py", "op_kernels.py", "graph.py", "reward.py", "node_stats.py"} <= names
+    assert with_prior.route_key_inputs(graph, world, params, _START, 300.0)["code_sha256"] == with_prior._code_sha256()
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "other_ids", "wrong_key"])

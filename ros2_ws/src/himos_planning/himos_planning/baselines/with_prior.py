@@ -50,11 +50,11 @@ start position, the mission budget, the with_prior values the counted solve read
 ``time_limit_s``, ``ils_share`` and ``safety_limit_s``, which only matter when the clock binds -
 such routes are not stored), the global-planner values that shape the graph, the rewards and
 the ILS (``macro_size, micro_size, split_threshold, beta, c, seed, grasp_rcl_size,
-perturb_max``), the source text of
-the modules that compute it (this one, the graph, node statistics, reward and ILS modules) and
-the OR-Tools and numpy versions.  One JSON file per key in ``$HIMOS_CACHE_DIR/with_prior/``;
-without ``HIMOS_CACHE_DIR``, ``$XDG_CACHE_HOME/himos/with_prior/``, by default
-``~/.cache/himos/with_prior/``.  ``HIMOS_CACHE_DIR=off`` (or empty) disables the cache.  Deleting
+perturb_max``), the source text of the modules that compute it (this one and every module of
+the global planner package: graph, node statistics, reward, the ILS and its compiled moves) and
+the OR-Tools, numpy and numba versions.  One JSON file per key in
+``$HIMOS_CACHE_DIR/with_prior/``; without ``HIMOS_CACHE_DIR``,
+``$XDG_CACHE_HOME/himos/with_prior/``, by default ``~/.cache/himos/with_prior/``.  ``HIMOS_CACHE_DIR=off`` (or empty) disables the cache.  Deleting
 the folder is always safe.  A file that cannot be read, or whose key, checksum, node ids, reward
 or length do not match what the current inputs give, prints one warning line and the route is
 solved again (and the file rewritten); a file that cannot be written prints one warning line.
@@ -103,10 +103,9 @@ ROUTE_WITH_PRIOR_KEYS = ("ortools_solution_limit", "ils_grasp_starts", "ils_max_
                          "ils_work_budget")
 ROUTE_GLOBAL_KEYS = ("macro_size", "micro_size", "split_threshold", "beta", "c", "seed", "grasp_rcl_size",
                      "perturb_max")
-#: Modules whose source decides the route (keyed by their text, so an edit invalidates the cache).
-_ROUTE_MODULES = ("himos_planning.baselines.with_prior", "himos_planning.global_planner.graph",
-                  "himos_planning.global_planner.node_stats", "himos_planning.global_planner.reward",
-                  "himos_planning.global_planner.op_solver")
+#: Source whose text keys the cache (an edit invalidates it): this module and every module of the
+#: global planner package (graph, node statistics, reward, ILS and its compiled moves, and any added).
+_ROUTE_PACKAGES = ("himos_planning.global_planner",)
 
 
 @dataclass(frozen=True)
@@ -310,15 +309,31 @@ def route_cache_dir() -> Path | None:
     return Path(base).expanduser() / "himos" / "with_prior"
 
 
-@functools.lru_cache(maxsize=1)
-def _code_sha256() -> str:
+def route_sources() -> list[Path]:
+    """The source files whose text keys the cache (:data:`_ROUTE_PACKAGES`)."""
     import importlib
 
+    files = [Path(__file__)]
+    for name in _ROUTE_PACKAGES:
+        files += sorted(Path(importlib.import_module(name).__file__).parent.glob("*.py"))
+    return files
+
+
+@functools.lru_cache(maxsize=1)
+def _code_sha256() -> str:
     h = hashlib.sha256()
-    for name in _ROUTE_MODULES:
-        mod = importlib.import_module(name)
-        h.update(name.encode() + b"\0" + Path(mod.__file__).read_bytes() + b"\0")
+    for f in route_sources():
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
+
+
+def _version(dist: str) -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return None
 
 
 def _sha256_bits(a: np.ndarray) -> str:
@@ -345,6 +360,7 @@ def route_key_inputs(graph: MultiResolutionGraph, truth: SeabedWorld, params: Pa
         "code_sha256": _code_sha256(),
         "ortools": ortools.__version__,
         "numpy": np.__version__,
+        "numba": _version("numba"),               # the ILS's compiled moves
     }
 
 
