@@ -98,8 +98,7 @@ def _tree_only(planner: MctsPlanner, pose, n_sims: int, rng) -> None:
     zero return), for the same number of simulations: the tree share of a decision."""
     tree = planner._tree
     tree[K.COUNT][0] = 0
-    geo = (float(planner._wx0), float(planner._wy0), float(planner.res), int(planner.wsize), int(planner.sink),
-           int(planner.hbins), 2, 4)
+    geo = planner._k_geo()
     K.add_node(tree, pose[0], pose[1], pose[2], planner._k_actions, float(planner.dt), planner._k_ext, geo,
                *planner._k_dlc_geo)
     _descents(tree, n_sims, int(planner.depth), float(planner.c_uct), rng, planner._k_actions, float(planner.dt),

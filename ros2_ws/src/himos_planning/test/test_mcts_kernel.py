@@ -19,9 +19,9 @@ from himos_core.world.catalogue import suite_map_path, suite_start_poses
 from himos_core.world.grid import GridSpec, SeabedWorld
 from himos_core.world.map_io import load_map
 from himos_planning.baselines import mcts_kernel as K
-from himos_planning.baselines.mcts import ACTIONS, MctsPlanner
+from himos_planning.baselines.mcts import MctsPlanner
 from himos_planning.baselines.mcts_numpy import _Node
-from himos_planning.baselines.mcts_tables import _F, _SUB, _SUB_DLC
+from himos_planning.baselines.mcts_tables import _F
 from himos_planning.belief import Belief
 from himos_sim.runner.mission import run_mission
 
@@ -49,10 +49,6 @@ def _random_case(seed: int):
     planner.reset(MissionContext(grid, PARAMS, np.asarray(pose), 100.0, 0))
     planner._window(pose, belief)
     return planner, pose, rng
-
-
-def _geo(p: MctsPlanner) -> tuple:
-    return (float(p._wx0), float(p._wy0), float(p.res), int(p.wsize), int(p.sink), int(p.hbins), _SUB, _SUB_DLC)
 
 
 def test_log_array_equals_numpy_log():
@@ -114,7 +110,7 @@ def test_select_rollout_and_tree_nodes_equal_the_reference(seed):
     for k in range(20):
         x, y, th = (pose[0] + rng.uniform(-2.0, 2.0), pose[1] + rng.uniform(-2.0, 2.0), rng.uniform(-7.0, 7.0))
         x, y = min(max(x, 0.01), 29.99), min(max(y, 0.01), 29.99)
-        i = K.add_node(tree, x, y, th, acts, dt, ext, _geo(p), *p._k_dlc_geo)
+        i = K.add_node(tree, x, y, th, acts, dt, ext, p._k_geo(), *p._k_dlc_geo)
         tab, base, dlc = p._geom_exact((x, y, th))
         assert (tree[K.TAB][i], tree[K.BASE][i]) == (tab, base)
         assert np.array_equal(tree[K.DLC][i], dlc)
@@ -183,4 +179,3 @@ def test_sequential_uct_takes_the_reference_decisions_over_a_whole_minute():
     assert a.trajectory == b.trajectory and a.timeline == b.timeline
     moved = np.hypot(*(np.array(a.trajectory[-1][1:3]) - start[:2]))
     assert moved > 3.0 and not math.isclose(a.trajectory[-1][3], start[2])
-    assert ACTIONS.shape == (9, 3)

@@ -222,9 +222,13 @@ class MctsPlanner(NumpyUct):
         self._decide_kernel(pose, np.random.default_rng(0), time.perf_counter(), n_sims=0)
 
     # -- search ----------------------------------------------------------------------------------
+    def _k_geo(self) -> tuple:
+        """The kernel's window geometry: origin, resolution, width, sink, heading and sub-cell bins."""
+        return (float(self._wx0), float(self._wy0), float(self.res), int(self.wsize), int(self.sink),
+                int(self.hbins), _SUB, _SUB_DLC)
+
     def _run_kernel(self, n_sims: int, rng) -> int:
-        geo = (float(self._wx0), float(self._wy0), float(self.res), int(self.wsize), int(self.sink),
-               int(self.hbins), _SUB, _SUB_DLC)
+        geo = self._k_geo()
         window = (self._w_es, self._w_ec, self._w_cov, self._w_alive)
         bounds = (_F(self._kinv), self._es_lo, self._es_hi, self._ec_lo, self._ec_hi)
         return kernel.run_sims(self._tree, 0, n_sims, self.batch, rng, self._k_actions, float(self.dt),
@@ -237,8 +241,7 @@ class MctsPlanner(NumpyUct):
         tree = self._tree
         tree[kernel.COUNT][0] = 0
         kernel.add_node(tree, pose[0], pose[1], pose[2], self._k_actions, float(self.dt), self._k_ext,
-                        (float(self._wx0), float(self._wy0), float(self.res), int(self.wsize), int(self.sink),
-                         int(self.hbins), _SUB, _SUB_DLC), *self._k_dlc_geo)
+                        self._k_geo(), *self._k_dlc_geo)
         if n_sims is not None or self.sims > 0:
             done = self._run_kernel(self.sims if n_sims is None else n_sims, rng)
         else:

@@ -47,12 +47,6 @@ def new_tree(capacity: int, kd: int) -> tuple:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def binary_entropy(p):
-    """H(p) [nats] of a float64 probability, the reference's formula."""
-    return -(p * math.log(p) + (1.0 - p) * math.log1p(-p))
-
-
-@nb.njit(cache=True, error_model="numpy")
 def _sub_bin(a, sub):
     k = int(a * sub)
     return k if k < sub - 1 else sub - 1
