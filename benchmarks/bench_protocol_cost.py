@@ -17,6 +17,14 @@ its own map, start and budget; a rerun would read its routes from the cache).
     .venv/bin/python benchmarks/bench_protocol_cost.py results/paper_before [more folders]
         [--planner-map mcts=mcts_cheap] [--workers 2] [--bench-args "--starts 0,1 --no-sweep"]
 
+``--bench-args`` may be given more than once: the selections are flown into one folder, so their
+union is projected (a run two selections share counts once).  The reference campaign of issue 24,
+the protocol with its ablations and the MCTS check::
+
+    .venv/bin/python benchmarks/bench_protocol_cost.py <folders> --bench-args "" \
+        --bench-args "--planners himos_no_scout,himos_no_samp,himos_fixed_horizon --maps hard --no-sweep" \
+        --bench-args "--mcts-check" --planner-map himos_no_scout=himos ...
+
 ``--planner-map mcts=mcts_cheap`` projects a planner that has no runs yet from another one's
 rate (say so when quoting the figure).  Prints a line per planner and the total; writes
 benchmarks/results/protocol_cost.json.
@@ -83,7 +91,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+", help="himos bench results folders to measure from")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--bench-args", default="", help="himos bench selection options (default: the protocol)")
+    ap.add_argument("--bench-args", action="append", default=None,
+                    help="himos bench selection options, repeatable: the union is projected (default: the protocol)")
     ap.add_argument("--planner-map", action="append", default=[],
                     help="PLANNER=SOURCE: project PLANNER from SOURCE's rate (no runs of its own)")
     args = ap.parse_args()
@@ -95,7 +104,9 @@ def main() -> int:
     per_run = {"with_prior": (wp_median, wp_p95)}
     print(f"with_prior: offline route {wp_median:.1f} s per run median (p95 {wp_p95:.1f} s), from {wp_source}")
     mapping = dict(m.split("=", 1) for m in args.planner_map)
-    selected = bench.specs_from_args(build_parser().parse_args(["bench", *shlex.split(args.bench_args)]), sys.stderr)
+    selections = args.bench_args if args.bench_args is not None else [""]
+    selected = bench.dedupe([s for a in selections for s in bench.specs_from_args(
+        build_parser().parse_args(["bench", *shlex.split(a)]), sys.stderr)])
     # runs of budget-independent planners cut from a longer run of the same mission cost nothing
     specs, derived = bench._split_prefixes(selected, list(selected), Path("/nonexistent"))
     per_planner: dict[str, dict] = {}
@@ -124,7 +135,7 @@ def main() -> int:
     print(f"total: {len(selected)} runs, {len(derived)} of them cut from longer runs; flown {len(specs)}: "
           f"{total_med / 3600:.1f} h of one worker; on {args.workers} workers "
           f"{total_med / 3600 / args.workers:.1f} h (p95 rates: {total_p95 / 3600 / args.workers:.1f} h)")
-    path = save("protocol_cost", {"folders": args.folders, "bench_args": args.bench_args, "workers": args.workers,
+    path = save("protocol_cost", {"folders": args.folders, "bench_args": selections, "workers": args.workers,
                                   "planner_map": mapping, "measured": measured, "projected": per_planner,
                                   "with_prior_route_s": {"median": wp_median, "p95": wp_p95, "from": wp_source},
                                   "missing": sorted(missing), "runs_selected": len(selected),

@@ -257,10 +257,11 @@ class MctsParams:
 
     ``sims`` simulations per decision (the paper-faithful default: what 0.5 s buys on the
     reference machine; 0 = stop on the wall clock after ``time_budget_s`` instead), ``sims_cheap``
-    for large sweeps; ``depth`` steps per simulation (tree + rollout), ``discount`` per step,
-    ``c_uct`` the UCB1 constant on min-max normalised values, ``info_weight`` the weight of the
-    FLC information gain [targets per nat] and ``fls_weight`` that of the FLS gain relative to
-    the FLC one; ``rollout_forward`` the probability that the rollout policy surges straight on;
+    for large sweeps, ``sims_deep`` for the check whether more search removes the plateau;
+    ``depth`` steps per simulation (tree + rollout), ``discount`` per step, ``c_uct`` the UCB1
+    constant on min-max normalised values, ``info_weight`` the weight of the FLC information gain
+    [targets per nat] and ``fls_weight`` that of the FLS gain relative to the FLC one;
+    ``rollout_forward`` the probability that the rollout policy surges straight on;
     ``heading_bins`` the heading quantisation of the precomputed FOV tables; ``batch`` the
     simulations that descend the tree together (virtual loss) and are simulated as one numpy
     batch (1 = plain sequential UCT).
@@ -268,6 +269,7 @@ class MctsParams:
 
     sims: int = 600
     sims_cheap: int = 120
+    sims_deep: int = 2400
     time_budget_s: float = 0.5
     depth: int = 12
     discount: float = 0.95
@@ -276,11 +278,11 @@ class MctsParams:
     fls_weight: float = 0.1
     rollout_forward: float = 0.5
     heading_bins: int = 72
-    batch: int = 20
+    batch: int = 1
 
     def check(self) -> None:
-        for name, low in (("sims", 0), ("sims_cheap", 1), ("depth", 1), ("heading_bins", 8),
-                          ("batch", 1)):
+        for name, low in (("sims", 0), ("sims_cheap", 1), ("sims_deep", 1), ("depth", 1),
+                          ("heading_bins", 8), ("batch", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ParamError(f"mcts.{name} must be an integer >= {low}, got {v!r}")

@@ -30,6 +30,12 @@ def _mcts_cheap() -> Planner:
     return MctsPlanner("cheap")         # mcts.sims_cheap simulations per decision (sweeps)
 
 
+def _mcts_deep() -> Planner:
+    from himos_planning.baselines.mcts import MctsPlanner
+
+    return MctsPlanner("deep")          # mcts.sims_deep simulations per decision (the MCTS check)
+
+
 def _with_prior() -> Planner:
     from himos_planning.baselines.with_prior import WithPriorPlanner
 
@@ -50,6 +56,7 @@ PLANNERS: dict[str, Callable[[], Planner]] = {
     "himos": _himos,
     "mcts": _mcts,
     "mcts_cheap": _mcts_cheap,
+    "mcts_deep": _mcts_deep,
     "with_prior": _with_prior,
     # Ablations of the report (hierarchy.HimosAblation): no J_scout, no J_samp, fixed short horizon.
     "himos_no_scout": _ablation("himos_no_scout"),

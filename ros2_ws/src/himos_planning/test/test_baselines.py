@@ -115,18 +115,20 @@ def test_mcts_wall_clock_mode_and_registry():
     planner.reset(MissionContext(grid, params, np.array([5.0, 5.0, 0.0]), 10.0, 0))
     planner.control(0.0, np.array([5.0, 5.0, 0.0]), _belief(grid))
     assert planner.sims_done[0] >= 1 and planner.timings.local_solve_s[0] < 0.5
-    for name in ("mcts", "mcts_cheap", "with_prior"):
+    for name in ("mcts", "mcts_cheap", "mcts_deep", "with_prior"):
         assert name in PLANNERS and make_planner(name).name == name
-    cheap, default = make_planner("mcts_cheap"), make_planner("mcts")
-    for p in (cheap, default):
+    cheap, default, deep = make_planner("mcts_cheap"), make_planner("mcts"), make_planner("mcts_deep")
+    for p in (cheap, default, deep):
         p.reset(MissionContext(grid, PARAMS, np.array([5.0, 5.0, 0.0]), 10.0, 0))
-    assert cheap.sims == PARAMS.mcts.sims_cheap < default.sims == PARAMS.mcts.sims
+    assert cheap.sims == PARAMS.mcts.sims_cheap < default.sims == PARAMS.mcts.sims < deep.sims == PARAMS.mcts.sims_deep
+    with pytest.raises(ValueError, match="MCTS setting must be one of"):
+        MctsPlanner("fast")
 
 
 def test_mcts_and_with_prior_param_blocks_are_validated():
     assert PARAMS.mcts.sims > PARAMS.mcts.sims_cheap > 0 and PARAMS.with_prior.time_limit_s > 0
     for block, key, bad in (("mcts", "discount", 1.5), ("mcts", "depth", 0), ("mcts", "c_uct", -1.0),
-                            ("mcts", "rollout_forward", 2.0), ("mcts", "batch", 0),
+                            ("mcts", "rollout_forward", 2.0), ("mcts", "batch", 0), ("mcts", "sims_deep", 0),
                             ("with_prior", "time_limit_s", 0.0), ("with_prior", "safety_limit_s", -5.0),
                             ("with_prior", "ortools_solution_limit", -1),
                             ("with_prior", "ortools_solution_limit", 2.5)):

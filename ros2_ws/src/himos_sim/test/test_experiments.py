@@ -114,11 +114,18 @@ def test_the_default_protocol_and_quick_selection():
         bench.specs_from_args(parser_args("--reference", "--maps", "easy"), err)
     with pytest.raises(ValueError, match="cannot be combined with --suite"):
         bench.specs_from_args(parser_args("--reference", "--suite", "paper"), err)
-    # --mcts-check: both MCTS settings, every hard map, every start, 2000 s (paired by seed).
+    # --mcts-check: mcts and mcts_cheap on every hard map from every start, mcts_deep on the two
+    # hardest from starts 0 and 1, all at 2000 s (paired by seed).
     check = bench.specs_from_args(parser_args("--mcts-check"), err)
-    assert len(check) == 2 * 4 * 4 and {s.planner for s in check} == {"mcts", "mcts_cheap"}
+    assert len(check) == 2 * 4 * 4 + 2 * 2
+    assert {s.planner for s in check} == {"mcts", "mcts_cheap", "mcts_deep"}
     assert {s.map_label for s in check} == {f"paper_hard_0{k}" for k in range(1, 5)}
     assert {s.budget_s for s in check} == {2000.0} and {s.start_index for s in check} == {0, 1, 2, 3}
+    deep = [s for s in check if s.planner == "mcts_deep"]
+    assert {(s.map_label, s.start_index) for s in deep} == {
+        (m, i) for m in bench.hardest_maps(2, "paper") for i in (0, 1)}
+    same = {(s.map_label, s.start_index): s.seed for s in check if s.planner == "mcts"}
+    assert all(s.seed == same[(s.map_label, s.start_index)] for s in deep)
     with pytest.raises(ValueError, match="cannot be combined with --maps"):
         bench.specs_from_args(parser_args("--mcts-check", "--maps", "easy"), err)
 

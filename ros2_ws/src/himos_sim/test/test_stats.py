@@ -287,6 +287,13 @@ def test_mcts_cheap_is_compared_with_the_faithful_setting_only_when_both_ran():
     hard = next(line for line in md.splitlines() if line.startswith("| hard | MCTS (cheap)"))
     assert "16 (0 / 0)" in hard
     assert claims.mcts_setting_lines([r for r in runs if r["planner"] != "mcts"]) == []
+    assert "deeper" not in md
+    # the deeper setting (issue 24) gets its own table against mcts, on the pairs it has
+    deep = protocol({"mcts": BASE, "mcts_deep": BASE + 0.05})
+    md = "\n".join(claims.mcts_setting_lines(deep))
+    assert "### MCTS at its deeper setting" in md and "cheaper" not in md
+    row = next(line for line in md.splitlines() if line.startswith("| all | MCTS (deep)"))
+    assert "+0.050" in row and "48 / 0 / 0" in row
 
 
 def test_pairs_to_decide_is_the_smallest_n_whose_t_interval_excludes_zero():

@@ -143,6 +143,7 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   # 0.5 s rule, a much stronger and machine-dependent MCTS.
   sims: 600
   sims_cheap: 120           # chosen: 1/5 of sims, for large sweeps (planner mcts_cheap)
+  sims_deep: 2400           # chosen: 4x sims, what 0.5 s buys the compiled search here; issue 24's check whether more search removes the plateau (planner mcts_deep)
   time_budget_s: 0.5        # the paper: 0.5 s per decision (used when sims = 0)
   # chosen by a sweep at 80 simulations, seed 0, start pose 0, targets sampled at 400 s
   # (medium_01 / hard_01): this setting 162 / 119; depth 8: 205 / 104; info_weight 0.03: - / 100

@@ -66,7 +66,8 @@ tree node is exact and cached with the node.  The kernel skips the padding (it n
 nor updates) but consumes its random draws.
 
 **Budget.**  ``sims`` simulations per decision (deterministic), ``sims_cheap`` for the
-``mcts_cheap`` planner, or with ``sims = 0`` batches until ``time_budget_s`` of wall clock (the
+``mcts_cheap`` planner, ``sims_deep`` for ``mcts_deep`` (the check whether more search removes the
+plateau), or with ``sims = 0`` batches until ``time_budget_s`` of wall clock (the
 paper's literal rule; machine-dependent).  Each decision's wall time goes to
 ``timings.local_solve_s``; ``benchmarks/bench_mcts.py`` measures the cost per decision.
 """
@@ -84,10 +85,13 @@ from himos_planning.baselines.mcts_numpy import ACTIONS, FORWARD, N_ACTIONS, Num
 from himos_planning.baselines.mcts_tables import _F, _SUB, _SUB_DLC, _footprint_tables, _sector_tables
 
 KERNELS = ("numba", "numpy")
+# setting -> (registry name, the mcts.* field with its simulations per decision)
+SETTINGS = {"default": ("mcts", "sims"), "cheap": ("mcts_cheap", "sims_cheap"), "deep": ("mcts_deep", "sims_deep")}
 
 
 class MctsPlanner(NumpyUct):
-    """UCT over simulated sensing futures (module docstring); ``setting`` = 'default' | 'cheap';
+    """UCT over simulated sensing futures (module docstring); ``setting`` = 'default' | 'cheap' |
+    'deep' (``mcts.sims``, ``sims_cheap`` or ``sims_deep`` simulations per decision);
     ``kernel`` = 'numba' (the compiled search) | 'numpy' (the reference it is tested against)."""
 
     needs_ground_truth = False
@@ -95,15 +99,15 @@ class MctsPlanner(NumpyUct):
 
     def __init__(self, setting: str = "default", sims: int | None = None, name: str | None = None,
                  batch: int | None = None, kernel: str = "numba"):
-        if setting not in ("default", "cheap"):
-            raise ValueError(f"MCTS setting must be 'default' or 'cheap', got {setting!r}")
+        if setting not in SETTINGS:
+            raise ValueError(f"MCTS setting must be one of {tuple(SETTINGS)}, got {setting!r}")
         if kernel not in KERNELS:
             raise ValueError(f"MCTS kernel must be one of {KERNELS}, got {kernel!r}")
         self.kernel = kernel
         self.setting = setting
         self._sims_override = sims
         self._batch_override = batch
-        self.name = name or ("mcts" if setting == "default" else "mcts_cheap")
+        self.name = name or SETTINGS[setting][0]
         self.timings = PlannerTimings()
         self.sims_done: list[int] = []
 
@@ -119,7 +123,7 @@ class MctsPlanner(NumpyUct):
         if self._sims_override is not None:
             self.sims = int(self._sims_override)
         else:
-            self.sims = m.sims if self.setting == "default" else m.sims_cheap
+            self.sims = getattr(m, SETTINGS[self.setting][1])
         self.batch = int(self._batch_override if self._batch_override is not None else m.batch)
         if self.batch < 1:
             raise ValueError(f"MCTS batch must be >= 1, got {self.batch}")

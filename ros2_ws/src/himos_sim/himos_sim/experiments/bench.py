@@ -238,7 +238,8 @@ def add_subcommand(sub) -> None:
                         "options cannot be combined with it")
     p.add_argument("--mcts-check", action="store_true",
                    help="mcts (600 simulations) and mcts_cheap on every hard map of --suite from every "
-                        "start at 2000 s: the paired check of the cheaper setting (report tabulates it)")
+                        "start at 2000 s, and mcts_deep (2400) on the two hardest from starts 0 and 1: the "
+                        "paired checks of the cheaper and the deeper setting (report tabulates them)")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: all cores; 1 = run in this process)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
@@ -263,9 +264,11 @@ def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
         if chosen:
             raise ValueError(f"--mcts-check is a fixed selection; it cannot be combined with "
                              f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
-        sel = mcts_check_selection(args.suite or DEFAULT_SUITE)
-        return plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
-                         params_path=args.params, keep_trajectories=args.keep_trajectories)
+        specs = []
+        for sel in mcts_check_selection(args.suite or DEFAULT_SUITE):
+            specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
+                               params_path=args.params, keep_trajectories=args.keep_trajectories)
+        return dedupe(specs)
     if args.reference:
         chosen = [o for o in ("suite", "planners", "maps", "starts", "budgets", "seeds", "sweep_maps", "sweep_budgets")
                   if getattr(args, o) is not None] + [o for o in ("quick", "no_sweep", "sweep_only")

@@ -122,21 +122,25 @@ def paired_lines(main: Sequence[dict], sweep: Sequence[dict], budget_s: float | 
 
 
 def mcts_setting_lines(runs: Sequence[dict]) -> list[str]:
-    """MCTS at its cheaper setting against the faithful 600 simulations, paired, per budget and
-    class - the check that a protocol flown with ``mcts_cheap`` owes (issue 14); [] unless both
-    settings have runs."""
-    if not ({"mcts", "mcts_cheap"} <= {r["planner"] for r in runs}):
-        return []
-    md = ["### MCTS at its cheaper setting against the faithful one", "",
-          "d = final ratio of `mcts_cheap` − that of `mcts` on the same map, start, budget and seed "
-          "(otherwise as above).", ""]
-    for b in sorted({float(r["budget_s"]) for r in runs}):
-        sub = [r for r in runs if float(r["budget_s"]) == b]
-        comps = S.by_class(sub, ["mcts_cheap"], reference="mcts")
-        if not any(c.stats.n for c in comps):
+    """MCTS at its cheaper (``mcts_cheap``) and deeper (``mcts_deep``) settings against the faithful
+    one, paired, per budget and class - the check that a protocol flown with ``mcts_cheap`` owes
+    (issue 14), and whether more search removes the plateau (issue 24); [] unless ``mcts`` and
+    one of them have runs."""
+    present = {r["planner"] for r in runs}
+    md = []
+    for other, title in (("mcts_cheap", "cheaper"), ("mcts_deep", "deeper")):
+        if not ({"mcts", other} <= present):
             continue
-        md += [f"At {b:g} s:", ""] + md_table(*comparison_rows(comps, "MCTS")) + [""]
-        md += summary_sentences(comps, "MCTS") + [""]
+        md += [f"### MCTS at its {title} setting against the faithful one", "",
+               f"d = final ratio of `{other}` − that of `mcts` on the same map, start, budget and seed "
+               "(otherwise as above).", ""]
+        for b in sorted({float(r["budget_s"]) for r in runs}):
+            sub = [r for r in runs if float(r["budget_s"]) == b]
+            comps = S.by_class(sub, [other], reference="mcts")
+            if not any(c.stats.n for c in comps):
+                continue
+            md += [f"At {b:g} s:", ""] + md_table(*comparison_rows(comps, "MCTS")) + [""]
+            md += summary_sentences(comps, "MCTS") + [""]
     return md
 
 

@@ -19,6 +19,7 @@ PLANNER_STYLE = {
     "with_prior": ("With Prior", "#1a9641"),
     "mcts": ("MCTS", "#2c7bb6"),
     "mcts_cheap": ("MCTS (cheap)", "#6baed6"),
+    "mcts_deep": ("MCTS (deep)", "#08306b"),
     "boustrophedon": ("Boustrophedon", "#636363"),
     # The ablations of the report (hierarchy.HimosAblation).
     "himos_no_scout": ("HIMoS without J_scout", "#ff7f00"),
@@ -27,7 +28,7 @@ PLANNER_STYLE = {
 }
 _CYCLE = ["#984ea3", "#ff7f00", "#a65628", "#f781bf", "#4daf4a", "#e6ab02", "#1b9e77", "#7570b3"]
 CLASS_ORDER = ("easy", "medium", "hard")
-PLANNER_ORDER = ("himos", "with_prior", "mcts", "mcts_cheap", "boustrophedon",
+PLANNER_ORDER = ("himos", "with_prior", "mcts", "mcts_cheap", "mcts_deep", "boustrophedon",
                  "himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
 
 

@@ -241,9 +241,13 @@ def reference_selection(registry: Iterable[str]) -> list[dict]:
     ]
 
 
-def mcts_check_selection(suite: str = DEFAULT_SUITE) -> dict:
+def mcts_check_selection(suite: str = DEFAULT_SUITE) -> list[dict]:
     """What ``--mcts-check`` runs: ``mcts`` (600 simulations, the faithful setting) and
     ``mcts_cheap`` on every hard map of ``suite`` from every start at the protocol budget - the
-    paired comparison a protocol flown with ``mcts_cheap`` owes (``himos report`` tabulates it)."""
-    return {"planners": ["mcts", "mcts_cheap"], "maps": expand_maps("hard", suite), "starts": None,
-            "budgets": [PROTOCOL_BUDGET_S]}
+    paired comparison a protocol flown with ``mcts_cheap`` owes - and ``mcts_deep`` (2400) on the
+    two hardest maps from starts 0 and 1, whether more search removes the plateau (issue 24;
+    ``himos report`` tabulates both against ``mcts``)."""
+    return [{"planners": ["mcts", "mcts_cheap"], "maps": expand_maps("hard", suite), "starts": None,
+             "budgets": [PROTOCOL_BUDGET_S]},
+            {"planners": ["mcts_deep"], "maps": hardest_maps(2, suite), "starts": [0, 1],
+             "budgets": [PROTOCOL_BUDGET_S]}]

@@ -172,10 +172,12 @@ def _ablation_lines(ok: Sequence[dict], root: Path) -> list[str]:
 def mcts_setting(planner: str, params) -> str:
     """How many simulations a decision of ``planner`` got (the MCTS budget, Sec. VI)."""
     m = params.mcts
-    sims = m.sims if planner == "mcts" else m.sims_cheap
+    field, what = {"mcts": ("sims", "paper-faithful, what 0.5 s bought the numpy search"),
+                   "mcts_cheap": ("sims_cheap", "the cheaper sweep setting"),
+                   "mcts_deep": ("sims_deep", "the check whether more search removes the plateau")}[planner]
+    sims = getattr(m, field)
     if planner == "mcts" and sims == 0:
         return f"`mcts`: wall-clock budget {m.time_budget_s:g} s per decision"
-    what = "paper-faithful, what 0.5 s buys" if planner == "mcts" else "the cheaper sweep setting"
     return f"`{planner}`: {sims} simulations per decision ({what})"
 
 
