@@ -31,7 +31,9 @@ def test_every_value_has_a_description_and_every_bound_is_what_check_enforces():
                 params_from_dict(unflatten({**defaults, key: outside}))
     assert params_from_dict(unflatten(defaults)) == Params()           # flatten/unflatten round trip
     ranges = param_ranges()
-    signed = {k for k in defaults if k not in ranges}
+    named = {k for k in defaults if isinstance(defaults[k], str)}        # named choices have no range
+    assert named == {"global_planner.t_local_mode"} and not named & set(ranges)
+    signed = {k for k in defaults if k not in ranges and k not in named}
     assert signed == {k for k in defaults if k.startswith("frames.")} | {"belief.l_min"}
     for key, (lo, _) in ranges.items():
         assert lo <= defaults[key], key

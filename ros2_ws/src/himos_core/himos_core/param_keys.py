@@ -26,9 +26,9 @@ BOUNDS: dict[str, tuple[float, float]] = {
 }
 
 
-def flatten(params: Params) -> dict[str, float | int]:
+def flatten(params: Params) -> dict[str, float | int | str]:
     """Every value of ``params`` under its dotted key (``local_planner.w_terminal``), in file order."""
-    out: dict[str, float | int] = {}
+    out: dict[str, float | int | str] = {}
 
     def walk(obj: Any, prefix: str) -> None:
         for f in fields(obj):
@@ -113,7 +113,7 @@ def param_ranges() -> dict[str, tuple[float, float]]:
     defaults = flatten(Params())
     out = dict(BOUNDS)
     for key, default in defaults.items():
-        if key in out:
+        if key in out or isinstance(default, str):     # a named choice has names, not a range
             continue
         try:
             params_from_dict(unflatten({**defaults, key: -1 if isinstance(default, int) else -1.0}))

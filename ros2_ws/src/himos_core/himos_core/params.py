@@ -149,6 +149,9 @@ class LocalPlannerParams:
 
 
 _GP_PREFIX = "global_planner"
+#: ``global_planner.t_local_mode``: Alg. 1's c-rule (the paper, the default) or the vehicle-model rule
+#: of issue 26 (the paper's Sec. VII future work).
+T_LOCAL_MODES = ("paper", "dynamics")
 
 
 @dataclass(frozen=True)
@@ -168,6 +171,11 @@ class GlobalPlannerParams:
         ``beta``: UCB weight (Tab. I: 0.6).  ``c``: time-allocation factor, D_rem = T_rem / c,
         T_local = c ||e_next|| (Tab. I: 6).  ``t_local_min``: floor on T_local when v_next is
         (almost) under the vehicle.
+    Local time budget (issue 26)
+        ``t_local_mode``: ``"paper"`` (Alg. 1: D_rem = T_rem / c, T_local = c ||e_next|| with
+        ``t_local_min``; the default) or ``"dynamics"`` (T_local = the vehicle's reach time to
+        v_next's region + the dwell its expected unsampled targets need, and the OP's route cost
+        in seconds under the budget T_rem; ``global_planner/time_budget.py``).
     HasReached
         The vehicle has reached v_next when it enters its region: ``max(|dx|, |dy|) <=
         max(reach_radius_factor * half_size, reach_min_radius)`` (dx, dy = p - v_next).
@@ -198,6 +206,7 @@ class GlobalPlannerParams:
     beta: float = 0.6
     c: float = 6.0
     t_local_min: float = 12.0
+    t_local_mode: str = "paper"
     # HasReached
     reach_radius_factor: float = 1.0
     reach_min_radius: float = 0.5
@@ -218,6 +227,9 @@ class GlobalPlannerParams:
             _gp_positive(name, getattr(self, name))
         for name in ("beta", "gp_jitter", "t_local_min", "reach_min_radius"):
             _gp_non_negative(name, getattr(self, name))
+        if self.t_local_mode not in T_LOCAL_MODES:
+            raise ParamError(f"{_GP_PREFIX}.t_local_mode must be one of {', '.join(map(repr, T_LOCAL_MODES))}, "
+                             f"got {self.t_local_mode!r}")
         if abs(self.macro_size - 2.0 * self.micro_size) > 1e-9 * self.macro_size:
             raise ParamError(
                 f"{_GP_PREFIX}.macro_size must be twice micro_size (a macro region splits into 2 x 2 micro "
@@ -412,6 +424,11 @@ def _build(default: Any, data: Any, where: str) -> Any:
             kwargs[name] = current
         elif dataclasses.is_dataclass(current):
             kwargs[name] = _build(current, data[name], key)
+        elif isinstance(current, str):
+            # a named choice (global_planner.t_local_mode): the section's check() knows the names
+            if not isinstance(data[name], str):
+                raise ParamError(f"{key} must be a name (a string), got {data[name]!r}")
+            kwargs[name] = data[name]
         else:
             value = data[name]
             if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -39,6 +39,9 @@ def test_missing_keys_take_defaults(tmp_path):
         ("vehicle: [1, 2]", "vehicle must be a mapping"),
         ("vehicle: {v_max: .nan}", "vehicle.v_max must be a positive finite number"),
         ("vehicle: {v_max: 1\n", "not valid YAML"),
+        ("global_planner: {t_local_mode: dubins}", "global_planner.t_local_mode must be one of 'paper', 'dynamics'"),
+        ("global_planner: {t_local_mode: 6}", "global_planner.t_local_mode must be a name (a string)"),
+        ("global_planner: {c: paper}", "global_planner.c must be a number"),
     ],
 )
 def test_bad_files_fail_with_one_line(tmp_path, text, fragment):
@@ -53,3 +56,12 @@ def test_bad_files_fail_with_one_line(tmp_path, text, fragment):
 def test_missing_file(tmp_path):
     with pytest.raises(ParamError, match="cannot read parameter file"):
         load_params(tmp_path / "absent.yaml")
+
+
+def test_t_local_mode_is_the_papers_by_default_and_takes_dynamics(tmp_path):
+    """Issue 26: Alg. 1's rule stays the reference; 'dynamics' is a choice of the same file."""
+    assert load_params().global_planner.t_local_mode == "paper" == Params().global_planner.t_local_mode
+    f = tmp_path / "p.yaml"
+    f.write_text("global_planner:\n  t_local_mode: dynamics\n")
+    p = load_params(f)
+    assert p.global_planner.t_local_mode == "dynamics" and p.global_planner.c == 6.0

@@ -51,6 +51,13 @@ global_planner:
   beta: 0.6                 # Tab. I: UCB exploration weight in r_i = (mu_i + beta sigma_i) lambda_i I(not visited)
   c: 6.0                    # Tab. I: time-allocation factor, D_rem = T_rem / c, T_local = c ||e_next||
   t_local_min: 12.0         # chosen: floor on T_local = c x micro size, for a v_next (almost) under the vehicle
+  # issue 26 (the paper's Sec. VII future work): 'paper' = Alg. 1 (D_rem = T_rem / c, T_local = c ||e_next||,
+  # the two lines above); 'dynamics' = T_local from the vehicle model (forward-flight reach time to v_next's
+  # region under Tab. I's v_max and omega_max from the current heading, plus L_DLC / v_max per expected
+  # unsampled target - B^C x B^S (observed regions) or x the GP's mu (unobserved) - at most one DLC sweep of
+  # the region) and the OP's route cost in seconds under T_rem (global_planner/time_budget.py).  No new
+  # value: all from Tab. I.  With Prior keeps the paper's rule in both modes (its route is the paper's OP).
+  t_local_mode: paper
   reach_radius_factor: 1.0  # HasReached = entering the region (Sec. III): max(|dx|, |dy|) <= 1.0 x half-size, the region's square
   reach_min_radius: 0.5     # chosen: reach radius floor = half the DLC footprint, keeps thin edge regions reachable
   grasp_starts: 2           # chosen: randomised greedy constructions (first pure greedy); more rarely improves after ILS
