@@ -105,3 +105,51 @@ class Vehicle:
             self.boundary_hits += 1
         self.x = np.array([px, py, wrap(nxt[2])])
         return self.x.copy()
+
+
+def reach_time_lower_bound(pose, centres, half_sides, v_max: float, omega_max: float) -> np.ndarray:
+    """Lower bound [s] on the time forward flight needs to enter each axis-aligned square region.
+
+    ``pose`` = [x, y, theta] (or [x, y]: heading unknown, the bound is then d / v_max), ``centres``
+    (N, 2) and ``half_sides`` (N,) the squares (HasReached's, Sec. III), ``v_max`` and
+    ``omega_max`` the limits of Tab. I.  Forward flight: surge v in [0, v_max] along the heading,
+    no sway, yaw rate |omega| <= omega_max - the FLS and FLC look ahead, so a search vehicle flies
+    where it looks (with sway the bare bound would be d / v_max, which this bound never undercuts).
+
+    **The bound** (issue 26; no free factor).  With d the distance to the square and phi the
+    smallest angle between the heading and a direction into it, the progress towards any point q
+    of the square after time T is at most v_max int_0^T max(0, cos(max(0, phi - omega_max t))) dt,
+    because the heading can turn by at most omega_max t; it must reach ||q - p|| >= d.  Inverting
+    (phi' = min(phi, pi/2), s = sin phi', k = d omega_max / v_max):
+
+        T = (phi - asin(s - k)) / omega_max                     if k <= s   (arrives while turning)
+        T = phi / omega_max + d / v_max - s / omega_max         otherwise   (turned, then straight)
+
+    T grows with d and with phi, so (d, phi) of the nearest point and of the best-aligned corner
+    bound every point of the square.  It holds for the Euler steps of :func:`step` too: a step
+    moves along the heading at its start, which the continuous bound already allows.  Both
+    Dubins-like manoeuvres (turn on the spot, or an arc at the minimum radius v_max / omega_max,
+    then straight) take at least T; 0 inside the square.  Vectorised over the N regions.
+    """
+    p = np.asarray(pose, dtype=np.float64).ravel()
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    h = np.asarray(half_sides, dtype=np.float64).ravel()
+    rel = c - p[None, :2]
+    gap = np.maximum(np.abs(rel) - h[:, None], 0.0)
+    d = np.hypot(gap[:, 0], gap[:, 1])
+    if p.shape[0] < 3:
+        return d / v_max
+    # the directions into a square (p outside it) span an arc narrower than pi whose ends are corner
+    # directions; the heading lies inside the arc iff the corner angles relative to it straddle 0
+    # without straddling the +-pi cut (then their spread would exceed pi)
+    corners = rel[:, None, :] + h[:, None, None] * np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
+    rel_angle = np.mod(np.arctan2(corners[..., 1], corners[..., 0]) - p[2] + np.pi, 2.0 * np.pi) - np.pi
+    lo, hi = rel_angle.min(axis=1), rel_angle.max(axis=1)
+    ahead = (lo <= 0.0) & (hi >= 0.0) & (hi - lo < np.pi)
+    phi = np.where(ahead, 0.0, np.abs(rel_angle).min(axis=1))
+    s = np.sin(np.minimum(phi, 0.5 * np.pi))
+    k = d * omega_max / v_max
+    turning = k <= s
+    t_turning = (phi - np.arcsin(np.clip(s - k, -1.0, 1.0))) / omega_max
+    t_straight = (phi - s) / omega_max + d / v_max
+    return np.where(d > 0.0, np.where(turning, t_turning, t_straight), 0.0)
