@@ -106,7 +106,7 @@ class PlanStats:
     n_visited: int         # visited nodes in V_opt
     n_candidates: int      # rewarding nodes within D_rem of the vehicle
     n_split: int           # macro regions split by this call
-    d_rem: float
+    d_rem: float           # the OP's budget: D_rem = T_rem / c [m]; t_local_mode 'dynamics': T_rem [s]
     route_reward: float    # sum of r_i over pi*
     route_length: float    # length of pi* from the vehicle position
     iterations: int        # ILS iterations
@@ -134,6 +134,10 @@ class Directive:
     stats: PlanStats
     over_budget: bool = False   # v_next lies beyond D_rem (nearest rewarding node)
     reach_radius: float = 0.0   # HasReached: half side of v_next's region square [m]
+    # t_local_mode 'dynamics' (issue 26): T_local = t_reach + t_dwell (before the T_rem cap) [s];
+    # 0 in 'paper' mode.  Diagnostics of the batch runner's directive log, not sent over DDS.
+    t_reach: float = 0.0
+    t_dwell: float = 0.0
 
     @classmethod
     def none_left(cls, xy, stats: PlanStats) -> "Directive":
@@ -143,18 +147,21 @@ class Directive:
 
     @classmethod
     def to_region(cls, params, v_next, v_next_id: int, level: str, half_size: float, t_local: float,
-                  route, route_ids, stats: PlanStats, over_budget: bool = False) -> "Directive":
+                  route, route_ids, stats: PlanStats, over_budget: bool = False, t_reach: float = 0.0,
+                  t_dwell: float = 0.0) -> "Directive":
         """A directive towards the region of ``v_next``; its HasReached radius from ``params``."""
         return cls(exhausted=False, v_next=_frozen(np.asarray(v_next, dtype=float)), v_next_id=int(v_next_id),
                    v_next_level=level, v_next_half_size=float(half_size), t_local=float(t_local),
                    route=_frozen(np.asarray(route, dtype=float).reshape(-1, 2)),
                    route_ids=_frozen(np.asarray(route_ids, dtype=np.int64)), stats=stats,
-                   over_budget=bool(over_budget), reach_radius=reach_radius(params, half_size))
+                   over_budget=bool(over_budget), reach_radius=reach_radius(params, half_size),
+                   t_reach=float(t_reach), t_dwell=float(t_dwell))
 
 
 def t_local_of(params, e_next: float, t_remaining: float) -> float:
     """T_local = c ||e_next|| (Alg. 1 line 13), at least ``t_local_min`` and at most T_rem
-    (module docstring, Edge cases)."""
+    (module docstring, Edge cases): the paper's rule (``t_local_mode: paper``, and With Prior's in
+    both modes); the ``dynamics`` rule is himos_planning/global_planner/time_budget.py."""
     return float(min(max(params.c * float(e_next), params.t_local_min), max(float(t_remaining), 0.0)))
 
 

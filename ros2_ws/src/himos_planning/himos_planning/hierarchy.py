@@ -112,6 +112,8 @@ class HimosPlanner:
                         "v_next_id": int(d.v_next_id), "level": str(d.v_next_level),
                         "t_local": round(float(d.t_local), 6), "exhausted": bool(d.exhausted),
                         "outcome": outcome, "t_end": None if t_end is None else round(t_end, 6)})
+            if d.t_reach or d.t_dwell:       # t_local_mode 'dynamics' (issue 26): T_local's two parts
+                out[-1].update(t_reach=round(float(d.t_reach), 6), t_dwell=round(float(d.t_dwell), 6))
         return out
 
     def _needs_global(self, t: float, pose: np.ndarray) -> bool:

@@ -65,6 +65,10 @@ directives), through :class:`HimosPlanner` with :meth:`make_global` returning a
 :class:`RouteFollower` (in-process in batch runs and behind the local planner node alike): it walks the fixed route in order - v_next = the next route node,
 T_local = max(c ||e_next||, t_local_min) capped at T_rem as in Alg. 1 - and reports
 ``exhausted`` when the route is done (the local planner then continues on information only).
+This is Alg. 1's rule in both ``global_planner.t_local_mode`` settings (issue 26): the route is the
+paper's offline OP under D_rem = T_total / c, and directives that priced time with the vehicle model
+along a route priced by c would set the two levels against each other; the option is HIMoS's global
+planner's, and With Prior stays the paper's baseline.
 HasReached is the global planner's (reach radius 1 m for a micro region); a node whose
 T_local runs out is skipped (HimosPlanner marks it visited), never revisited.  The offline
 compute of the run (the solve, or reading the cached route) is the one entry of

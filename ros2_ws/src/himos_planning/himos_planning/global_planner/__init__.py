@@ -8,6 +8,7 @@
   :mod:`.op_exact` the exact solvers of the tests
 * :mod:`.planner`    GlobalPlanner.plan -> Directive(v_next, T_local, ...) (lines 10-13); Directive,
   PlanStats and HasReached are :mod:`himos_core.planner_api`
+* :mod:`.time_budget` ``t_local_mode: dynamics`` (issue 26): T_local and the OP's costs from the vehicle model
 * :mod:`.params`     GlobalPlannerParams and its validating loader
 """
 from himos_planning.global_planner.gp import GPModel, sq_exp_kernel, train_gp

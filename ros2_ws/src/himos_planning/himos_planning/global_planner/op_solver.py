@@ -24,6 +24,8 @@ construction (GRASP, Feo & Resende 1995):
 
 The route end is handled with a virtual terminal T whose distance to every node is 0, so the
 open path is a path s -> ... -> T and every move is written once for the interior and the end.
+(``end_cost`` may give T's edges a cost instead: the last half of a node cost split evenly over a
+node's two edges, so that the matrix stays symmetric; ``t_local_mode: dynamics``, time_budget.py.)
 All randomness comes from the ``numpy.random.Generator`` passed in, so runs repeat exactly
 (as long as the wall-clock cap ``time_cap`` does not bind).
 
@@ -94,7 +96,7 @@ class _Search:
     """State of one ILS run over n candidate nodes (local indices 0..n-1, S = n, T = n + 1)."""
 
     def __init__(self, dist: np.ndarray, start_dist: np.ndarray, rewards: np.ndarray, budget: float,
-                 rng: np.random.Generator, compiled: bool = True):
+                 rng: np.random.Generator, compiled: bool = True, end_cost: np.ndarray | None = None):
         n = rewards.shape[0]
         self.n = n
         self.S, self.T = n, n + 1
@@ -102,7 +104,10 @@ class _Search:
         e[:n, :n] = dist
         e[n, :n] = start_dist
         e[:n, n] = start_dist
-        self.E = e                               # row / column T stay 0: the free path end
+        if end_cost is not None:                 # symmetric, like S: every move reads E[x, T] and E[T, x]
+            e[n + 1, :n] = end_cost
+            e[:n, n + 1] = end_cost
+        self.E = e                               # else row / column T stay 0: the free path end
         self.r = np.concatenate([rewards, [0.0, 0.0]])
         self.budget = float(budget)
         self.rng = rng
@@ -389,7 +394,8 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
              rng: np.random.Generator | None = None, *, dist: np.ndarray | None = None,
              start_dist: np.ndarray | None = None, max_iterations: int = 200, patience: int = 50,
              grasp_starts: int = 2, rcl_size: int = 3, perturb_max: int = 4,
-             work_budget: float = 15e6, time_cap: float = 0.3, compiled: bool = True) -> OPResult:
+             work_budget: float = 15e6, time_cap: float = 0.3, compiled: bool = True,
+             end_cost: np.ndarray | None = None) -> OPResult:
     """SolveOP(V_opt, {r_i}, D_rem): ILS initialised by GRASP (module docstring).
 
     ``points`` (N x 2) and ``rewards`` (N,) describe the nodes; ``dist`` (N x N) and
@@ -400,6 +406,9 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
     like k x n per move, so large instances run fewer rounds); ``time_cap`` [s] is a wall-clock
     safety stop.  GRASP starts beyond the first also respect the work budget.
     ``compiled``: the moves in op_kernels (default) or in numpy (the reference; same result).
+    ``end_cost`` (N,): the cost of ending the path at each node (default 0: the free end); a
+    node whose start + end cost exceeds the budget is never routed.  ``OPResult.length`` stays the
+    Euclidean length of the route whatever the costs are.
     """
     if compiled:
         op_kernels.warm_up()      # once per process, before the wall-clock cap starts
@@ -410,10 +419,15 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
         raise ValueError(f"OP budget must be a finite number >= 0, got {budget}")
     if rng is None:
         rng = np.random.default_rng(0)
-    cand = _candidates(rewards, start_dist, budget)
+    if end_cost is not None:
+        end_cost = np.asarray(end_cost, dtype=np.float64).ravel()
+        cand = _candidates(rewards, start_dist + end_cost, budget)
+    else:
+        cand = _candidates(rewards, start_dist, budget)
     if cand.size == 0:
         return OPResult(np.zeros(0, dtype=np.int64), 0.0, 0.0, 0, 0)
-    search = _Search(dist[cand][:, cand], start_dist[cand], rewards[cand], budget, rng, compiled)
+    search = _Search(dist[cand][:, cand], start_dist[cand], rewards[cand], budget, rng, compiled,
+                     None if end_cost is None else end_cost[cand])
     empty = np.array([search.S, search.T], dtype=np.int64)
     total = float(rewards[cand].sum())
 

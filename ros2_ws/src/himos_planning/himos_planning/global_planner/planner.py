@@ -9,6 +9,10 @@ One :meth:`GlobalPlanner.plan` call is Alg. 1:
 5. lines 10-11 D_rem = T_rem / c and ``SolveOP`` from the vehicle position         (op_solver.py)
 6. lines 12-13 v_next = first node of pi*, T_local = c ||e_next||
 
+With ``t_local_mode: dynamics`` (issue 26) lines 10 and 13 price time with the vehicle model
+instead of c: the OP's budget is T_rem [s], its costs are reach and dwell times, and T_local is
+v_next's reach time from the current pose and heading plus its dwell (time_budget.py).
+
 **Visited set** (V_visit of Eq. 5).  The planner keeps it: :meth:`mark_visited` adds the node
 the vehicle reached (the caller calls it when :meth:`has_reached` is true); ``visited_ids`` given
 to :meth:`plan` are merged in (a restarted node passes the ids it persisted).  When a visited
@@ -42,7 +46,10 @@ is the one implementation; the hierarchy, this planner and the With Prior follow
 * T_local = max(c ||e_next||, ``t_local_min``), capped at T_rem (a local budget never runs past
   the mission end).  ``t_local_min`` = 12 s = c x micro size: when v_next is (almost) under the
   vehicle - it is already inside the region - T_local = c ||e|| would be ~0 and leave the Local
-  Planner no horizon; 12 s is the budget of crossing one micro region.
+  Planner no horizon; 12 s is the budget of crossing one micro region.  In ``dynamics`` mode
+  T_local = T_reach + T_dwell capped at T_rem, with no floor: inside the region T_reach = 0 and
+  HasReached ends the directive at the next step; the over-budget rule takes the rewarding node
+  of least reach time.
 * A map of one (possibly partial) macro region works like any other: one node.
 * Negative or non-finite ``t_remaining`` and a non-finite pose raise ``ValueError``.
   ``t_remaining = 0`` is valid (D_rem = 0: the over-budget rule applies).
@@ -71,6 +78,8 @@ from himos_planning.global_planner.node_stats import aggregate_node_stats, belie
 from himos_planning.global_planner.op_solver import solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, global_params_from_dict
 from himos_planning.global_planner.reward import calc_info_reward
+from himos_planning.global_planner.time_budget import (dwell_time, expected_unsampled_targets, op_costs, reach_time,
+                                                       t_local_dynamics, vehicle_model_of)
 
 __all__ = ["GlobalPlanner"]
 
@@ -106,6 +115,7 @@ class GlobalPlanner:
 
     def __init__(self, grid: GridSpec, params=None, seed: int | None = None):
         self.params = p = _resolve_params(params)
+        self.model = vehicle_model_of(params)      # dt, v_max, omega_max, L_DLC: t_local_mode 'dynamics'
         self.grid = grid
         self.graph = MultiResolutionGraph(grid, p.macro_size, p.micro_size, p.split_threshold)
         if seed is None:
@@ -247,27 +257,42 @@ class GlobalPlanner:
         t2 = time.perf_counter()
 
         # 3. OP (lines 10-11)
-        d_rem = t_rem / p.c
         pts = g.centre[ids]
         start_dist = np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])
         rng = np.random.default_rng(self.seed)
         rewarding = reward > 0.0
-        reach = rewarding & (start_dist <= d_rem + 1e-9)
-        sub = np.flatnonzero(reach)
-        res = solve_op(xy, pts[sub], reward[sub], d_rem, rng,
-                       dist=g.distances(ids[sub], ids[sub]), start_dist=start_dist[sub],
-                       max_iterations=p.ils_max_iterations, patience=p.ils_patience,
-                       grasp_starts=p.grasp_starts, rcl_size=p.grasp_rcl_size,
-                       perturb_max=p.perturb_max, work_budget=p.ils_work_budget * 1e6,
-                       time_cap=p.ils_time_cap)
+        ils = dict(max_iterations=p.ils_max_iterations, patience=p.ils_patience, grasp_starts=p.grasp_starts,
+                   rcl_size=p.grasp_rcl_size, perturb_max=p.perturb_max, work_budget=p.ils_work_budget * 1e6,
+                   time_cap=p.ils_time_cap)
+        dynamics = p.t_local_mode == "dynamics"
+        if dynamics:
+            # the budget in seconds, the route's cost in seconds of the same model (time_budget.py)
+            d_rem = t_rem
+            radii = np.maximum(p.reach_radius_factor * g.half_size[ids], p.reach_min_radius)   # HasReached's squares
+            t_reach = reach_time(np.asarray(pose, dtype=np.float64).ravel(), pts, radii, self.model)
+            n_exp, n_open = expected_unsampled_targets(g, ids, mu, belief, prob)
+            t_dwell = dwell_time(n_exp, n_open, g.grid.resolution, self.model)
+            nearness = t_reach
+            sub = np.flatnonzero(rewarding & (t_reach + t_dwell <= d_rem + 1e-9))
+            c_start, c_edge, c_end = op_costs(t_reach[sub], t_dwell[sub], g.distances(ids[sub], ids[sub]),
+                                              self.model.v_max)
+            res = solve_op(xy, pts[sub], reward[sub], d_rem, rng, dist=c_edge, start_dist=c_start, end_cost=c_end,
+                           **ils)
+        else:
+            d_rem = t_rem / p.c
+            nearness = start_dist
+            reach = rewarding & (start_dist <= d_rem + 1e-9)
+            sub = np.flatnonzero(reach)
+            res = solve_op(xy, pts[sub], reward[sub], d_rem, rng,
+                           dist=g.distances(ids[sub], ids[sub]), start_dist=start_dist[sub], **ils)
         t3 = time.perf_counter()
         route_local = sub[res.route]
 
         over_budget = False
         if route_local.size == 0 and rewarding.any():
-            # D_rem shorter than the distance to every rewarding node: the nearest one
+            # D_rem shorter than the distance (dynamics: the time) to every rewarding node: the nearest one
             cand = np.flatnonzero(rewarding)
-            route_local = cand[[int(np.argmin(start_dist[cand]))]]
+            route_local = cand[[int(np.argmin(nearness[cand]))]]
             over_budget = True
 
         def stats(route_reward: float, route_length: float) -> PlanStats:
@@ -282,12 +307,19 @@ class GlobalPlanner:
         if route_local.size == 0:
             return Directive.none_left(xy, stats(0.0, 0.0))
 
-        # 4. v_next <- pi*.pop(), T_local = c ||e_next|| (lines 12-13)
+        # 4. v_next <- pi*.pop(), T_local = c ||e_next|| (lines 12-13); dynamics: reach + dwell
         first = int(route_local[0])
         v_id = int(ids[first])
         e_next = float(start_dist[first])
         rest = ids[route_local[1:]]
         route_len = float(res.length) if not over_budget else e_next
+        split = {}
+        if dynamics:
+            t_local = t_local_dynamics(t_reach[first], t_dwell[first], t_rem)
+            split = dict(t_reach=float(t_reach[first]), t_dwell=float(t_dwell[first]))
+        else:
+            t_local = t_local_of(p, e_next, t_rem)
         return Directive.to_region(p, g.centre[v_id], v_id, MACRO if v_id < g.n_macro else MICRO,
-                                   float(g.half_size[v_id]), t_local_of(p, e_next, t_rem), g.centre[rest], rest,
-                                   stats(float(reward[route_local].sum()), route_len), over_budget=over_budget)
+                                   float(g.half_size[v_id]), t_local, g.centre[rest], rest,
+                                   stats(float(reward[route_local].sum()), route_len), over_budget=over_budget,
+                                   **split)
