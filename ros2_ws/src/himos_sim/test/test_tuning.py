@@ -102,3 +102,45 @@ def test_candidates_of_one_run_come_together(tmp_path):
     mcts = [s for s in tuning.tuning_specs(plan, ["mcts"])]
     assert [(s.map_label, s.start_index, s.variant) for s in mcts[:2]] == [
         (mcts[0].map_label, mcts[0].start_index, ""), (mcts[0].map_label, mcts[0].start_index, "tune1")]
+
+
+def test_the_summary_pairs_the_mission_at_checkpoints_and_reports_directives_and_compute(tmp_path):
+    """Issue 26's report from `himos tune`: the ratio at 1/4, 1/2, 3/4 and all of the budget paired
+    against candidate 0, the share of directives that timed out, global calls and solve times."""
+    plan = tuning.load_tuning(_write(tmp_path, """
+        runs: {maps: [paper_tune_hard_01], starts: [0, 1], budget_s: 2000}
+        planners:
+          himos: [{}, {global_planner.t_local_mode: dynamics}]
+    """))
+    specs = tuning.tuning_specs(plan)
+    recs = []
+    for s in specs:
+        dyn = s.variant == "tune1"
+        rec = _record(s, 0.8 if dyn else 0.7)
+        # candidate 1 is behind at 500 s (0.10 vs 0.20), ahead from 1000 s on (+0.1)
+        rec["timeline"] = [[0.0, 0], [500.0, 100 if dyn else 200], [1000.0, 500 if dyn else 400],
+                           [1500.0, 700 if dyn else 600], [2000.0, 800 if dyn else 700]]
+        rec["directives"] = [{"outcome": o} for o in (["reached"] * 3 + ["timeout"] + ["open"] if dyn
+                                                      else ["reached"] + ["timeout"] * 3)]
+        rec["global_solve_s"] = [0.03, 0.05] * (3 if dyn else 2)
+        rec["local_solve_s"] = [0.1, 0.2, 0.3]
+        rec["run_wall_s"] = 300.0
+        recs.append(rec)
+    text = "\n".join(tuning.summarise(recs, plan))
+    assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
+    assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
+    rows = {line.split("|")[1].strip(): line for line in text.splitlines()
+            if line.startswith(("| 0 ", "| 1 ")) and " ms |" in line}          # the per-mission table
+    assert "| 2 | 4.0 | 75.0 % (6 / 8) | 4.0 | 40.0 ms |" in rows["0"] and "0.200 s" in rows["0"]
+    assert "| 2 | 5.0 | 25.0 % (2 / 8) | 6.0 | 40.0 ms |" in rows["1"] and "| 300 |" in rows["1"]
+    assert tuning.mission_figures({"directives": None})["directives"] is None     # MCTS: no directive log
+
+
+def test_the_t_local_pairing_file_pairs_paper_against_dynamics_on_24_runs():
+    """Issue 26, item 2: himos_core/config/t_local_dynamics.yaml, the measurement the README names."""
+    plan = tuning.load_tuning(tuning.default_path().with_name("t_local_dynamics.yaml"))
+    assert plan.candidates == {"himos": ((), (("global_planner.t_local_mode", "dynamics"),))}
+    assert plan.budget_s == 2000.0 and plan.starts == (0, 1, 2, 3) and len(plan.maps) == 6
+    assert {m.split("_")[2] for m in plan.maps} == {"medium", "hard"}
+    specs = tuning.tuning_specs(plan)
+    assert len(specs) == 48 and len({(s.map_label, s.start_index, s.seed) for s in specs}) == 24

@@ -8,7 +8,11 @@ the same budget of tuning runs; :func:`load_tuning` refuses a file where that is
 map that is not a tuning map.  Runs are ``himos bench`` runs (resumable, parallel, Dask), keyed
 with the candidate (``..__tune2``) in ``results/tuning``; :func:`summarise` then writes
 ``summary.md``: per planner and candidate the mean final ratio, and the paired difference to
-candidate 0 with its 95 % t interval (:mod:`.stats`); the winner is the highest mean.
+candidate 0 with its 95 % t interval (:mod:`.stats`); the winner is the highest mean.  Below it,
+for planners with candidates to compare (:func:`mission_lines`): the same pairing of the ratio at
+a quarter, half, three quarters and all of the budget, and per candidate what the missions cost -
+directives and the share that timed out (T_local ran out before HasReached), global calls, and
+the wall time of the global and local solves (issue 26's report).
 """
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
 import yaml
 
 from himos_sim.experiments import bench, stats as S
@@ -139,6 +144,8 @@ def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
                          + (f"{means[k]:.3f}" if k in means else "-") + " | "
                          + ("-" if st is None else f"{st.mean:+.3f}") + f" | {ci} | "
                          + ("-" if st is None else f"{st.wins}/{st.ties}/{st.losses}") + " |")
+        if len(cands) > 1:
+            lines += [""] + mission_lines(rows, cands, plan.budget_s)
         expected = len(plan.maps) * len(plan.starts)
         done = all(sum(_candidate(r) == k for r in rows) == expected for k in range(len(cands)))
         if len(cands) == 1:
@@ -150,6 +157,75 @@ def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
             lines += ["", f"Winner: candidate {best} (mean {means[best]:.3f})."]
         lines.append("")
     return lines
+
+
+#: the checkpoints of :func:`mission_lines`, as fractions of the budget (500 / 1000 / 1500 / 2000 s at 2000 s)
+CHECKPOINTS = (0.25, 0.5, 0.75, 1.0)
+
+
+def mission_figures(rec: dict) -> dict:
+    """What one run's record says of its directives and its compute (None where it has no such log).
+
+    ``timeouts`` / ``ended``: directives that ended because T_local ran out / ended at all (reached or
+    timed out; exhausted retries and the directive open at the end are neither).  Solve times are
+    wall seconds as the record keeps them (``global_solve_s``: one entry per global call)."""
+    dirs = rec.get("directives") or []
+    outcomes = [d.get("outcome") for d in dirs]
+    g = [float(v) for v in rec.get("global_solve_s") or []]
+    loc = [float(v) for v in rec.get("local_solve_s") or []]
+    return {"directives": len(dirs) if rec.get("directives") is not None else None,
+            "timeouts": outcomes.count("timeout"), "ended": outcomes.count("timeout") + outcomes.count("reached"),
+            "global_calls": len(g), "global_s": sum(g), "global_median_s": float(np.median(g)) if g else None,
+            "local_solves": len(loc), "local_s": sum(loc), "local_median_s": float(np.median(loc)) if loc else None,
+            "run_wall_s": rec.get("run_wall_s")}
+
+
+def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
+    """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives and compute."""
+    out = ["Paired over the mission (ratio at t; d = candidate - candidate 0):", "",
+           "| at | candidate | pairs | mean ratio c0 | mean ratio | d | 95 % CI | W/T/L |",
+           "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
+    ref = [dict(r, planner="c0") for r in rows if _candidate(r) == 0]
+    for frac in CHECKPOINTS:
+        t = frac * budget_s
+        at = lambda r, t=t: S.ratio_at(r, t)          # noqa: E731
+        for k in range(1, len(cands)):
+            mine = [dict(r, planner=f"c{k}") for r in rows if _candidate(r) == k]
+            pairing = S.pair_runs(mine + ref, f"c{k}", "c0")
+            d = pairing.diffs(at)
+            if not len(d):
+                continue
+            st = S.paired_stats(d)
+            ci = "-" if st.ci_t is None else f"[{st.ci_t[0]:+.3f}, {st.ci_t[1]:+.3f}]"
+            m0 = float(np.mean([at(q) for _, q in pairing.pairs]))
+            mk = float(np.mean([at(p) for p, _ in pairing.pairs]))
+            out.append(f"| {t:g} s | {k} | {st.n} | {m0:.3f} | {mk:.3f} | {st.mean:+.3f} | {ci} | "
+                       f"{st.wins}/{st.ties}/{st.losses} |")
+    out += ["", "Per mission (means over the candidate's runs; solve times are wall seconds):", "",
+            "| candidate | runs | directives | timed out / ended | global calls | global call median | "
+            "global s | local solve median | local s | run wall s |",
+            "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
+    for k in range(len(cands)):
+        figs = [mission_figures(r) for r in rows if _candidate(r) == k]
+        if not figs:
+            continue
+
+        def mean(key, figs=figs):
+            vals = [f[key] for f in figs if f[key] is not None]
+            return float(np.mean(vals)) if vals else None
+
+        def cell(v, fmt, unit=""):
+            return "-" if v is None else format(v, fmt) + unit
+
+        ended = sum(f["ended"] for f in figs)
+        timeouts = sum(f["timeouts"] for f in figs)
+        share = f"{100.0 * timeouts / ended:.1f} % ({timeouts} / {ended})" if ended else "-"
+        gm = mean("global_median_s")
+        out.append(f"| {k} | {len(figs)} | {cell(mean('directives'), '.1f')} | {share} | "
+                   f"{cell(mean('global_calls'), '.1f')} | {cell(None if gm is None else 1e3 * gm, '.1f', ' ms')} | "
+                   f"{cell(mean('global_s'), '.1f')} | {cell(mean('local_median_s'), '.3f', ' s')} | "
+                   f"{cell(mean('local_s'), '.0f')} | {cell(mean('run_wall_s'), '.0f')} |")
+    return out
 
 
 def add_subcommand(sub) -> None:
