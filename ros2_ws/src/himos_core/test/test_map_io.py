@@ -6,7 +6,7 @@ import pytest
 from PIL import Image
 
 from himos_core.world.grid import GridSpec, SeabedWorld
-from himos_core.world.map_io import MapError, load_map, save_map
+from himos_core.world.map_io import EarthAnchor, MapError, load_map, save_map
 
 
 def _world() -> SeabedWorld:
@@ -89,6 +89,15 @@ GOOD = "image: r.png\nresolution: 0.25\norigin: [0.0, 0.0, 0.0]\nlabels: {sand: 
          None, None, "lacks the class 'coral'"),
         (GOOD.replace("hard: 1,", "hard: 0,") + "target_probability: 0.4\n", None, None, "labelled both"),
         (GOOD.replace("resolution: 0.25\n", "") + "target_probability: 0.4\n", None, None, "missing key 'resolution'"),
+        (GOOD + "target_probability: 0.4\nearth: 32755\n", None, None, "'earth' must be a mapping"),
+        (GOOD + "target_probability: 0.4\nearth: {epsg: 32755, easting: 1.0}\n", None, None, "'earth' lacks 'northing'"),
+        (GOOD + "target_probability: 0.4\nearth: {epsg: 32755, easting: 1.0, northing: 2.0, zone: 55}\n", None, None,
+         "unknown key 'earth.zone'"),
+        (GOOD + "target_probability: 0.4\nearth: {epsg: UTM55S, easting: 1.0, northing: 2.0}\n", None, None,
+         "'earth.epsg' must be a positive integer"),
+        (GOOD + "target_probability: 0.4\nearth: {epsg: 32755, easting: east, northing: 2.0}\n", None, None,
+         "'earth.easting' must be a finite number"),
+        (GOOD + "target_probability: 0.4\nsource: site.tif\n", None, None, "'source' must be a mapping"),
         ("image: [r.png\n", None, None, "not valid YAML"),
         ("- 1\n- 2\n", None, None, "must be a YAML mapping"),
     ],
@@ -158,3 +167,15 @@ def test_saved_maps_carry_the_map_server_keys(tmp_path):
     doc, occupancy = map_server_raw_grid(save_map(world, tmp_path / "t.yaml"))
     assert MAP_SERVER_REQUIRED <= set(doc) and doc["mode"] == "raw"
     assert occupancy[0, 1] == 1 and occupancy.sum() == 1
+
+
+def test_earth_and_source_blocks_load_and_round_trip(tmp_path):
+    w = _world()
+    extra = {"earth": {"epsg": 32755, "easting": 334000.5, "northing": 8376000.25},
+             "source": {"raster": "site.tif", "targets": "points"}}
+    back = load_map(save_map(w, tmp_path / "tiny.yaml", extra=extra))
+    assert back.meta["earth"] == EarthAnchor(32755, 334000.5, 8376000.25)
+    assert back.meta["source"] == extra["source"] and back.meta["targets_synthetic"] is False
+    plain = load_map(save_map(w, tmp_path / "plain.yaml", write_targets=False,
+                              extra={"target_probability": 0.5, "seed": 1}))
+    assert "earth" not in plain.meta and plain.meta["targets_synthetic"] is True

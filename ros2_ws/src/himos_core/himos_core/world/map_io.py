@@ -11,6 +11,14 @@ A map file is a contract other tools write, so loading validates everything and 
     targets: targets.csv       # optional: explicit target cells, header "x_m,y_m" (cell centres)
     target_probability: 0.4    # without `targets`: each coral cell is a target with this probability
     seed: 0                    # seed of that instantiation
+    earth:                     # optional georeference: where the map frame lies on Earth
+      epsg: 32755              # EPSG code of a projected CRS in metres (e.g. a UTM zone)
+      easting: 334000.0        # that CRS's coordinates of the map frame's origin (x = 0, y = 0)
+      northing: 8377000.0      # (map x runs along the CRS's easting axis, y along its northing axis)
+    source: {...}              # optional provenance (a mapping; e.g. what `himos maps import` read)
+
+The ``earth`` block is validated here for its form only (the CRS itself is checked where a transform
+is built: :mod:`himos_sim.world.georef`, which the simulator uses to publish ``earth -> map``).
 
 Nav2's map_server loads these files too: :func:`save_map` writes its required keys
 ``negate``, ``occupied_thresh`` and ``free_thresh`` and ``mode: raw`` (:data:`MAP_SERVER_KEYS`), so
@@ -22,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +41,9 @@ from himos_core.world.grid import GridSpec, SeabedWorld
 
 PLANNER_RESOLUTION = 0.25
 _CLASSES = ("sand", "hard", "coral")
-_KNOWN_KEYS = {"image", "resolution", "origin", "labels", "targets", "target_probability", "seed", "name"}
+_KNOWN_KEYS = {"image", "resolution", "origin", "labels", "targets", "target_probability", "seed", "name",
+               "earth", "source"}
+_EARTH_KEYS = ("epsg", "easting", "northing")
 #: map_server's keys beyond image/resolution/origin, as written: raw mode (the label value is the
 #: occupancy), not negated, and Nav2's default thresholds (required by its loader, unused in raw mode).
 MAP_SERVER_KEYS = {"mode": "raw", "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}
@@ -41,6 +52,35 @@ _MAP_SERVER_KEYS = set(MAP_SERVER_KEYS)
 
 class MapError(ValueError):
     """A map file is invalid; the message is one line naming the file and the problem."""
+
+
+@dataclass(frozen=True)
+class EarthAnchor:
+    """Where a map frame lies on Earth: ``(easting, northing)`` of its origin in the projected CRS
+    ``EPSG:epsg`` (metres), the map's x axis along that CRS's easting axis and y along its northing."""
+
+    epsg: int
+    easting: float
+    northing: float
+
+    def as_dict(self) -> dict:
+        return {"epsg": self.epsg, "easting": self.easting, "northing": self.northing}
+
+
+def _earth(path: Path, raw: Any) -> EarthAnchor:
+    if not isinstance(raw, dict):
+        raise MapError(f"{path}: 'earth' must be a mapping with epsg, easting and northing, got {raw!r}")
+    unknown = sorted(set(raw) - set(_EARTH_KEYS), key=str)
+    if unknown:
+        raise MapError(f"{path}: unknown key 'earth.{unknown[0]}' (expected epsg, easting, northing)")
+    for key in _EARTH_KEYS:
+        if key not in raw:
+            raise MapError(f"{path}: 'earth' lacks '{key}'")
+    epsg = raw["epsg"]
+    if isinstance(epsg, bool) or not isinstance(epsg, int) or epsg <= 0:
+        raise MapError(f"{path}: 'earth.epsg' must be a positive integer EPSG code, got {epsg!r}")
+    return EarthAnchor(epsg, _number(path, "earth.easting", raw["easting"]),
+                       _number(path, "earth.northing", raw["northing"]))
 
 
 def _number(path: Path, key: str, value: Any) -> float:
@@ -186,8 +226,16 @@ def load_map(path: str | Path) -> SeabedWorld:
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         raise MapError(f"{path}: 'name' must be a string")
-    return SeabedWorld(grid=grid, substrate=substrate, targets=targets, coral_region=coral, name=name,
-                       meta={"path": str(path), "seed": seed})
+    meta: dict[str, Any] = {"path": str(path), "seed": seed,
+                            # synthetic = drawn here from target_probability, not read from a file
+                            "targets_synthetic": data.get("targets") is None}
+    if data.get("earth") is not None:
+        meta["earth"] = _earth(path, data["earth"])
+    if data.get("source") is not None:
+        if not isinstance(data["source"], dict):
+            raise MapError(f"{path}: 'source' must be a mapping (the map's provenance), got {data['source']!r}")
+        meta["source"] = data["source"]
+    return SeabedWorld(grid=grid, substrate=substrate, targets=targets, coral_region=coral, name=name, meta=meta)
 
 
 def instantiate_targets(coral_region: np.ndarray, probability: float, seed: int) -> np.ndarray:
