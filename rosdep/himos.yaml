@@ -44,3 +44,10 @@ python3-dask-distributed-pip:
   ubuntu:
     pip:
       packages: ["dask[distributed]"]
+python3-pyogrio-pip:
+  debian:
+    pip:
+      packages: [pyogrio]
+  ubuntu:
+    pip:
+      packages: [pyogrio]

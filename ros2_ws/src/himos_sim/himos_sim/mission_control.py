@@ -147,13 +147,24 @@ def prepare(spec: MissionSpec):
         world = load_map(map_path)
     except MapError as exc:
         raise ValueError(str(exc)) from None
+    if world.meta.get("earth") is not None:       # the simulator's earth -> map: a bad CRS fails here, not in a node
+        from himos_sim.world.georef import GeorefError, earth_transform
+
+        e = world.meta["earth"]
+        try:
+            earth_transform(e.epsg, e.easting, e.northing)
+        except GeorefError as exc:
+            raise ValueError(f"{map_path}: earth: {exc}") from None
     if spec.bag and Path(spec.bag).exists():
         raise ValueError(f"{spec.bag} exists already; a bag is never overwritten")
     graph_namespace(spec.namespace)
     if spec.area:
         world = crop_world(world, spec.area)
         spec.logs.mkdir(parents=True, exist_ok=True)
-        map_path = save_map(world, spec.logs / "area" / "map.yaml")
+        # the cut keeps the map frame, so the earth block (earth -> map) stays as it is
+        earth = world.meta.get("earth")
+        map_path = save_map(world, spec.logs / "area" / "map.yaml",
+                            extra={"earth": earth.as_dict()} if earth is not None else None)
     if spec.start is None or len(spec.start) == 0:
         start = default_start(world)
     else:

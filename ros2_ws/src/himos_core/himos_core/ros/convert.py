@@ -26,6 +26,8 @@ from himos_msgs.msg import DlcSample, ScoutingObservation
 # static identity transform); a vehicle with a drifting odometry publishes map -> odom from its
 # localisation instead.
 MAP_FRAME = "map"
+# REP-105's frame above map: ECEF.  Published (earth -> map) only for a map with an earth block.
+EARTH_FRAME = "earth"
 ODOM_FRAME = "odom"
 BASE_FRAME = "base_link"
 FRAME = MAP_FRAME
@@ -91,10 +93,18 @@ def transform(parent: str, child: str, stamp: Time, x: float = 0.0, y: float = 0
     return msg
 
 
-def static_transforms(frames, stamp: Time) -> list[TransformStamped]:
+def static_transforms(frames, stamp: Time, earth=None) -> list[TransformStamped]:
     """map -> odom (identity, see MAP_FRAME) and base_link -> each sensor from ``frames``
-    (:class:`himos_core.params.FramesParams`)."""
-    out = [transform(MAP_FRAME, ODOM_FRAME, stamp)]
+    (:class:`himos_core.params.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
+    of the map frame in ECEF, earth -> map first."""
+    out = []
+    if earth is not None:
+        (x, y, z), (qx, qy, qz, qw) = earth
+        tr = transform(EARTH_FRAME, MAP_FRAME, stamp, x, y, z)
+        tr.transform.rotation.x, tr.transform.rotation.y = float(qx), float(qy)
+        tr.transform.rotation.z, tr.transform.rotation.w = float(qz), float(qw)
+        out.append(tr)
+    out.append(transform(MAP_FRAME, ODOM_FRAME, stamp))
     for name in SENSOR_FRAMES:
         m = getattr(frames, name)
         out.append(transform(BASE_FRAME, name, stamp, m.x, m.y, m.z, m.roll, m.pitch, m.yaw))

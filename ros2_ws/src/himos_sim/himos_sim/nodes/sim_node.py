@@ -7,6 +7,8 @@ Publishes (map frame, stamps in mission time):
     /himos/dlc                     himos_msgs/DlcSample (footprint, targets, sampling count)
     /himos/mission/status          himos_msgs/MissionStatus
     /himos/truth/substrate, /coral nav_msgs/OccupancyGrid once, transient local (for display)
+    /tf, /tf_static                odom -> base_link every update; map -> odom and the sensor mounts once,
+                                   and earth -> map (ECEF, REP-105) for a map with an earth block
     /himos/graph/state             (read) the graph's start-up handshake, see himos_core/ros/lockstep.py
 Subscribes:
     /himos/cmd_vel                 geometry_msgs/TwistStamped, body frame (linear.x surge, linear.y
@@ -153,7 +155,8 @@ class SimNode(HimosNode):
         self.create_subscription(NodeState, T.GRAPH_STATE.rel, self.on_graph_state, GRAPH_QOS)
 
         stamp = to_time(0.0)
-        self.pub_tf_static.publish(TFMessage(transforms=static_transforms(self.params.frames, stamp)))
+        self.pub_tf_static.publish(TFMessage(transforms=static_transforms(self.params.frames, stamp,
+                                                                          self._earth_pose())))
         self._prev_pose = self.sim.pose.copy()
         g = self.world.grid
         self.pub_truth_s.publish(occupancy_grid(g, np.where(self.world.substrate.ravel(), 100, 0), stamp))
@@ -168,6 +171,21 @@ class SimNode(HimosNode):
         self._tick = None
         self._watch = None
         self.diagnostics = NodeDiagnostics(self, self.health)
+
+    def _earth_pose(self):
+        """(translation, quaternion) of the map frame in ECEF for a map with an earth block, else None."""
+        earth = self.world.meta.get("earth")
+        if earth is None:
+            return None
+        from himos_sim.world.georef import GeorefError, earth_transform
+
+        try:
+            tf = earth_transform(earth.epsg, earth.easting, earth.northing)
+        except GeorefError as exc:
+            raise ParameterError(f"map {self.world.meta.get('path', self.world.name)}: earth: {exc}") from None
+        self.get_logger().info(f"earth -> map: EPSG:{earth.epsg} E {earth.easting:.2f} N {earth.northing:.2f} "
+                               f"(lat {tf.lat:.7f}, lon {tf.lon:.7f}, grid convergence {tf.convergence_deg:.4f} deg)")
+        return tf.translation, tf.quaternion
 
     # -- start-up ----------------------------------------------------------------------------
     def on_graph_state(self, msg: NodeState) -> None:
