@@ -464,3 +464,37 @@ def test_example_site_files_are_deterministic(tmp_path):
     ga, gb = json.loads(a["geojson"].read_text()), json.loads(b["geojson"].read_text())
     assert ga["features"] == gb["features"] and len(ga["features"]) == len(ex.colony_points(ex.site_codes()))
     assert math.isclose(ga["features"][0]["geometry"]["coordinates"][0], 145.45, abs_tol=0.05)
+
+
+def test_points_without_a_crs_and_multi_layer_files(tmp_path, capsys):
+    tif = geotiff(tmp_path / "r1.tif", R1, R1_LEFT, R1_TOP, 0.5)
+    xy = [(R1_LEFT + 0.1, R1_TOP - 0.1), (R1_LEFT + 1.1, R1_TOP - 0.6)]     # on the two coral pixels
+    shp = point_file(tmp_path / "nocrs.shp", xy, None, "ESRI Shapefile")
+    rc, _, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--targets", shp, "--out", tmp_path / "m")
+    assert rc == 1 and f"{shp}: the points file has no CRS" in err and not (tmp_path / "m").exists()
+    rc, out, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--targets", shp, "--targets-crs",
+                              "EPSG:32755", "--out", tmp_path / "m")
+    assert rc == 0 and "CRS from --targets-crs" in out and load_map(tmp_path / "m" / "r1.yaml").total_targets == 2
+    gpkg = tmp_path / "two.gpkg"
+    geoms = np.array([ex.point_wkb(x, y) for x, y in xy], dtype=object)
+    for layer in ("colonies", "transect"):
+        pyogrio.raw.write(gpkg, geoms, [np.arange(2, dtype=np.int32)], ["id"], driver="GPKG", layer=layer,
+                          geometry_type="Point", crs="EPSG:32755", append=layer == "transect")
+    rc, _, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--targets", gpkg, "--out", tmp_path / "n")
+    assert rc == 1 and "has 2 layers (colonies, transect); choose one with --targets-layer" in err
+    rc, _, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--targets", gpkg, "--targets-layer",
+                            "transect", "--out", tmp_path / "n")
+    assert rc == 0, err
+
+
+def test_a_raster_in_feet_needs_utm(tmp_path, capsys):
+    # NAD83 / New York Long Island (EPSG:2263, US survey feet): 10 x 10 pixels of 2 ft (0.61 m)
+    codes = np.kron(np.array([[10, 20], [40, 30]]), np.ones((5, 5), dtype=int))
+    tif = geotiff(tmp_path / "ft.tif", codes, 1000000.0, 200020.0, 2.0, crs="EPSG:2263")
+    rc, _, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--out", tmp_path / "m")
+    assert rc == 1 and "has units of US survey foot, not metres" in err
+    rc, out, err = run_import(capsys, "--raster", tif, "--classes", SIX, "--out", tmp_path / "m", "--utm")
+    assert rc == 0, err
+    w = load_map(tmp_path / "m" / "ft.yaml")
+    assert w.meta["earth"].epsg == 32618 and "0.61 m" in out           # UTM 18N; 2 ft = 0.6096 m
+    assert 20 <= w.grid.width <= 24 and 20 <= w.grid.height <= 24      # 20 ft = 6.1 m, less what the rotation cuts

@@ -234,8 +234,9 @@ def _crs_of(spec: Any, where: str):
         raise ImportInputError(f"{where}: unknown CRS {spec!r}") from None
 
 
-def _read_vector(path: Path, layer: str | None, what: str) -> tuple[list[dict | None], Any]:
-    """Geometries (None for a feature without one) and the pyproj CRS of a vector file's layer."""
+def _read_vector(path: Path, layer: str | None, what: str, crs: str | None = None) -> tuple[list[dict | None], Any]:
+    """Geometries (None for a feature without one) and the pyproj CRS of a vector file's layer
+    (``crs`` if given, else the file's; a file without one is an error)."""
     import pyogrio
     from pyogrio.errors import DataLayerError, DataSourceError
 
@@ -252,10 +253,14 @@ def _read_vector(path: Path, layer: str | None, what: str) -> tuple[list[dict | 
         raise ImportInputError(f"{path}: cannot read the {what} file as a vector file ({first})") from None
     if meta.get("geometry_type") in (None, "None") or geometry is None:
         raise ImportInputError(f"{path}: the {what} file has no geometry column")
-    if meta.get("crs") is None:
-        raise ImportInputError(f"{path}: the {what} file has no CRS")
-    crs = _crs_of(meta["crs"], str(path))
-    return [None if g is None else _wkb(bytes(g))[0] for g in geometry], crs
+    if crs is not None:
+        file_crs = _crs_of(crs, "--targets-crs")
+    elif meta.get("crs") is None:
+        raise ImportInputError(f"{path}: the {what} file has no CRS; give it one"
+                               + (", or pass --targets-crs" if what == "points" else ""))
+    else:
+        file_crs = _crs_of(meta["crs"], str(path))
+    return [None if g is None else _wkb(bytes(g))[0] for g in geometry], file_crs
 
 
 _CSV_COLUMNS = (("x", "y"), ("easting", "northing"), ("e", "n"), ("lon", "lat"), ("longitude", "latitude"),
@@ -316,7 +321,7 @@ def read_points(path: Path, raster_crs, crs: str | None = None, layer: str | Non
         if cols.split(",")[0] in ("lon", "longitude", "long"):
             return pts, _crs_of("EPSG:4326", str(path)), f"columns {cols}, taken as WGS 84 lon/lat (EPSG:4326)", 0
         return pts, raster_crs, f"columns {cols}, taken in the raster's CRS", 0
-    geoms, file_crs = _read_vector(path, layer, "points")
+    geoms, file_crs = _read_vector(path, layer, "points", crs)
     pts, skipped = [], 0
     for k, g in enumerate(geoms):
         if g is None:
@@ -335,9 +340,7 @@ def read_points(path: Path, raster_crs, crs: str | None = None, layer: str | Non
                 skipped += 1
     if not pts:
         raise ImportInputError(f"{path}: the points file has no points")
-    if crs is not None:
-        return np.array(pts), _crs_of(crs, "--targets-crs"), "CRS from --targets-crs", skipped
-    return np.array(pts), file_crs, "CRS from the file", skipped
+    return np.array(pts), file_crs, "CRS from --targets-crs" if crs is not None else "CRS from the file", skipped
 
 
 def read_polygons(path: Path) -> tuple[list[dict], Any]:
