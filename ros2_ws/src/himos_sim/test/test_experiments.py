@@ -289,6 +289,47 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert summed_h > 0 and f"wall times add up to {summed_h:.2f} h (divided among" in md
 
 
+def test_report_regenerates_every_file_byte_for_byte(bench_dir, tmp_path):
+    """Issue 24: `himos report` on an unchanged folder writes the same bytes again - in another
+    process with another string-hash seed too, which reorders any set iterated without sorting."""
+    import os
+    import subprocess
+    import sys
+
+    res = tmp_path / "res"
+    _synthesise(bench_dir, res)
+    runs = {p.name for p in res.glob("*.json")}
+    assert himos(["report", str(res)]) == 0
+    outputs = sorted(p.name for p in res.iterdir() if p.name not in runs)
+    assert set(outputs) >= {"report.md", "runs.csv", report.ABLATION_PNG, *report.PNG_NAMES}
+    first = {n: (res / n).read_bytes() for n in outputs}
+    md = first["report.md"].decode()
+    assert "report written" not in md and str(tmp_path) not in md     # no clock, no absolute path
+    for n in outputs:
+        if n.endswith(".png"):                                        # no matplotlib version chunk
+            assert first[n][:8] == b"\x89PNG\r\n\x1a\n" and b"Software" not in first[n]
+        (res / n).unlink()                                            # a file not rewritten shows
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    done = subprocess.run([sys.executable, "-m", "himos_sim.cli", "report", str(res)], capture_output=True,
+                          text=True, env=dict(os.environ, PYTHONHASHSEED=seed), timeout=240)
+    assert done.returncode == 0, done.stderr
+    again = sorted(p.name for p in res.iterdir() if p.name not in runs)
+    assert again == outputs
+    for n in outputs:
+        assert (res / n).read_bytes() == first[n], f"{n} differs between two reports of the same folder"
+
+
+def test_the_report_names_its_folder_relative_to_its_work_tree(tmp_path, monkeypatch):
+    (tmp_path / "repo" / ".git").mkdir(parents=True)
+    (tmp_path / "repo" / "results" / "paper_reference").mkdir(parents=True)
+    (tmp_path / "loose").mkdir()
+    assert report.folder_label(tmp_path / "repo" / "results" / "paper_reference") == "results/paper_reference"
+    monkeypatch.chdir(tmp_path / "repo" / "results")          # however the path is typed
+    assert report.folder_label("paper_reference") == "results/paper_reference"
+    assert report.folder_label("../results/./paper_reference") == "results/paper_reference"
+    assert report.folder_label(tmp_path / "loose") == "loose"                # no work tree: the name
+
+
 def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()

@@ -63,10 +63,16 @@ def _empty(ax, text: str) -> None:
             color="#555555", wrap=True)
 
 
+#: PNG text chunks written: none.  matplotlib's default "Software" chunk names its version, which
+#: would make the same report differ between two environments; Agg's PNGs carry no date.  With it
+#: gone the bytes depend on the drawing only (byte-for-byte regeneration, issue 24).
+PNG_METADATA = {"Software": None}
+
+
 def _save(fig, png: Path) -> Path:
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
+    fig.savefig(png, metadata=PNG_METADATA)
     return png
 
 

@@ -251,12 +251,23 @@ def write_runs_csv(recs: Sequence[dict], path: Path) -> Path:
     return path
 
 
+def folder_label(root: Path) -> str:
+    """How the report names its folder: the path relative to the git work tree that holds it
+    (``results/paper_reference``), else the folder's name - so the bytes depend neither on how the
+    path was typed nor on which checkout's code writes the report."""
+    folder = Path(root).resolve()
+    for top in folder.parents:
+        if (top / ".git").exists():               # a directory, or a file in a worktree
+            return folder.relative_to(top).as_posix()
+    return folder.name
+
+
 def _header_lines(root: Path, recs, ok, failed, planners, expected, params) -> list[str]:
-    """Title, folder, planners, maps, machines, provenance, missing protocol planners."""
+    """Title, folder, planners, maps, machines, provenance, missing protocol planners.  No time of
+    writing: the report is a function of the run files (byte-for-byte regeneration, issue 24)."""
     md: list[str] = ["# HIMoS benchmark report", ""]
-    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-    md.append(f"Results folder `{root}`: {len(recs)} run files, {len(ok)} finished, {len(failed)} failed "
-              f"(report written {now}).")
+    md.append(f"Results folder `{folder_label(root)}`: {len(recs)} run files, {len(ok)} finished, "
+              f"{len(failed)} failed.")
     if ok:
         budgets = sorted({float(r['budget_s']) for r in ok})
         maps = sorted({r["map"] for r in ok})
