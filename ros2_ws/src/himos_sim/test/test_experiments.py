@@ -248,6 +248,9 @@ def _synthesise(bench_dir: Path, out: Path) -> None:
             x["wall_time_cuts"] = 3 if (name == "mcts" and r["map"] == "hard_04" and r["start_index"] == 1) else 0
             if name == "himos":
                 x["global_calls"] = [[10.0 * k, 100 + 5 * k, 300.0 - 10 * k, 0.05 * (k + 1)] for k in range(12)]
+                # [t, H, iterations, solve time, status] per local solve: Fig. 7's panel (f)
+                x["local_solves"] = [[2.0 * k, 8 + 8 * (k % 3), 10, 0.1 + 0.01 * k, "Solve_Succeeded"]
+                                     for k in range(30)]
             bench.write_record(out, x)
 
 
@@ -277,6 +280,11 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert all(float(x) == pytest.approx(0.5 * float(h), abs=0.02)
                for h, x in zip(himos_cell.split(", "), ablation_cell.split(", ")))
     assert "48 calls in 4 runs" in md
+    # Fig. 7's time-cost surface in numbers: |V_opt| = 100 + 5k and D_rem = 300 - 10k (k = 0..11, 4
+    # runs) fall on the anti-diagonal of the 4 x 4 bins; k = 0-2 (0.05/0.10/0.15 s) -> median 0.100 s.
+    cost = md.split("## Planner computation cost")[1]
+    assert "| active nodes ↓ / D_rem [m] → | 190-218 | 218-245 | 245-272 | 272-300 |" in cost
+    assert "| 100-114 | - | - | - | 0.100 s (12) |" in cost and "| 141-155 | 0.550 s (12) | - | - | - |" in cost
     assert "in 1 run the local planner's wall-time safety net stopped 3 solves" in md
     # Provenance: the commit of the runs and one CSV row per run file.
     commit = bench.code_version()["commit"]
@@ -338,6 +346,10 @@ def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     assert "0 run files" in md and "## Ablations" not in md and not (empty / report.ABLATION_PNG).exists()
     assert all((empty / p).stat().st_size > 0 for p in report.PNG_NAMES)
     assert himos(["report", str(tmp_path / "nope")]) == 2
+    assert himos(["report", str(empty), "--before", str(tmp_path / "nope")]) == 2
+    assert "--before" in capsys.readouterr().err
+    assert himos(["report", str(empty), "--before", str(empty)]) == 0      # the option is wired
+    assert "## Before / after: this folder against `empty`" in (empty / "report.md").read_text()
     assert himos(["bench", "--maps", "no_such_map", "--out", str(tmp_path / "b")]) == 2
     assert himos(["bench", "--planners", "boustrophedon", "--maps", "easy_01", "--starts", "7",
                   "--out", str(tmp_path / "b")]) == 2

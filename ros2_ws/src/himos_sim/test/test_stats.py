@@ -307,3 +307,212 @@ def test_pairs_to_decide_is_the_smallest_n_whose_t_interval_excludes_zero():
     assert half(n) < abs(s.mean) <= half(n - 1)
     assert S.pairs_to_decide(S.paired_stats(np.zeros(5))) is None          # no spread, no mean
     assert S.pairs_to_decide(S.paired_stats(np.array([0.1, 0.2]))) is None  # too few pairs
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 24: how fast (1000 s / 1500 s / mean over the mission), before / after, Fig. 6 and Fig. 7
+# --------------------------------------------------------------------------------------------
+def test_the_mean_ratio_over_the_mission_is_the_area_under_the_step_curve_over_the_budget():
+    # 0 for 500 s, 0.1 for 500 s, 0.3 for 1000 s: (0.1 * 500 + 0.3 * 1000) / 2000 = 0.175
+    r = run("himos", "hard_01", 0, 0.5, timeline=[[0.0, 0], [500.0, 100], [1000.0, 300], [2000.0, 500]])
+    assert S.mean_ratio_over_mission(r) == pytest.approx(0.175)
+    # the last row is held to the budget: 0.5 from 1000 to 2000 s -> 0.25
+    r = run("himos", "hard_01", 0, 0.5, timeline=[[0.0, 0], [1000.0, 500]])
+    assert S.mean_ratio_over_mission(r) == pytest.approx(0.25)
+    assert S.mean_ratio_over_mission(r, budget_s=1000.0) == pytest.approx(0.0)
+    # every target at t = 0: 1.0
+    assert S.mean_ratio_over_mission(run("himos", "e", 0, 1.0, timeline=[[0.0, 1000], [2000.0, 1000]])) == 1.0
+
+
+def _profile_runs():
+    """12 maps x start 0 at 2000 s.  HIMoS: 0.3 / 0.5 / 0.8 at 1000 / 1500 / 2000 s on every map.
+    With Prior: ahead by 0.1 (easy), 0.2 (medium), 0.3 (hard) at 1000 s, by 0.05 at 1500 s, equal at
+    the end."""
+    lead = {"easy": 0.1, "medium": 0.2, "hard": 0.3}
+    runs = []
+    for m, c in MAPS:
+        for p, a, b in (("himos", 0.3, 0.5), ("with_prior", 0.3 + lead[c], 0.55)):
+            tl = [[0.0, 0], [1000.0, int(round(a * TOTAL))], [1500.0, int(round(b * TOTAL))], [2000.0, 800]]
+            runs.append(run(p, m, 0, 0.8, timeline=tl))
+    return runs
+
+
+def _row(md: str, start: str) -> list[str]:
+    line = next(line for line in md.splitlines() if line.startswith(start))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_paired_tables_at_1000_and_1500_s_and_for_the_mean_over_the_mission():
+    md = "\n".join(C.time_profile_lines(_profile_runs(), 2000.0, ["himos", "with_prior"]))
+    # Mean table: HIMoS's mean over the mission = (0 * 1000 + 0.3 * 500 + 0.5 * 500) / 2000 = 0.2;
+    # With Prior's = ((0.3 + lead) * 500 + 0.55 * 500) / 2000 = 0.2125 + lead / 4, mean lead 0.2 -> 0.2625.
+    assert _row(md, "| HIMoS |") == ["HIMoS", "0.300 ± 0.000 (12)", "0.500 ± 0.000 (12)", "0.800 ± 0.000 (12)",
+                                     "0.200 ± 0.000 (12)"]
+    wp = _row(md, "| With Prior |")
+    assert wp[1] == "0.500 ± 0.082 (12)" and wp[2] == "0.550 ± 0.000 (12)"
+    assert float(wp[4].split(" ")[0]) == pytest.approx(0.2625, abs=6e-4) and wp[4].endswith("(12)")
+    assert "area under the ratio-time curve divided by the budget" in md
+    at1000 = md.split("#### Paired at t = 1000 s")[1].split("####")[0]
+    at1500 = md.split("#### Paired at t = 1500 s")[1].split("####")[0]
+    auc = md.split("#### Paired on the mean ratio over the mission")[1]
+    # at 1000 s: +0.1 / +0.2 / +0.3 per class (collapsed intervals), +0.2 over all 12 with
+    # sd = sqrt(8 * 0.01 / 11) = 0.08528 and t_{0.975, 11} = 2.200985: half-width 0.0542
+    assert _row(at1000, "| hard | With Prior")[2:7] == ["4 (0 / 0)", "+0.300", "[+0.300, +0.300]", "[+0.300, +0.300]",
+                                                       "4 / 0 / 0"]
+    a = _row(at1000, "| all | With Prior")
+    assert a[3] == "+0.200" and a[4] == "[+0.146, +0.254]" and a[6] == "12 / 0 / 0" and a[9] == "**yes**"
+    assert _row(at1500, "| all | With Prior")[3:5] == ["+0.050", "[+0.050, +0.050]"]
+    # the mean over the mission: d = (lead * 500 + 0.05 * 500) / 2000 = (lead + 0.05) / 4
+    # -> 0.0375 / 0.0625 / 0.0875 per class, 0.0625 overall
+    for group, want in (("easy", 0.0375), ("medium", 0.0625), ("hard", 0.0875), ("all", 0.0625)):
+        assert float(_row(auc, f"| {group} | With Prior")[3]) == pytest.approx(want, abs=6e-4)
+    assert _row(auc, "| hard | With Prior")[6] == "4 / 0 / 0"
+    assert C.time_profile_lines([], 2000.0, ["himos"]) == []
+    # a planner run on some classes only (the MCTS check's mcts_cheap) says so in the mean table
+    cheap = [dict(r, planner="mcts_cheap") for r in _profile_runs() if r["planner"] == "himos" and r["difficulty"] == "hard"]
+    md = "\n".join(C.time_profile_lines(_profile_runs() + cheap, 2000.0, ["himos", "with_prior", "mcts_cheap"]))
+    assert _row(md, "| MCTS (cheap) (hard maps only) |")[1] == "0.300 ± 0.000 (4)"
+    assert _row(md, "| HIMoS |")[1] == "0.300 ± 0.000 (12)"
+
+
+def test_the_paired_section_of_the_report_carries_the_profile_tables():
+    md = "\n".join(C.paired_lines(_profile_runs(), [], 2000.0, ["himos", "with_prior"], ["hard_04"]))
+    final = md.split("### How fast")[0]
+    assert _row(final, "| all | With Prior")[3] == "+0.000" and _row(final, "| all | With Prior")[6] == "0 / 12 / 0"
+    assert "#### Paired at t = 1000 s of the 2000 s runs" in md and "#### Paired at t = 1500 s" in md
+    assert md.index("### How fast") < md.index("### Per budget of the sweep")
+
+
+def _before_after_sets():
+    base = np.linspace(0.5, 0.72, 12)
+    after, before = [], []
+    for k, (m, _) in enumerate(MAPS):
+        after.append(run("himos", m, 0, base[k] + 0.1))
+        before.append(run("himos", m, 0, base[k]))
+        after.append(run("with_prior", m, 0, base[k] - 0.02))
+        if not m.startswith("hard"):
+            before.append(run("with_prior", m, 0, base[k]))
+        after.append(run("mcts", m, 0, base[k] + 0.2))          # the faithful MCTS: no run before
+        before.append(run("mcts_cheap", m, 0, base[k]))         # the before set's MCTS, 120 sims
+        if m.startswith("hard"):
+            after.append(run("mcts_cheap", m, 0, base[k] + 0.05))   # the MCTS check, hard maps only
+        after.append(run("boustrophedon", m, 0, 0.3))
+        b = run("boustrophedon", m, 0, 0.3)
+        if m == "easy_01":
+            b["total_targets"] = 999                              # another map file: not the same mission
+        before.append(b)
+    before.append(run("himos", "easy_01", 1, 0.5))                  # a start the after set lacks
+    after += [run("himos", "hard_04", 0, 0.9, budget=b) for b in (1500.0, 3000.0)]   # the sweep: no twin
+    return after, before, base
+
+
+def test_before_after_pairs_like_with_like_by_planner_name():
+    after, before, base = _before_after_sets()
+    ba = S.pair_before_after(after, before, "himos")
+    assert len(ba.pairs) == 12 and (ba.unpaired_after, ba.unpaired_before, ba.mismatched) == (2, 1, 0)
+    assert ba.diffs() == pytest.approx(np.full(12, 0.1))
+    assert len(S.pair_before_after(after, before, "mcts").pairs) == 0         # never paired with mcts_cheap
+    cheap = S.pair_before_after(after, before, "mcts_cheap")
+    assert len(cheap.pairs) == 4 and cheap.unpaired_before == 8 and {a["map"] for a, _ in cheap.pairs} == {
+        "hard_01", "hard_02", "hard_03", "hard_04"}
+    bou = S.pair_before_after(after, before, "boustrophedon")
+    assert len(bou.pairs) == 11 and bou.mismatched == 1
+
+    md = "\n".join(C.before_after_lines([r for r in after], before, "results/paper_before"))
+    assert "## Before / after: this folder against `results/paper_before`" in md
+    assert "Budgets of the before set: 2000 s; 2 runs here at other budgets left out (the sweep)." in md
+    assert "- `mcts`: 12 runs after, **none before** under this name: not compared." in md
+    assert "`mcts` (the faithful setting, here) is not paired with the before set's `mcts_cheap`" in md
+    assert "- `mcts_cheap`: 4 runs after (hard 4), 12 before (easy 4, medium 4, hard 4); 4 pairs." in md
+    himos = md.split("### HIMoS (`himos`)")[1].split("###")[0]
+    # mean before = mean(base) = 0.61, after 0.71, d = +0.1 on every pair
+    assert _row(himos, "| final ratio | all |")[2:10] == [
+        "12 (0 / 1)", "0.610", "0.710", "+0.100", "[+0.100, +0.100]", "[+0.100, +0.100]", "12 / 0 / 0", "< 0.001"]
+    assert _row(himos, "| final ratio | hard |")[3:6] == [f"{base[8:].mean():.3f}", f"{base[8:].mean() + 0.1:.3f}", "+0.100"]
+    # the records' timelines jump to the final count at the budget: mean over the mission 0 both times
+    assert _row(himos, "| mean over the mission | all |")[2:6] == ["12 (0 / 1)", "0.000", "0.000", "+0.000"]
+    wp = md.split("### With Prior (`with_prior`)")[1].split("###")[0]
+    assert _row(wp, "| final ratio | all |")[2] == "8 (4 / 0)" and _row(wp, "| final ratio | all |")[5] == "-0.020"
+    assert _row(wp, "| final ratio | hard |")[2] == "0 (4 / 0)" and _row(wp, "| final ratio | hard |")[10] == "no pairs"
+    cheap_md = md.split("### MCTS (cheap) (`mcts_cheap`)")[1].split("###")[0]
+    assert _row(cheap_md, "| final ratio | hard |")[2:6] == ["4 (0 / 0)", f"{base[8:].mean():.3f}",
+                                                           f"{base[8:].mean() + 0.05:.3f}", "+0.050"]
+    assert _row(cheap_md, "| final ratio | easy |")[2] == "0 (0 / 4)"
+    bmd = md.split("### Boustrophedon (`boustrophedon`)")[1]
+    assert _row(bmd, "| final ratio | easy |")[2] == "3 (0 / 0), 1 not the same mission"
+    assert "### MCTS (`mcts`)" not in md
+    assert ("- Final ratio, all maps, after − before: HIMoS +0.100 [+0.100, +0.100] over 12 pairs (significant); "
+            "With Prior -0.020 [-0.020, -0.020] over 8 pairs (significant); MCTS (cheap) +0.050") in md
+
+
+def test_report_before_option_writes_the_before_after_section(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(report, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
+    monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    after, before, _ = _before_after_sets()
+    for d, recs in (("after", after), ("before", before)):
+        for r in recs:
+            bench.write_record(tmp_path / d, _full(r))
+    assert report.main(SimpleNamespace(results_dir=str(tmp_path / "after"), budget=None,
+                                       before=str(tmp_path / "before"))) == 0
+    md = (tmp_path / "after" / "report.md").read_text()
+    assert "## Before / after: this folder against `before`" in md and "### HIMoS (`himos`)" in md
+    assert md.index("## Before / after") > md.index("## Planner computation cost")
+    assert report.main(SimpleNamespace(results_dir=str(tmp_path / "after"), budget=None,
+                                       before=str(tmp_path / "nope"))) == 2
+    report.write_report(tmp_path / "after")
+    assert "## Before / after" not in (tmp_path / "after" / "report.md").read_text()
+
+
+def test_the_global_cost_surface_and_binned_medians_by_hand():
+    # |V_opt| 100..400, D_rem 0..300: 4 equal-width bins each -> node edges 100, 175, 250, 325, 400
+    calls = np.array([[0, 100, 0, 0.1], [1, 110, 10, 0.3], [2, 400, 300, 2.0], [3, 390, 290, 1.0],
+                      [4, 250, 150, 0.5], [5, 100, 300, 0.7]])
+    s = S.cost_surface(calls, 4)
+    assert s.node_edges == pytest.approx([100, 175, 250, 325, 400]) and s.drem_edges == pytest.approx([0, 75, 150, 225, 300])
+    assert s.count.sum() == 6 and s.count[0, 0] == 2 and s.median[0, 0] == pytest.approx(0.2)
+    assert s.count[3, 3] == 2 and s.median[3, 3] == pytest.approx(1.5)        # the maxima fall in the last bin
+    assert s.count[2, 2] == 1 and s.median[2, 2] == pytest.approx(0.5)        # 250 / 150: a left edge
+    assert s.count[0, 3] == 1 and np.isnan(s.median[1, 1]) and s.count[1, 1] == 0
+    header, rows = report.cost_surface_table(s)
+    assert header == ["active nodes ↓ / D_rem [m] →", "0-75", "75-150", "150-225", "225-300"]
+    assert rows[0] == ["100-175", "0.200 s (2)", "-", "-", "0.700 s (1)"] and rows[3][4] == "1.500 s (2)"
+    assert not any("|" in c for c in header + [c for r in rows for c in r])   # a markdown cell
+    cx, med, n = S.binned_median([0, 1, 2, 9, 10], [1.0, 3.0, 5.0, 7.0, 8.0], 2)
+    assert cx == pytest.approx([2.5, 7.5]) and med == pytest.approx([3.0, 7.5]) and list(n) == [3, 2]
+    one = S.cost_surface(np.array([[0, 50, 20, 0.4]]), 4)          # a single call: still a surface
+    assert one.count.sum() == 1 and np.nanmax(one.median) == pytest.approx(0.4)
+
+
+def test_local_solve_times_by_horizon():
+    from himos_sim.experiments import figures as F
+
+    recs = [{"planner": "himos", "local_solves": [[0.0, 8, 5, 0.1, "ok"], [2.0, 24, 9, 0.5, "ok"], [4.0, 8, 5, 0.3, "ok"]]},
+            {"planner": "mcts", "local_solves": None}, {"planner": "with_prior"}]
+    by = F.local_by_horizon(recs)
+    assert list(by) == ["himos"] and list(by["himos"]) == [8, 24]
+    assert by["himos"][8] == pytest.approx([0.1, 0.3]) and by["himos"][24] == pytest.approx([0.5])
+
+
+def test_the_trajectory_figure_takes_the_2500_s_sweep_runs_of_a_hard_map(monkeypatch):
+    monkeypatch.setattr(report, "hardest_maps", lambda k=4, suite=None: ["hard_04", "hard_03", "hard_01", "hard_02"][:k])
+    main = protocol({"himos": BASE, "mcts": BASE})                       # 2000 s, every map, 4 starts
+    sweep = [run(p, m, s, 0.5, b) for p in ("himos", "mcts") for m in ("hard_04", "hard_03")
+             for s in range(4) for b in (1000.0, 1500.0, 2500.0, 3000.0)]
+    recs = [dict(r, map_ref=r["map"]) for r in main + sweep]
+    pick = report.pick_trajectory_runs(recs)
+    assert (pick["map"], pick["budget_s"], pick["start_index"]) == ("hard_04", 2500.0, 0)
+    assert [p for p, r in pick["rows"]] == ["himos", "mcts"] and all(r is not None for _, r in pick["rows"])
+    # mcts_cheap runs do not displace the faithful MCTS
+    cheap = [dict(r, planner="mcts_cheap") for r in recs if r["planner"] == "mcts"]
+    assert [p for p, _ in report.pick_trajectory_runs(recs + cheap)["rows"]] == ["himos", "mcts"]
+    # no MCTS 2500 s run on hard_04 yet: the pair at 2500 s on hard_03 comes first (both planners) ...
+    part = [r for r in recs if not (r["planner"] == "mcts" and r["map"] == "hard_04" and r["budget_s"] == 2500.0)]
+    assert (report.pick_trajectory_runs(part)["map"], report.pick_trajectory_runs(part)["budget_s"]) == ("hard_03", 2500.0)
+    # ... and with no 2500 s pair anywhere, a 3000 s pair (still long enough for 500/1500/2500 s)
+    part = [r for r in recs if r["budget_s"] != 2500.0]
+    assert report.pick_trajectory_runs(part)["budget_s"] == 3000.0
+    # only the main protocol: a 2000 s hard pair (the caption then says the times are scaled)
+    pick = report.pick_trajectory_runs([r for r in recs if r["budget_s"] == 2000.0])
+    assert pick["difficulty"] == "hard" and pick["map"] == "hard_04" and pick["budget_s"] == 2000.0

@@ -6,12 +6,19 @@ The numbers come from :mod:`.stats`; this module only writes markdown (no plotti
   at the protocol budget, and per budget of the sweep; planner, pairs (and unpaired runs), mean d,
   95 % CI (t and bootstrap), W/T/L, p-values, significant?; then in words which differences are
   significant and which are not.
+* :func:`time_profile_lines` - the same paired tables at 1000 s and 1500 s, read from the 2000 s
+  runs' timelines, and for the mean ratio over the mission (area under the ratio-time curve / budget):
+  how fast each planner gets there, which the final ratio hides once the best runs near 1.0 (issue 24).
 * :func:`claims_lines` - "The paper's claims": claim, verdict, the numbers behind it.
+* :func:`before_after_lines` - each planner at the reference commit against the same planner in an
+  earlier results folder (``himos report --before``), paired by map, start, budget and seed.
 """
 from __future__ import annotations
 
 import math
 from typing import Sequence
+
+import numpy as np
 
 from himos_sim.experiments import figures as F, stats as S
 
@@ -110,6 +117,7 @@ def paired_lines(main: Sequence[dict], sweep: Sequence[dict], budget_s: float | 
     else:
         comps = S.by_class(main, others)
         md += md_table(*comparison_rows(comps)) + [""] + summary_sentences(comps) + [""]
+        md += time_profile_lines(main, budget_s, planners)
     budgets = sorted({float(r["budget_s"]) for r in sweep})
     md += [f"### Per budget of the sweep on {', '.join(sweep_maps) or 'no maps'}", ""]
     if len(budgets) < 2:
@@ -119,6 +127,66 @@ def paired_lines(main: Sequence[dict], sweep: Sequence[dict], budget_s: float | 
         comps = S.by_budget(sweep, others)
         md += md_table(*comparison_rows(comps)) + [""] + summary_sentences(comps) + [""]
     return md + mcts_setting_lines(list(main) + [r for r in sweep if r not in main])
+
+
+#: Where within the protocol runs the intermediate paired tables are read: 1000 s and 1500 s of a
+#: 2000 s run (the paper's Fig. 5a-c reads its curves there; "MCTS plateaus after 1500 s").
+PROFILE_FRACTIONS = (0.5, 0.75)
+
+
+def profile_times(budget_s: float) -> list[float]:
+    """The mission times of the intermediate tables: 1000 and 1500 s for the 2000 s protocol."""
+    return [budget_s * f for f in PROFILE_FRACTIONS]
+
+
+def _fmt_ms(values: Sequence[float]) -> str:
+    if not len(values):
+        return "-"
+    m, sd = F.mean_std(values)
+    return f"{m:.3f} ± {sd:.3f} ({len(values)})"
+
+
+def time_profile_lines(main: Sequence[dict], budget_s: float | None, planners: Sequence[str]) -> list[str]:
+    """Mean ratio of each planner at 1000 s, 1500 s, the budget and over the mission, then the paired
+    tables against HIMoS at 1000 s and 1500 s (from the 2000 s runs' timelines, :func:`.stats.ratio_at`)
+    and for the mean ratio over the mission (:func:`.stats.mean_ratio_over_mission`); ``main``: the
+    runs at ``budget_s``."""
+    if not main or budget_s is None:
+        return []
+    ps = [p for p in F.ordered_planners(planners) if any(r["planner"] == p for r in main)]
+    others = [p for p in ps if p != S.REFERENCE]
+    times = profile_times(budget_s)
+    auc = S.mean_ratio_over_mission
+    measures = [(f"{t:g} s", (lambda r, t=t: S.ratio_at(r, t))) for t in times] + [
+        (f"{budget_s:g} s (final)", S.final_ratio), ("mean over the mission", auc)]
+    md = [f"### How fast: the ratio at {', '.join(f'{t:g}' for t in times)} s within the {budget_s:g} s runs, "
+          f"and the mean ratio over the mission", "",
+          f"The final ratio alone hides how fast a planner gets there once the best runs come near 1.0. The "
+          f"ratio at {' and '.join(f'{t:g} s' for t in times)} is read from the timelines of the {budget_s:g} s "
+          f"runs (the count at the last timeline row at or before that time, every 10 s), not from shorter "
+          f"missions. **Mean ratio over the mission** = area under the ratio-time curve divided by the budget, "
+          f"(1/{budget_s:g} s) ∫₀^{budget_s:g} ratio(t) dt: the average of the curve of Fig. 5a-c (its step "
+          f"form, each 10 s row held until the next), 1.0 only for a planner that had every target at t = 0; "
+          f"of two planners with the same final ratio, the one that got there sooner has the larger value.", "",
+          "Mean ± std (number of runs) over all maps:", ""]
+    every = S.classes_of(main)
+    rows = []
+    for p in ps:
+        mine = [r for r in main if r["planner"] == p]
+        cls = S.classes_of(mine)              # e.g. the MCTS check's mcts_cheap: hard maps only
+        label = F.planner_label(p) + ("" if cls == every else f" ({', '.join(cls)} maps only)")
+        rows.append([label] + [_fmt_ms([v(r) for r in mine]) for _, v in measures])
+    md += md_table(["planner"] + [name for name, _ in measures], rows) + [""]
+    if not others or not any(r["planner"] == S.REFERENCE for r in main):
+        return md + ["No HIMoS runs (or no other planner) at this budget: no paired tables.", ""]
+    for name, value, what in [(f"{t:g} s", v, f"the ratio at t = {t:g} s") for (_, v), t in zip(measures, times)] + [
+            ("mean over the mission", auc, "the mean ratio over the mission (area under the ratio-time curve / budget)")]:
+        comps = S.by_class(main, others, value=value)
+        title = (f"#### Paired at t = {name} of the {budget_s:g} s runs" if name.endswith(" s") else
+                 f"#### Paired on the mean ratio over the mission (area under the ratio-time curve / {budget_s:g} s)")
+        md += [title, "", f"d = {what} of P − the same of HIMoS, on the same pairs as above.", ""]
+        md += md_table(*comparison_rows(comps)) + [""] + summary_sentences(comps) + [""]
+    return md
 
 
 def mcts_setting_lines(runs: Sequence[dict]) -> list[str]:
@@ -185,3 +253,92 @@ def statistics_lines(compared: Sequence[dict], main: Sequence[dict], sweep: Sequ
     ``sweep`` = those on the sweep maps."""
     return (paired_lines(main, sweep, budget_s, planners, sweep_maps)
             + claims_lines(S.evaluate_claims(compared, sweep)))
+
+
+# --------------------------------------------------------------------------------------------
+# Before / after (issue 24): each planner at the reference commit against an earlier folder
+# --------------------------------------------------------------------------------------------
+def _commits(runs: Sequence[dict]) -> str:
+    from collections import Counter
+
+    c = Counter(((r.get("code") or {}).get("commit") or "unknown")[:12] for r in runs)
+    return ", ".join(f"`{k}` ({n} runs)" for k, n in sorted(c.items(), key=lambda kv: (-kv[1], kv[0]))) or "none"
+
+
+def _classes_text(runs: Sequence[dict]) -> str:
+    return ", ".join(f"{c} {sum(r['difficulty'] == c for r in runs)}" for c in S.classes_of(runs))
+
+
+def before_after_rows(after: Sequence[dict], before: Sequence[dict], planner: str) -> list[list[str]]:
+    """One planner's rows: per class and overall, for the final ratio and the mean ratio over the
+    mission: pairs (unpaired after / before), mean before, mean after, d = after − before, 95 % t CI,
+    bootstrap CI, W/T/L (W = the after commit better by more than a tie), p (t), significant?"""
+    rows = []
+    for what, value in (("final ratio", S.final_ratio), ("mean over the mission", S.mean_ratio_over_mission)):
+        for g in S.classes_of(list(after) + list(before)) + ["all"]:
+            sel = (lambda r, g=g: g == "all" or r["difficulty"] == g)
+            ba = S.pair_before_after([r for r in after if sel(r)], [r for r in before if sel(r)], planner)
+            d = ba.diffs(value)
+            s = S.paired_stats(d)
+            mb = f"{np.mean([value(b) for _, b in ba.pairs]):.3f}" if ba.pairs else "-"
+            ma = f"{np.mean([value(a) for a, _ in ba.pairs]):.3f}" if ba.pairs else "-"
+            rows.append([what, g, f"{s.n} ({ba.unpaired_after} / {ba.unpaired_before})"
+                         + (f", {ba.mismatched} not the same mission" if ba.mismatched else ""),
+                         mb, ma, "-" if s.n == 0 else f"{s.mean:+.3f}", fmt_ci(s.ci_t), fmt_ci(s.ci_boot),
+                         f"{s.wins} / {s.ties} / {s.losses}", fmt_p(s.p_t), significance(s)])
+    return rows
+
+
+def before_after_lines(after: Sequence[dict], before: Sequence[dict], before_label: str) -> list[str]:
+    """The "Before / after" section: ``after`` = the finished runs of this folder, ``before`` = those of
+    ``before_label``; planners are paired by name only, and the section says which exist where."""
+    # Only the budgets the before set has can pair; the other runs here (the sweep's 1000-3000 s)
+    # would only swell the unpaired counts, so they are left out and the text says so.
+    budgets = sorted({float(r["budget_s"]) for r in before})
+    left_out = sum(float(r["budget_s"]) not in budgets for r in after)
+    after = [r for r in after if float(r["budget_s"]) in budgets]
+    pa, pb = {r["planner"] for r in after}, {r["planner"] for r in before}
+    both = F.ordered_planners(pa & pb)
+    md = [f"## Before / after: this folder against `{before_label}`", "",
+          f"Each planner of this folder (after; code {_commits(after)}) paired with the runs of the **same planner "
+          f"name** in `{before_label}` (before; code {_commits(before)}) on the same map, start index, budget and "
+          f"seed, so the same seabed, start pose and sensor noise; a key whose two runs differ in the map's target "
+          f"count or the start pose is not the same mission and is left out (counted). d = after − before, so "
+          f"d > 0 means the planner does better now; W / T / L = pairs where the after run won / tied (|d| ≤ "
+          f"{S.TIE_TOL:g}) / lost; intervals, p-value and the significance rule as in the paired differences "
+          f"against HIMoS. Two measures: the final ratio and the mean ratio over the mission (area under the "
+          f"ratio-time curve / budget). Budgets of the before set: "
+          f"{', '.join(f'{x:g} s' for x in budgets) or 'none'}"
+          + (f"; {left_out} run{'s' if left_out != 1 else ''} here at other budgets left out (the sweep)."
+             if left_out else "."), ""]
+    lines = []
+    for p in F.ordered_planners(pa | pb):
+        na = [r for r in after if r["planner"] == p]
+        nb = [r for r in before if r["planner"] == p]
+        if p in pa and p in pb:
+            n = len(S.pair_before_after(after, before, p).pairs)
+            lines.append(f"- `{p}`: {len(na)} runs after ({_classes_text(na)}), {len(nb)} before "
+                         f"({_classes_text(nb)}); {n} pairs.")
+        elif p in pa:
+            lines.append(f"- `{p}`: {len(na)} runs after, **none before** under this name: not compared.")
+        else:
+            lines.append(f"- `{p}`: {len(nb)} runs before, **none after** under this name: not compared.")
+    md += ["Which planners have runs where:", ""] + lines + [""]
+    if "mcts" in pa and "mcts" not in pb and "mcts_cheap" in pb:
+        md += [f"`mcts` (the faithful setting, here) is not paired with the before set's `mcts_cheap` (another "
+               f"number of simulations per decision): MCTS's before / after is `mcts_cheap` against `mcts_cheap`, "
+               f"on the maps where this folder has `mcts_cheap` runs (the MCTS check)"
+               + ("" if "mcts_cheap" in pa else ", and this folder has none yet") + ".", ""]
+    if not both:
+        return md + ["No planner has runs in both folders: nothing to pair.", ""]
+    header = ["measure", "group", "pairs (unpaired after / before)", "mean before", "mean after",
+              "d = after − before", "95 % CI (t)", "95 % CI (bootstrap)", "W / T / L", "p (t)", "significant?"]
+    summary = []
+    for p in both:
+        md += [f"### {F.planner_label(p)} (`{p}`)", ""] + md_table(header, before_after_rows(after, before, p)) + [""]
+        s = S.paired_stats(S.pair_before_after(after, before, p).diffs())
+        if s.n:
+            summary.append(f"{F.planner_label(p)} {s.mean:+.3f} {fmt_ci(s.ci_t)} over {s.n} pairs"
+                           + {True: " (significant)", False: " (not significant)", None: " (too few pairs)"}[s.significant])
+    md += [f"- Final ratio, all maps, after − before: {'; '.join(summary) if summary else 'no pairs'}.", ""]
+    return md

@@ -358,18 +358,42 @@ def trajectory_snapshots(world, rows: Sequence[tuple[str, dict | None]], png: st
 
 
 # --------------------------------------------------------------------------------------------
-# fig:computation_cost
+# fig:computation_cost (the paper's Fig. 7)
 # --------------------------------------------------------------------------------------------
+def local_by_horizon(records: Sequence[dict]) -> dict[str, dict[int, np.ndarray]]:
+    """Planner -> {local horizon H [steps]: solve times [s]} from the records' ``local_solves``
+    rows ``[t, H, iterations, solve_time, status]`` (HIMoS-like planners since issue 15; older
+    records and MCTS have none)."""
+    out: dict[str, dict[int, list]] = defaultdict(lambda: defaultdict(list))
+    for r in records:
+        for row in r.get("local_solves") or []:
+            out[r["planner"]][int(row[1])].append(float(row[3]))
+    return {p: {h: np.asarray(v, dtype=float) for h, v in sorted(hs.items())} for p, hs in sorted(out.items())}
+
+
+def _global_calls(records: Sequence[dict], global_planner: str) -> np.ndarray:
+    calls = [c for r in records if r["planner"] == global_planner for c in (r.get("global_calls") or [])]
+    return np.asarray(calls, dtype=float).reshape(-1, 4)
+
+
 def computation_cost(records: Sequence[dict], global_planner: str, png: str | Path,
                      exec_horizon_s: float | None = None) -> tuple[Path, list[str], dict]:
-    """(a) local-planner solve-time histogram per planner; (b) global solve-time distribution of
-    ``global_planner``; (c) its solve time against |V_opt| and D_rem.  Returns stats too."""
+    """The paper's Fig. 7 (global planner computation cost) with the local planner's solve times:
+    (a) local-planner solve-time distribution per planner; (b) global solve-time distribution of
+    ``global_planner``; (c) its time-cost surface over active nodes |V_opt| and remaining budget
+    D_rem (median solve time per bin); (d) solve time against |V_opt| and (e) against D_rem (calls
+    and binned median); (f) local solve time against the local horizon H.  Returns stats too:
+    ``local`` (per planner n/mean/p95), ``global`` (n/mean/p95/max/fraction <= 1.5 s/runs) and
+    ``surface`` (:func:`.stats.cost_surface`, 4 x 4 bins, for the report's table)."""
     from matplotlib.colors import LogNorm
+    from matplotlib.ticker import MaxNLocator
+
+    from himos_sim.experiments.stats import binned_median, cost_surface
 
     notes: list[str] = []
-    stats: dict = {"local": {}, "global": None}
-    fig = _figure(16.0, 5.0)
-    axes = [fig.add_axes((0.05 + k * 0.315, 0.14, 0.25, 0.74)) for k in range(3)]
+    stats: dict = {"local": {}, "global": None, "surface": None}
+    fig = _figure(16.0, 10.0)
+    axes = [fig.add_axes((0.06 + k * 0.31, 0.56 - row * 0.48, 0.23, 0.36)) for row in (0, 1) for k in range(3)]
     # (a) local
     ax = axes[0]
     local = defaultdict(list)
@@ -404,18 +428,24 @@ def computation_cost(records: Sequence[dict], global_planner: str, png: str | Pa
     else:
         _empty(ax, "no local-planner solve times recorded")
         notes.append("No local-planner solve times were recorded.")
-    # global calls
-    calls = [c for r in records if r["planner"] == global_planner for c in (r.get("global_calls") or [])]
-    arr = np.asarray(calls, dtype=float).reshape(-1, 4)
-    ax_h, ax_s = axes[1], axes[2]
-    ax_h.set_title(f"(b) global planner ({planner_label(global_planner)}): solve time", fontsize=11)
-    ax_h.set_xlabel("solve time per global call [s]")
+    # global calls: (b) distribution, (c) surface, (d) and (e) against each variable
+    arr = _global_calls(records, global_planner)
+    ax_h, ax_s, ax_n, ax_d, ax_l = axes[1], axes[2], axes[3], axes[4], axes[5]
+    gname = planner_label(global_planner)
+    ax_h.set_title(f"(b) global planner ({gname}): solve-time distribution", fontsize=11)
+    ax_h.set_xlabel("wall time per global call [s]")
     ax_h.set_ylabel("number of calls")
-    ax_h.grid(alpha=0.3)
-    ax_s.set_title("(c) global solve time vs |V_opt| and D_rem", fontsize=11)
+    ax_s.set_title("(c) time-cost surface: median solve time", fontsize=11)
     ax_s.set_xlabel("active nodes |V_opt|")
     ax_s.set_ylabel("remaining distance budget D_rem [m]")
-    ax_s.grid(alpha=0.3)
+    ax_n.set_title("(d) global solve time vs active nodes", fontsize=11)
+    ax_n.set_xlabel("active nodes |V_opt|")
+    ax_d.set_title("(e) global solve time vs remaining budget", fontsize=11)
+    ax_d.set_xlabel("remaining distance budget D_rem [m]")
+    for a in (ax_n, ax_d):
+        a.set_ylabel("global solve time [s] (log scale)")
+    for a in (ax_h, ax_s, ax_n, ax_d):
+        a.grid(alpha=0.3)
     if len(arr):
         st = arr[:, 3]
         p95 = float(np.percentile(st, 95))
@@ -423,23 +453,59 @@ def computation_cost(records: Sequence[dict], global_planner: str, png: str | Pa
         stats["global"] = {"planner": global_planner, "n": int(st.size), "mean": float(st.mean()),
                            "p95": p95, "max": float(st.max()), "frac_le_1_5": frac15,
                            "runs": sum(1 for r in records if r["planner"] == global_planner and r.get("global_calls"))}
+        stats["surface"] = cost_surface(arr, 4)
         ax_h.hist(st, bins=40, color=planner_colour(global_planner), alpha=0.85,
                   label=f"{st.size} calls, mean {st.mean():.2f} s, {100 * frac15:.0f} % ≤ 1.5 s")
-        from matplotlib.ticker import MaxNLocator
-
         ax_h.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax_h.axvline(p95, color="k", ls="--", lw=1, label=f"95th percentile: {p95:.2f} s")
         ax_h.set_ylim(0, ax_h.get_ylim()[1] * 1.3)
         ax_h.legend(loc="upper right", fontsize=8, framealpha=0.9)
         pos = st[st > 0]
-        norm = LogNorm(vmin=max(float(pos.min()), 1e-4), vmax=max(float(st.max()), float(pos.min()) * 1.01)) \
-            if pos.size else None
-        order = np.argsort(st)
-        sc = ax_s.scatter(arr[order, 1], arr[order, 2], c=np.clip(st[order], norm.vmin if norm else 0, None),
-                          cmap="viridis", norm=norm, s=16, edgecolors="k", linewidths=0.2)
-        fig.colorbar(sc, ax=ax_s, fraction=0.05, pad=0.02, label="global solve time [s] (log colour)")
+        floor = max(float(pos.min()), 1e-4) if pos.size else 1e-4
+        # (c) the surface: the median over 10 x 10 equal-width bins (blank = no call there); the
+        # calls themselves as small dots, so that a bin's support is visible.
+        surf = cost_surface(arr, 10)
+        med = np.clip(surf.median, floor, None)
+        # the colour spans the bins' medians (not the single calls' range, which would wash it out)
+        lo_m, hi_m = float(np.nanmin(med)), float(np.nanmax(med))
+        mesh = ax_s.pcolormesh(surf.node_edges, surf.drem_edges, np.ma.masked_invalid(med).T, cmap="viridis",
+                               norm=LogNorm(vmin=lo_m, vmax=max(hi_m, lo_m * 1.01)), shading="flat")
+        ax_s.scatter(arr[:, 1], arr[:, 2], s=2, c="k", alpha=0.35, linewidths=0)
+        cax = fig.add_axes((0.06 + 2 * 0.31 + 0.235, 0.56, 0.009, 0.36))
+        fig.colorbar(mesh, cax=cax, label="median solve time [s]")
+        for a, col, what in ((ax_n, 1, "|V_opt|"), (ax_d, 2, "D_rem")):
+            a.scatter(arr[:, col], np.clip(st, floor, None), s=6, color=planner_colour(global_planner), alpha=0.35,
+                      linewidths=0, label=f"{st.size} calls")
+            cx, my, cnt = binned_median(arr[:, col], st, 8)
+            a.plot(cx, np.clip(my, floor, None), color="k", marker="o", ms=4, lw=1.4,
+                   label=f"median per {what} bin (8 equal-width bins)")
+            a.set_yscale("log")
+            a.legend(loc="upper left", fontsize=8, framealpha=0.9)
     else:
-        for a in (ax_h, ax_s):
-            _empty(a, f"no global-planner calls of {planner_label(global_planner)} recorded")
-        notes.append(f"No global-planner calls of {planner_label(global_planner)} were recorded.")
+        for a in (ax_h, ax_s, ax_n, ax_d):
+            _empty(a, f"no global-planner calls of {gname} recorded")
+        notes.append(f"No global-planner calls of {gname} were recorded.")
+    # (f) local solve time against the horizon H of the solve
+    byh = local_by_horizon(records)
+    ax_l.set_title("(f) local solve time vs horizon H", fontsize=11)
+    ax_l.set_xlabel("local horizon H [steps]")
+    ax_l.set_ylabel("solve time [s]")
+    ax_l.grid(alpha=0.3)
+    if byh:
+        hnames = ordered_planners(byh)
+        width = 0.8 / len(hnames)
+        for j, p in enumerate(hnames):
+            hs = sorted(byh[p])
+            xs = np.array(hs, dtype=float) + (j - (len(hnames) - 1) / 2) * width
+            med = [float(np.median(byh[p][h])) for h in hs]
+            p95 = [float(np.percentile(byh[p][h], 95)) for h in hs]
+            c = planner_colour(p, hnames)
+            ax_l.plot(xs, med, color=c, marker="o", ms=4, lw=1.4, label=f"{planner_label(p)}: median")
+            ax_l.plot(xs, p95, color=c, marker="v", ms=4, lw=1.0, ls="--", label=f"{planner_label(p)}: 95th percentile")
+        ax_l.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax_l.set_ylim(bottom=0)
+        ax_l.legend(loc="upper left", fontsize=7.5, framealpha=0.9)
+    else:
+        _empty(ax_l, "no per-solve horizons recorded\n(records from before issue 15, or no HIMoS runs)")
+        notes.append("(f) is empty: the records carry no per-solve horizons (`local_solves`).")
     return _save(fig, Path(png)), notes, stats

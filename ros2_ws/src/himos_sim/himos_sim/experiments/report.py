@@ -5,24 +5,34 @@ Writes next to the run files:
 * ``performance_curves.png`` - fig:performance_curves: (a-c) confirmation ratio vs mission time
   per difficulty class at the protocol budget (mean line, 95 % t confidence band of the mean, every
   planner); (d) final ratio vs budget on those of the two hardest maps that were run at several budgets.
-* ``trajectory_snapshots.png`` - fig:trajectory_analysis (left): HIMoS and MCTS at 500/1500/2500 s
-  on a hard map, over the ground truth (from budget >= 2500 s runs if there are any, else the
-  longest; the caption says which).
-* ``computation_cost.png`` - fig:computation_cost: local-planner solve-time histogram, global-planner
-  solve-time distribution, and global solve time against active nodes and remaining budget.
+* ``trajectory_snapshots.png`` - fig:trajectory_analysis (left; the paper's Fig. 6): HIMoS and MCTS
+  at 500/1500/2500 s on a hard map, over the ground truth (the 2500 s sweep runs if there are any,
+  else the shortest budget above, else the longest; the caption says which).
+* ``computation_cost.png`` - fig:computation_cost (the paper's Fig. 7): local-planner solve-time
+  histogram, global-planner solve-time distribution, its time-cost surface over active nodes and
+  remaining budget, solve time against each of the two, and local solve time against the horizon.
 * ``ablations.png`` - only if the folder has ablation runs: full HIMoS against each ablation on
   the same runs (ratio vs time, final ratio per map).  The ablations stay out of the other figures
   and tables, which compare the planners.
 * ``report.md`` - the figures, the planner x difficulty table of the final ratio (mean +- std, n),
   the budget-sweep table, the paired differences of each planner against HIMoS (per class, overall
-  and per sweep budget: mean, t and bootstrap 95 % CIs, W/T/L, p-values, significance) and the
+  and per sweep budget: mean, t and bootstrap 95 % CIs, W/T/L, p-values, significance; the same at
+  1000 s and 1500 s within the 2000 s runs and for the mean ratio over the mission) and the
   paper's claims judged confirmed/refuted/undecided (:mod:`.stats`, :mod:`.claims`), compute-cost
-  numbers, ablations (only if ablation runs exist) and the failed runs, after a header naming the
-  commit(s), time span, load and MCTS setting of the runs.
+  numbers and the global planner's time-cost table, ablations (only if ablation runs exist), the
+  before / after pairing against an earlier folder (``--before``) and the failed runs, after a
+  header naming the commit(s), time span, load and MCTS setting of the runs.
 * ``runs.csv`` - one row per run (final numbers, commit, wall time; no timelines), small enough to
   commit with the figures.
 
 Missing planners or runs never stop the report: the figures and tables say what is missing.
+
+**Byte for byte.**  The outputs depend on the run files (and the code) only: no wall-clock time,
+the folder named relative to the repository, every set iterated sorted, the bootstrap seeded,
+and the PNGs saved without matplotlib's version string (:func:`.figures._save`); so ``himos report``
+on an unchanged folder rewrites every file with the same bytes (issue 24; a test checks it).  The
+header's MCTS setting is read from the current parameter file, so it is the same code that must
+regenerate the report.
 """
 from __future__ import annotations
 
@@ -90,8 +100,11 @@ def _pair_key(r: dict) -> tuple:
 
 
 def pick_trajectory_runs(ok: Sequence[dict]) -> dict | None:
-    """The map/start/seed/budget for the snapshots: HIMoS and MCTS both present if possible, a hard
-    map (the most fragmented first), budget 2500 s (else the smallest above, else the longest)."""
+    """The map/start/seed/budget for the snapshots of the paper's Fig. 6: HIMoS and MCTS (the
+    faithful ``mcts`` if it ran, never displaced by ``mcts_cheap``) both present if possible, a hard
+    map, budget 2500 s (else the smallest above, else the longest), then the most fragmented map
+    and the lowest start.  In the protocol the 2500 s runs are the sweep's on the two hardest maps,
+    so those come first when present; a 3000 s pair still has its 500/1500/2500 s snapshots."""
     try:
         hard_rank = {m: i for i, m in enumerate(hardest_maps(4, records_suite(ok)))}
     except Exception:                                   # maps not shipped: rank by class only
@@ -293,7 +306,7 @@ def _performance_lines(root: Path, compared, main, sweep, budget, sweep_maps, ex
     """fig:performance_curves, the final-ratio tables and the paired statistics."""
     png1, notes1 = F.performance_curves(main, sweep, budget or PROTOCOL_BUDGET_S, sweep_maps,
                                         root / PNG_NAMES[0], expected_planners=expected)
-    md = ["## Confirmation ratio against mission time and budget (fig:performance_curves)", "",
+    md = ["## Confirmation ratio against mission time and budget (fig:performance_curves, the paper's Fig. 5)", "",
            f"![performance curves]({png1.name})", "",
            f"(a-c) Confirmation ratio (sampled / total targets) against mission time under a fixed "
            f"{(budget or PROTOCOL_BUDGET_S):g} s budget per difficulty class: mean over the runs (line), "
@@ -326,7 +339,7 @@ def _performance_lines(root: Path, compared, main, sweep, budget, sweep_maps, ex
 
 def _trajectory_lines(root: Path, ok) -> list[str]:
     """fig:trajectory_analysis (left): HIMoS and MCTS snapshots on one map."""
-    md = ["## Trajectory evolution (fig:trajectory_analysis, left)", ""]
+    md = ["## Trajectory evolution (fig:trajectory_analysis, left; the paper's Fig. 6)", ""]
     pick = pick_trajectory_runs(ok)
     png3 = root / PNG_NAMES[1]
     if pick is None:
@@ -357,6 +370,9 @@ def _trajectory_lines(root: Path, ok) -> list[str]:
                    f"{pick['start_index']}, over the ground truth (sand, hard substrate, coral regions; dots = "
                    f"targets, red crosses = targets sampled by then; trajectory coloured by mission time). "
                    + "; ".join(rows_text) + ".")
+        if pick["budget_s"] == 2500.0 and pick["map"] in swept_maps(ok):
+            caption += (" These are the 2500 s runs of the budget sweep (the paper shows a 2500 s mission on a "
+                        "challenging map).")
         if scaled:
             caption += (f" No runs of 2500 s or longer were found, so the longest available runs "
                         f"({pick['budget_s']:g} s) are shown at 20/60/100 % of their budget instead of "
@@ -371,18 +387,39 @@ def _trajectory_lines(root: Path, ok) -> list[str]:
     return md
 
 
+def cost_surface_table(surface) -> tuple[list[str], list[list[str]]]:
+    """Fig. 7's time-cost surface in numbers: rows = |V_opt| bins, columns = D_rem bins (equal width
+    over the calls' range), cells = median global solve time [s] (number of calls)."""
+    nb = len(surface.drem_edges) - 1
+    # no '|' in a markdown cell, so not "|V_opt|"
+    header = ["active nodes ↓ / D_rem [m] →"] + [f"{surface.drem_edges[j]:.0f}-{surface.drem_edges[j + 1]:.0f}" for j in range(nb)]
+    rows = []
+    for i in range(len(surface.node_edges) - 1):
+        rows.append([f"{surface.node_edges[i]:.0f}-{surface.node_edges[i + 1]:.0f}"] + [
+            "-" if not surface.count[i, j] else f"{surface.median[i, j]:.3f} s ({surface.count[i, j]})"
+            for j in range(nb)])
+    return header, rows
+
+
 def _cost_lines(root: Path, ok, compared, planners, params) -> list[str]:
-    """fig:computation_cost: local and global solve times."""
+    """fig:computation_cost (the paper's Fig. 7): the global planner's cost against active nodes and
+    remaining budget, with the local planner's solve times."""
     gp = "himos" if any(r["planner"] == "himos" for r in ok) else next(
         (p for p in planners if p.startswith("himos")), "himos")
     horizon = params.local_planner.n_exec * params.vehicle.dt if params is not None else None
     png4, notes4, cost = F.computation_cost(compared, gp, root / PNG_NAMES[2], exec_horizon_s=horizon)
-    md = ["## Planner computation cost (fig:computation_cost)", "", f"![computation cost]({png4.name})", "",
-           "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
-           "N_exec steps; MCTS: one tree search per step), all runs of the compared planners (not the ablations). (b) Wall time of every "
-           f"global-planner call of {F.planner_label(gp)}; (c) the same against the number of active nodes "
-           "|V_opt| and the remaining distance budget D_rem of the call." + (" " + " ".join(notes4) if notes4 else ""),
-           ""]
+    md = ["## Planner computation cost (fig:computation_cost, the paper's Fig. 7)", "",
+          f"![computation cost]({png4.name})", "",
+          "(a) Wall time of every local decision (HIMoS / With Prior: one receding-horizon NLP solve per "
+          "N_exec steps; MCTS: one tree search per step), all runs of the compared planners (not the ablations). "
+          f"(b) Wall time of every global-planner call of {F.planner_label(gp)} (the paper's Fig. 7, left); "
+          "(c) its time-cost surface over the number of active nodes |V_opt| and the remaining distance budget "
+          "D_rem of the call (Fig. 7, right): median solve time per bin of a 10 x 10 equal-width grid over the "
+          "calls' range, blank where no call fell, the calls as dots; (d), (e) the solve time of every call "
+          "against |V_opt| and against D_rem, with the median per bin; (f) the local solve time against the "
+          "horizon H of the solve (median and 95th percentile per H; HIMoS's H comes from T_local). Wall "
+          "times on the machine of the header, under its load." + (" " + " ".join(notes4) if notes4 else ""),
+          ""]
     for pl, s in cost["local"].items():
         md.append(f"- {F.planner_label(pl)} local solve: mean {s['mean']:.3f} s, 95th percentile "
                   f"{s['p95']:.3f} s over {s['n']} solves.")
@@ -392,6 +429,11 @@ def _cost_lines(root: Path, ok, compared, planners, params) -> list[str]:
                   f"{g['mean']:.3f} s, 95th percentile {g['p95']:.3f} s, max {g['max']:.3f} s; "
                   f"{100 * g['frac_le_1_5']:.1f} % of the calls finish within 1.5 s (paper: 95 %).")
     md.append("")
+    if cost.get("surface") is not None:
+        md += [f"Time-cost surface of panel (c) in numbers, 4 x 4 equal-width bins: median wall time of "
+               f"{F.planner_label(gp)}'s global calls (number of calls) by active nodes (rows) and remaining "
+               f"distance budget (columns):", ""]
+        md += C.md_table(*cost_surface_table(cost["surface"])) + [""]
     return md
 
 
@@ -409,8 +451,18 @@ def _failed_lines(failed) -> list[str]:
     return md
 
 
-def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path:
-    """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path."""
+def _before_lines(ok, before_dir: Path | None) -> list[str]:
+    """Each planner here against the same planner in ``before_dir`` (``--before``)."""
+    if before_dir is None:
+        return []
+    before = [r for r in load_records(before_dir) if not r.get("error")]
+    return C.before_after_lines(ok, before, folder_label(before_dir))
+
+
+def write_report(results_dir: str | Path, budget_s: float | None = None,
+                 before_dir: str | Path | None = None) -> Path:
+    """Write ``report.md`` and the PNGs into ``results_dir``; returns the report path.  With
+    ``before_dir``, a before / after section pairs each planner with its runs there."""
     from himos_core.params import load_params
 
     root = Path(results_dir)
@@ -435,6 +487,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None) -> Path
           + _trajectory_lines(root, ok)
           + _cost_lines(root, ok, compared, planners, params)
           + _ablation_lines(ok, root)
+          + _before_lines(ok, None if before_dir is None else Path(before_dir))
           + _failed_lines(failed))
     write_runs_csv(recs, root / RUNS_CSV)
     out = root / REPORT_NAME
@@ -451,6 +504,9 @@ def add_subcommand(sub) -> None:
     p.add_argument("--budget", type=float, default=None,
                    help="budget [s] of the ratio-vs-time panels and the table (default: 2000 if there "
                         "are such runs, else the budget with the most runs)")
+    p.add_argument("--before", metavar="DIR", default=None,
+                   help="an earlier results folder (e.g. results/paper_before): pair each planner with "
+                        "its runs there on the same map, start, budget and seed (before / after section)")
     p.set_defaults(func=main)
 
 
@@ -459,8 +515,12 @@ def main(args: argparse.Namespace) -> int:
     if not root.is_dir():
         print(f"himos report: {root}: no such folder", file=sys.stderr)
         return 2
+    before = getattr(args, "before", None)
+    if before is not None and not Path(before).is_dir():
+        print(f"himos report: --before {before}: no such folder", file=sys.stderr)
+        return 2
     try:
-        out = write_report(root, args.budget)
+        out = write_report(root, args.budget, before)
     except OSError as exc:
         print(f"himos report: cannot write into {root} ({exc.strerror or exc})", file=sys.stderr)
         return 2

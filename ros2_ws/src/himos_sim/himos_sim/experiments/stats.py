@@ -67,6 +67,32 @@ def ratio_at(rec: dict, t: float) -> float:
     return float(tl[max(i, 0), 1]) / max(int(rec.get("total_targets") or 0), 1)
 
 
+def final_ratio(rec: dict) -> float:
+    """The run's final confirmation ratio (what the paired tables compare unless told otherwise)."""
+    return float(rec["ratio"])
+
+
+def mean_ratio_over_mission(rec: dict, budget_s: float | None = None) -> float:
+    """Area under the run's ratio-time curve divided by the budget: the mean confirmation ratio
+    over the mission, (1/B) * integral_0^B ratio(t) dt, in [0, 1].
+
+    The curve is the step function of :func:`ratio_at` (each timeline row held until the next, the
+    last until B), the curve Fig. 5a-c draws; with the 10 s timeline it is a lower bound of the
+    continuous count by at most one row's increase per 10 s.  A planner that gets to the same final
+    ratio sooner has the larger value, which the final ratio alone does not show."""
+    b = float(rec["budget_s"] if budget_s is None else budget_s)
+    tl = np.asarray(rec["timeline"], dtype=float).reshape(-1, 2)
+    if not len(tl) or b <= 0:
+        return math.nan
+    t = np.clip(tl[:, 0], 0.0, b)
+    # Step segments [t_i, t_{i+1}) hold row i; before the first row, the first row's value
+    # (the timeline starts at t = 0, so this only matters for a malformed record).
+    edges = np.append(t, b)
+    widths = np.diff(edges)
+    area = float(np.sum(widths * tl[:, 1])) + float(t[0] * tl[0, 1])
+    return area / b / max(int(rec.get("total_targets") or 0), 1)
+
+
 # --------------------------------------------------------------------------------------------
 # Pairing and paired differences
 # --------------------------------------------------------------------------------------------
@@ -205,9 +231,13 @@ class Comparison:
         return self.pairing.planner
 
 
-def compare(runs: Sequence[dict], planner: str, reference: str = REFERENCE, group="all") -> Comparison:
+def compare(runs: Sequence[dict], planner: str, reference: str = REFERENCE, group="all",
+            value: Callable[[dict], float] = final_ratio) -> Comparison:
+    """``planner`` against ``reference`` on paired runs; ``d = value(P run) - value(reference run)``
+    (default: the final ratio; e.g. ``lambda r: ratio_at(r, 1000.0)`` or
+    :func:`mean_ratio_over_mission`)."""
     pairing = pair_runs(runs, planner, reference)
-    return Comparison(group, pairing, paired_stats(pairing.diffs()))
+    return Comparison(group, pairing, paired_stats(pairing.diffs(value)))
 
 
 def classes_of(runs: Iterable[dict]) -> list[str]:
@@ -215,13 +245,117 @@ def classes_of(runs: Iterable[dict]) -> list[str]:
     return [c for c in CLASS_ORDER if c in present] + sorted(present - set(CLASS_ORDER))
 
 
-def by_class(runs: Sequence[dict], planners: Sequence[str], reference: str = REFERENCE) -> list[Comparison]:
+def by_class(runs: Sequence[dict], planners: Sequence[str], reference: str = REFERENCE,
+             value: Callable[[dict], float] = final_ratio) -> list[Comparison]:
     """Each planner against ``reference`` per difficulty class and over all runs (``'all'``)."""
     out = []
     for g in classes_of(runs) + ["all"]:
         sub = runs if g == "all" else [r for r in runs if r["difficulty"] == g]
-        out += [compare(sub, p, reference, g) for p in planners if p != reference]
+        out += [compare(sub, p, reference, g, value) for p in planners if p != reference]
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Before / after: the same planner at two commits (issue 24)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BeforeAfter:
+    """The runs of ``planner`` in the *after* set paired with the runs of the same planner name in
+    the *before* set by :func:`pair_key` (same map, start index, budget, seed).  A key whose two
+    runs disagree on the map's target count or on the start pose is not the same mission (the map
+    file or the start poses changed between the commits): counted in ``mismatched``, not paired."""
+
+    planner: str
+    pairs: tuple[tuple[dict, dict], ...]   # (after run, before run), sorted by key
+    unpaired_after: int
+    unpaired_before: int
+    mismatched: int
+
+    def diffs(self, value: Callable[[dict], float] = final_ratio) -> np.ndarray:
+        """``value(after) - value(before)`` per pair: positive = the after commit did better."""
+        return np.array([value(a) - value(b) for a, b in self.pairs], dtype=float)
+
+
+def _same_mission(a: dict, b: dict) -> bool:
+    if a.get("total_targets") is not None and b.get("total_targets") is not None \
+            and int(a["total_targets"]) != int(b["total_targets"]):
+        return False
+    sa, sb = a.get("start"), b.get("start")
+    return sa is None or sb is None or bool(np.allclose(np.asarray(sa, float), np.asarray(sb, float), atol=1e-6))
+
+
+def pair_before_after(after: Iterable[dict], before: Iterable[dict], planner: str) -> BeforeAfter:
+    """Pair ``planner``'s runs of ``after`` with ``planner``'s runs of ``before`` (same name only:
+    a planner is never paired with another setting of itself, e.g. ``mcts`` with ``mcts_cheap``)."""
+    def index(runs):
+        out: dict[tuple, dict] = {}
+        for r in sorted(runs, key=lambda r: str(r.get("key", ""))):
+            if r["planner"] == planner:
+                out.setdefault(pair_key(r), r)
+        return out
+
+    a, b = index(after), index(before)
+    common = sorted(set(a) & set(b), key=repr)
+    same = [k for k in common if _same_mission(a[k], b[k])]
+    return BeforeAfter(planner, tuple((a[k], b[k]) for k in same), len(set(a) - set(b)),
+                       len(set(b) - set(a)), len(common) - len(same))
+
+
+# --------------------------------------------------------------------------------------------
+# The global planner's time-cost surface (Fig. 7)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CostSurface:
+    """Global-planner solve times binned over active nodes |V_opt| (rows) and remaining budget
+    D_rem (columns): equal-width bins over the calls' range, the last bin closed on the right."""
+
+    node_edges: np.ndarray                 # n_bins + 1 edges
+    drem_edges: np.ndarray
+    median: np.ndarray                     # [node bin, D_rem bin] median solve time [s]; NaN if empty
+    count: np.ndarray                      # calls per bin
+
+
+def _edges(v: np.ndarray, n_bins: int) -> np.ndarray:
+    lo, hi = float(v.min()), float(v.max())
+    if hi <= lo:                           # a single value: one bin of width 1 around it
+        lo, hi = lo - 0.5, hi + 0.5
+    return np.linspace(lo, hi, n_bins + 1)
+
+
+def _bin(v: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    return np.clip(np.searchsorted(edges, v, side="right") - 1, 0, len(edges) - 2)
+
+
+def cost_surface(calls: np.ndarray, n_bins: int = 4) -> CostSurface:
+    """``calls``: rows ``[t, |V_opt|, D_rem, solve time]`` (the run records' ``global_calls``)."""
+    arr = np.asarray(calls, dtype=float).reshape(-1, 4)
+    if not len(arr):
+        e = np.zeros(n_bins + 1)
+        return CostSurface(e, e, np.full((n_bins, n_bins), np.nan), np.zeros((n_bins, n_bins), int))
+    ne, de = _edges(arr[:, 1], n_bins), _edges(arr[:, 2], n_bins)
+    i, j = _bin(arr[:, 1], ne), _bin(arr[:, 2], de)
+    med = np.full((n_bins, n_bins), np.nan)
+    cnt = np.zeros((n_bins, n_bins), int)
+    for a in range(n_bins):
+        for b in range(n_bins):
+            sel = arr[(i == a) & (j == b), 3]
+            cnt[a, b] = sel.size
+            if sel.size:
+                med[a, b] = float(np.median(sel))
+    return CostSurface(ne, de, med, cnt)
+
+
+def binned_median(x: Sequence[float], y: Sequence[float], n_bins: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres of equal-width bins of ``x``, the median of ``y`` in each and the count (empty bins
+    dropped): the trend line of Fig. 7's solve time against |V_opt| and against D_rem."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not x.size:
+        return np.zeros(0), np.zeros(0), np.zeros(0, int)
+    e = _edges(x, n_bins)
+    k = _bin(x, e)
+    keep = [b for b in range(n_bins) if np.any(k == b)]
+    return (np.array([(e[b] + e[b + 1]) / 2 for b in keep]), np.array([float(np.median(y[k == b])) for b in keep]),
+            np.array([int(np.sum(k == b)) for b in keep]))
 
 
 def by_budget(runs: Sequence[dict], planners: Sequence[str], reference: str = REFERENCE) -> list[Comparison]:
