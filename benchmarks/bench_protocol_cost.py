@@ -15,15 +15,17 @@ paper's 100 s of wall clock).  The projection assumes a cold route cache (every 
 its own map, start and budget; a rerun would read its routes from the cache).
 
     .venv/bin/python benchmarks/bench_protocol_cost.py results/paper_before [more folders]
-        [--planner-map mcts=mcts_cheap] [--workers 2] [--bench-args "--starts 0,1 --no-sweep"]
+        [--planner-map mcts=mcts_cheap] [--workers 2] ["--bench-args=--starts 0,1 --no-sweep"]
 
 ``--bench-args`` may be given more than once: the selections are flown into one folder, so their
 union is projected (a run two selections share counts once).  The reference campaign of issue 24,
 the protocol with its ablations and the MCTS check::
 
-    .venv/bin/python benchmarks/bench_protocol_cost.py <folders> --bench-args "" \
-        --bench-args "--planners himos_no_scout,himos_no_samp,himos_fixed_horizon --maps hard --no-sweep" \
-        --bench-args "--mcts-check" --planner-map himos_no_scout=himos ...
+    .venv/bin/python benchmarks/bench_protocol_cost.py <folders> --bench-args= \
+        "--bench-args=--planners himos_no_scout,himos_no_samp,himos_fixed_horizon --maps hard --no-sweep" \
+        --bench-args=--mcts-check --planner-map himos_no_scout=himos ...
+
+(the ``=`` form: a value that starts with ``--`` would otherwise be taken for an option).
 
 ``--planner-map mcts=mcts_cheap`` projects a planner that has no runs yet from another one's
 rate (say so when quoting the figure).  Prints a line per planner and the total; writes
