@@ -329,6 +329,106 @@ def test_compiled_op_moves_contain_no_fused_multiply_add():
             assert not any(op in asm for op in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")), name
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_ils_takes_the_numpy_searchs_path_with_end_costs_and_candidate_lists(seed):
+    """The compiled local search (one call per descent) and the compiled GRASP construction (the
+    restricted candidate list and its draw in numpy between compiled steps) against the numpy
+    search: with node costs split onto the edges and the path end (t_local_mode 'dynamics', as
+    time_budget.op_costs builds them), with lists of 1 to 6 nodes and more GRASP starts."""
+    from himos_planning.global_planner.time_budget import op_costs
+
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(20, 400))
+    pts = rng.uniform(0, 50, (n, 2))
+    r = rng.uniform(0, 4, n) * (rng.random(n) < 0.7)
+    start = rng.uniform(0, 50, 2)
+    dwell = np.floor(rng.uniform(0, 8, n) * (rng.random(n) < 0.6) / 0.5) * 0.5
+    reach = np.hypot(*(pts - start).T) / 0.5
+    c_start, c_edge, c_end = op_costs(reach, dwell, np.hypot(*(pts[:, None] - pts[None, :]).transpose(2, 0, 1)), 0.5)
+    budget = float(rng.uniform(30, 500))
+    for rcl, starts in ((1, 2), (3, 2), (6, 4)):
+        kw = dict(max_iterations=P.ils_max_iterations, patience=P.ils_patience, grasp_starts=starts,
+                  rcl_size=rcl, perturb_max=P.perturb_max, work_budget=15e6, time_cap=60.0,
+                  dist=c_edge, start_dist=c_start, end_cost=c_end)
+        a = solve_op(start, pts, r, budget, np.random.default_rng(seed), compiled=True, **kw)
+        b = solve_op(start, pts, r, budget, np.random.default_rng(seed), compiled=False, **kw)
+        assert _same_result(a, b), (n, budget, rcl)
+        assert a.route.size > 0
+
+
+def test_compiled_sums_and_gathers_equal_numpy_bit_for_bit():
+    """op_kernels.pairwise_sum is numpy's summation order (route lengths and rewards of the ILS),
+    gather is numpy's two-step fancy indexing, values and memory order (the GP's Cholesky and
+    triangular solve take another LAPACK path on another order)."""
+    from himos_planning.global_planner import op_kernels
+
+    rng = np.random.default_rng(5)
+    for t in range(3000):
+        n = int(rng.integers(0, 2500)) if t % 10 == 0 else int(rng.integers(0, 300))
+        a = rng.uniform(0, 10, n) * 10.0 ** rng.uniform(-3, 3)
+        assert op_kernels.pairwise_sum(a) == float(a.sum()), n
+    E = rng.uniform(0, 5, (302, 302))
+    r = rng.uniform(0, 4, 302)
+    for k in (2, 5, 9, 130, 302):
+        seq = rng.permutation(302)[:k]
+        assert op_kernels.route_length(E, seq) == float(E[seq[:-1], seq[1:]].sum())
+        assert op_kernels.route_reward(r, seq) == float(r[seq].sum())
+    for rows, cols in ((np.sort(rng.choice(302, 40, replace=False)), np.arange(302)),
+                       (np.arange(5), np.sort(rng.choice(302, 17, replace=False))), (np.arange(0), np.arange(3))):
+        ref = E[rows][:, cols]
+        got = op_kernels.gather(E, rows, cols)
+        assert np.array_equal(ref, got)
+        assert (ref.flags.c_contiguous, ref.flags.f_contiguous) == (got.flags.c_contiguous, got.flags.f_contiguous)
+
+
+def test_posterior_equals_the_plain_numpy_formulation():
+    """The planner's posterior (compiled gathers from the all-pairs kernel, the Gram matrix and the
+    cross-covariance factorised and solved in place) against the formulation before issue 23's
+    global-planner work: fancy-indexed copies, nothing overwritten.  Bit for bit."""
+    from himos_planning.global_planner.node_stats import belief_layers
+
+    grid = grid_m(30.0)
+    prob = _surveyed_belief(grid, 3)
+    prob[: grid.size // 3] = 0.5
+    planner = GlobalPlanner(grid, P)
+    planner.plan([3.0, 4.0], prob, 1500.0)              # splits the surveyed part
+    ids, mu, s2 = planner.posterior(prob)
+    g = planner.graph
+    p, v = belief_layers(prob)
+    stats = aggregate_node_stats(g, p, v)
+    micro = stats.ids
+    assert 0 < micro.size < ids.size
+    k_all = sq_exp_kernel(g.centre, g.centre, P.gp_length_scale, P.gp_signal_variance)
+    gp = train_gp(stats.points, stats.rho, stats.nu2, P.gp_length_scale, P.gp_signal_variance, P.gp_prior_mean,
+                  P.gp_jitter, gram=k_all[micro][:, micro])
+    mu_ref, s2_ref = gp.predict(g.centre[ids], cross=k_all[micro][:, ids])
+    assert np.array_equal(ids, g.active_ids())
+    assert np.array_equal(mu, mu_ref) and np.array_equal(s2, s2_ref)
+
+
+def test_marking_a_reach_again_changes_nothing():
+    """serve_plan merges every reached region at every call; marking a region again from the same
+    point (a shortcut) leaves the same state as marking it once, also across a split."""
+    grid = grid_m(12.0)
+    surveyed = np.full(grid.size, 0.97)
+    once, again = GlobalPlanner(grid, P_NOCAP), GlobalPlanner(grid, P_NOCAP)
+    reach = [(0, np.array([0.6, 1.2])), (5, np.array([6.3, 5.1]))]
+    for planner, repeat in ((once, 1), (again, 3)):
+        for i, xy in reach[:1] * repeat:
+            planner.mark_visited(i, xy)
+        d1 = planner.plan([6.0, 6.0], surveyed, 500.0)      # splits macro 0 and 5
+        for i, xy in reach * repeat:
+            planner.mark_visited(i, xy)
+        d2 = planner.plan([6.0, 6.0], surveyed, 400.0)
+        planner.result = (d1, d2)
+    assert np.array_equal(once.visited, again.visited) and once.visited[once.graph.n_macro:].sum() == 2
+    assert once._reach_point.keys() == again._reach_point.keys()
+    for (a, b) in zip(once.result, again.result):
+        assert a.v_next_id == b.v_next_id and np.array_equal(a.route_ids, b.route_ids)
+    again.mark_visited(0, np.array([3.5, 3.5]))             # another point: the full path
+    assert np.array_equal(again._reach_point[0], [3.5, 3.5])
+
+
 def test_op_degenerate_inputs():
     pts = np.array([[3.0, 4.0], [6.0, 8.0]])
     assert solve_op([0, 0], pts, [1.0, 1.0], 4.9).route.size == 0                # nothing in reach

@@ -66,10 +66,14 @@ class GPModel:
     signal_variance: float
     prior_mean: float
 
-    def predict(self, points: np.ndarray, cross: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, points: np.ndarray, cross: np.ndarray | None = None,
+                overwrite_cross: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Posterior (mu, sigma^2) at ``points`` (N x 2); sigma^2 clamped at >= 0.
 
-        ``cross`` may pass the precomputed cross-covariance K_* = k(training, points) (M x N).
+        ``cross`` may pass the precomputed cross-covariance K_* = k(training, points) (M x N);
+        with ``overwrite_cross`` the triangular solve may overwrite it (a Fortran-ordered float64
+        array the caller no longer needs: LAPACK then works in it instead of in a copy, the same
+        call on the same numbers).
         """
         points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         n = points.shape[0]
@@ -79,7 +83,10 @@ class GPModel:
             self.points, points, self.length_scale, self.signal_variance)
         mu = self.prior_mean + ks.T @ self.alpha
         lower, is_lower = self.factor
-        w = solve_triangular(lower, ks, lower=is_lower, trans=0 if is_lower else 1, check_finite=False)
+        overwrite = bool(overwrite_cross and cross is not None and ks.dtype == np.float64
+                         and ks.flags.f_contiguous and ks.flags.writeable)
+        w = solve_triangular(lower, ks, lower=is_lower, trans=0 if is_lower else 1, check_finite=False,
+                             overwrite_b=overwrite)
         var = self.signal_variance - np.einsum("ij,ij->j", w, w)
         return mu, np.maximum(var, 0.0)
 
@@ -90,7 +97,8 @@ def train_gp(points: np.ndarray, rho: np.ndarray, nu2: np.ndarray, length_scale:
     """TrainGP(D): factor K + R + jitter I and solve for (K + R)^-1 (rho - m0).
 
     ``gram`` may pass the precomputed K = k(points, points) (M x M); it is not modified unless
-    ``overwrite_gram`` (a C-ordered float64 array the caller no longer needs: saves a copy).
+    ``overwrite_gram`` (a contiguous float64 array the caller no longer needs: saves a copy; the
+    copy would keep its memory order, and so does the factorisation in place).
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     rho = np.asarray(rho, dtype=np.float64).ravel()
@@ -104,7 +112,8 @@ def train_gp(points: np.ndarray, rho: np.ndarray, nu2: np.ndarray, length_scale:
         return GPModel(points, np.zeros(0), None, length_scale, signal_variance, prior_mean)
     if gram is None:
         a = sq_exp_kernel(points, points, length_scale, signal_variance)
-    elif overwrite_gram and gram.dtype == np.float64 and gram.flags.c_contiguous and gram.flags.writeable:
+    elif (overwrite_gram and gram.dtype == np.float64 and gram.flags.writeable
+          and (gram.flags.c_contiguous or gram.flags.f_contiguous)):
         a = gram
     else:
         a = np.array(gram, dtype=np.float64, copy=True)

@@ -39,6 +39,7 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from himos_core.world.grid import GridSpec
+from himos_planning.global_planner import op_kernels
 
 __all__ = ["Node", "MultiResolutionGraph", "MACRO", "MICRO"]
 
@@ -195,7 +196,7 @@ class MultiResolutionGraph:
         if self.n_all <= self.CACHE_LIMIT:
             if self._dist_all is None:
                 self._dist_all = _pairwise(self.centre, self.centre)
-            return self._dist_all[a][:, b]        # rows, then columns: ~3x faster than np.ix_, same numbers
+            return op_kernels.gather(self._dist_all, a, b)      # = self._dist_all[a][:, b], one compiled pass
         return _pairwise(self.centre[a], self.centre[b])
 
     # -- Alg. 1 lines 2-5 ------------------------------------------------------------------

@@ -9,9 +9,12 @@ Here the greedy insertion, 2-opt, relocate and replace moves are one loop each.
 operations in the same order as the numpy expressions ((a + b) - c, never fused: numba does not
 contract without fastmath), picks the same move (argmin / argmax: the first extremum in row-major
 order, as numpy's), changes the route the same way and adds the same count to the work counter,
-so the ILS takes the same path and stops at the same point.  What stays in numpy: the random
-draws (perturbation, the GRASP restricted candidate list) and route lengths summed over the whole
-route (numpy sums pairwise, a loop sequentially; the last bits would differ).
+so the ILS takes the same path and stops at the same point.  Route lengths and rewards summed
+over the whole route use numpy's own pairwise summation order (:func:`pairwise_sum`; a plain
+loop would differ in the last bits).  A whole descent (:func:`local_search`: insert, 2-opt,
+relocate, insert, replace until nothing changes) is one call, so the ILS pays Python's call
+overhead once per round rather than per move.  What stays in numpy: the random draws
+(perturbation, the GRASP restricted candidate list, which :func:`fill_step` stops for).
 """
 from __future__ import annotations
 
@@ -51,86 +54,17 @@ def _insert_after(route, n, a, x):
 @nb.njit(**_JIT)
 def fill_greedy(E, r, seq, length, budget, cand, eps, overhead):
     """op_solver._Search.fill with rcl = 1: insert the best reward / insertion-cost ratio until
-    none fits.  Returns (route, length, inserted, work, the first cost matrix, whether it is still
-    the route's: nothing was inserted)."""
-    m = cand.size
-    work = 0
-    cost = insertion_costs(E, seq, cand)
-    work += cost.size + overhead
-    n_e = seq.size - 1
-    best_c = np.empty(m)
-    best_pred = np.empty(m, dtype=np.int64)
-    for j in range(m):
-        be = 0
-        for e in range(1, n_e):
-            if cost[e, j] < cost[be, j]:
-                be = e
-        best_c[j] = cost[be, j]
-        best_pred[j] = seq[be]
-    lb = np.full(m, np.inf)
-    alive = np.ones(m, dtype=np.bool_)
-    n_alive = m
-    route = np.empty(seq.size + m, dtype=np.int64)
-    route[:seq.size] = seq
-    n = seq.size
-    inserted = False
-    unsure = np.empty(m, dtype=np.int64)
-    while True:
-        slack = budget - length + eps
-        n_u = 0
-        for j in range(m):
-            if alive[j] and best_c[j] > lb[j] and lb[j] <= slack:
-                unsure[n_u] = j
-                n_u += 1
-        if n_u > 0:
-            cur = route[:n]
-            sc = insertion_costs(E, cur, cand[unsure[:n_u]])
-            work += sc.size + overhead
-            for q in range(n_u):
-                be = 0
-                for e in range(1, n - 1):
-                    if sc[e, q] < sc[be, q]:
-                        be = e
-                j = unsure[q]
-                best_c[j] = sc[be, q]
-                best_pred[j] = cur[be]
-                lb[j] = np.inf
-        # the best ratio among the feasible (np.argmax: the first maximum)
-        jbest = -1
-        rbest = 0.0
-        for j in range(m):
-            if alive[j] and best_c[j] <= slack:
-                ratio = r[cand[j]] / (max(best_c[j], 0.0) + 1e-6)
-                if jbest < 0 or ratio > rbest:
-                    jbest, rbest = j, ratio
-        if jbest < 0:
-            break
-        x, a = cand[jbest], best_pred[jbest]
-        n, b = _insert_after(route, n, a, x)
-        length += best_c[jbest]
-        alive[jbest] = False
-        n_alive -= 1
-        inserted = True
-        if n_alive == 0:
-            break
-        # edges (a, b) -> (a, x), (x, b)
-        e_ax, e_xb = E[a, x], E[x, b]
-        for j in range(m):
-            c = cand[j]
-            c1 = E[a, c] + E[x, c] - e_ax
-            c2 = E[x, c] + E[b, c] - e_xb
-            bc = best_c[j]
-            if best_pred[j] == a:
-                lb[j] = min(lb[j], bc)
-                bc = np.inf
-            if c1 < bc:
-                bc = c1
-                best_pred[j] = a
-            if c2 < bc:
-                bc = c2
-                best_pred[j] = x
-            best_c[j] = bc
-    return route[:n].copy(), length, inserted, work, cost, not inserted
+    none fits (:func:`fill_start`, then :func:`fill_step` without a draw).  Returns (route,
+    length, inserted, work, the first cost matrix, whether it is still the route's: nothing was
+    inserted)."""
+    cost, best_c, best_pred, lb, alive, route, state = fill_start(E, seq, length, cand, overhead)
+    idx = np.empty(cand.size, dtype=np.int64)
+    ratio = np.empty(cand.size)
+    _, length = fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, length, budget, eps, overhead,
+                          -1, 1, idx, ratio)
+    n = state[0]
+    inserted = n > seq.size
+    return route[:n].copy(), length, inserted, state[2], cost, not inserted
 
 
 @nb.njit(**_JIT)
@@ -301,6 +235,271 @@ def replace(E, r, seq, length, budget, cand, ins, eps, gain_eps, overhead):
     return out, True, work
 
 
+
+@nb.njit(**_JIT)
+def _block_sum(a, lo, n):
+    """numpy's pairwise_sum on a[lo:lo + n] for n <= 128: a plain loop from 0.0 below 8 elements,
+    else eight interleaved partial sums, combined as a tree, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    stop = n - n % 8
+    while i < stop:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@nb.njit(**_JIT)
+def pairwise_sum(a):
+    """numpy's sum of a contiguous float64 vector, operation for operation: numpy's pairwise
+    summation splits a vector longer than 128 into halves at a multiple of 8 and adds the two
+    halves' sums; blocks of <= 128 are summed by :func:`_block_sum`.  The recursion runs on an
+    explicit stack (numba's cache does not keep recursive functions safely), so a route length or
+    reward summed here has the bits ``float(a.sum())`` has."""
+    n = a.size
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    seg_lo = np.empty(64, dtype=np.int64)
+    seg_n = np.empty(64, dtype=np.int64)
+    stage = np.zeros(64, dtype=np.int64)
+    vals = np.empty(64)
+    top, nv = 0, 0
+    seg_lo[0], seg_n[0], stage[0] = 0, n, 0
+    while top >= 0:
+        lo, m = seg_lo[top], seg_n[top]
+        if m <= 128:
+            vals[nv] = _block_sum(a, lo, m)
+            nv += 1
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if stage[top] == 0:            # left half first
+            stage[top] = 1
+            top += 1
+            seg_lo[top], seg_n[top], stage[top] = lo, half, 0
+        elif stage[top] == 1:          # then the right half
+            stage[top] = 2
+            top += 1
+            seg_lo[top], seg_n[top], stage[top] = lo + half, m - half, 0
+        else:                          # left + right
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+            top -= 1
+    return vals[0]
+
+
+@nb.njit(**_JIT)
+def route_length(E, seq):
+    """op_solver._Search.length: float(E[seq[:-1], seq[1:]].sum()), numpy's summation order."""
+    el = np.empty(seq.size - 1)
+    for e in range(seq.size - 1):
+        el[e] = E[seq[e], seq[e + 1]]
+    return pairwise_sum(el)
+
+
+@nb.njit(**_JIT)
+def route_reward(r, seq):
+    """op_solver._Search.reward: float(r[seq].sum()), numpy's summation order."""
+    v = np.empty(seq.size)
+    for e in range(seq.size):
+        v[e] = r[seq[e]]
+    return pairwise_sum(v)
+
+
+@nb.njit(**_JIT)
+def unrouted(n, seq, forbid):
+    """op_solver._Search._unrouted: the nodes 0..n-1 not in seq[1:-1] nor in ``forbid``, ascending."""
+    mask = np.ones(n, dtype=np.bool_)
+    for q in range(1, seq.size - 1):
+        mask[seq[q]] = False
+    for q in range(forbid.size):
+        mask[forbid[q]] = False
+    m = 0
+    for j in range(n):
+        if mask[j]:
+            m += 1
+    out = np.empty(m, dtype=np.int64)
+    m = 0
+    for j in range(n):
+        if mask[j]:
+            out[m] = j
+            m += 1
+    return out
+
+
+@nb.njit(**_JIT)
+def local_search(E, r, n, seq, length, budget, forbid, eps, gain_eps, overhead):
+    """op_solver._Search.local_search with the compiled moves, as one call: insert (without
+    ``forbid``), then 2-opt, relocate, insert, replace until neither insert nor replace changes
+    the route; the same moves in the same order, the same work count, the same lengths (summed
+    as numpy sums them).  Returns (route, length, work)."""
+    work = 0
+    cand = unrouted(n, seq, forbid)
+    if cand.size > 0:
+        seq, length, _, w, _, _ = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
+        work += w
+    no_forbid = forbid[:0]
+    while True:
+        if seq.size - 2 >= 2:
+            seq, length, _, w = two_opt(E, seq, length, overhead)
+            work += w
+            seq, length, _, w = relocate(E, seq, length, overhead)
+            work += w
+        added = False
+        have_cache = False
+        cand = unrouted(n, seq, no_forbid)
+        ins = np.zeros((0, 0))
+        if cand.size > 0:
+            seq, length, added, w, cost, same = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
+            work += w
+            if same:
+                have_cache = True
+                ins = cost
+        swapped = False
+        if seq.size - 2 >= 1:
+            if not have_cache:
+                cand = unrouted(n, seq, no_forbid)
+            if cand.size > 0:
+                out, swapped, w = replace(E, r, seq, length, budget, cand, ins, eps, gain_eps, overhead)
+                work += w
+                if swapped:
+                    seq = out
+                    length = route_length(E, seq)
+        if not (added or swapped):
+            break
+    return seq, route_length(E, seq), work
+
+
+@nb.njit(**_JIT)
+def fill_start(E, seq, length, cand, overhead):
+    """The start of op_solver._Search.fill (any rcl): the insertion costs of ``cand`` on ``seq``,
+    each candidate's cheapest edge, and the state :func:`fill_step` continues from.  Returns
+    (cost, best_c, best_pred, lb, alive, route, state = [route length n, alive count, work])."""
+    m = cand.size
+    cost = insertion_costs(E, seq, cand)
+    n_e = seq.size - 1
+    best_c = np.empty(m)
+    best_pred = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        be = 0
+        for e in range(1, n_e):
+            if cost[e, j] < cost[be, j]:
+                be = e
+        best_c[j] = cost[be, j]
+        best_pred[j] = seq[be]
+    route = np.empty(seq.size + m, dtype=np.int64)
+    route[:seq.size] = seq
+    state = np.array([seq.size, m, cost.size + overhead], dtype=np.int64)
+    return cost, best_c, best_pred, np.full(m, np.inf), np.ones(m, dtype=np.bool_), route, state
+
+
+@nb.njit(**_JIT)
+def fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, length, budget, eps, overhead,
+              pick, rcl, idx, ratio):
+    """op_solver._Search.fill's loop from :func:`fill_start`'s state: insert ``pick`` (a position
+    in ``cand``, -1: none), then insert while the choice needs no random draw (rcl = 1 or a single
+    feasible candidate: the best ratio).  Stops when no candidate fits (returns (0, length)) or
+    when several do and rcl > 1: then ``idx[:count]``, ``ratio[:count]`` hold the feasible
+    positions and their ratios, as the numpy expressions give them, for the caller's restricted
+    candidate list and draw (returns (count, length)).  ``state`` and the arrays are updated in place."""
+    m = cand.size
+    j = pick
+    while True:
+        if j >= 0:
+            n = state[0]
+            x, a = cand[j], best_pred[j]
+            n, b = _insert_after(route, n, a, x)
+            state[0] = n
+            length += best_c[j]
+            alive[j] = False
+            state[1] -= 1
+            if state[1] == 0:
+                return 0, length
+            e_ax, e_xb = E[a, x], E[x, b]
+            for q in range(m):
+                c = cand[q]
+                c1 = E[a, c] + E[x, c] - e_ax
+                c2 = E[x, c] + E[b, c] - e_xb
+                bc = best_c[q]
+                if best_pred[q] == a:
+                    lb[q] = min(lb[q], bc)
+                    bc = np.inf
+                if c1 < bc:
+                    bc = c1
+                    best_pred[q] = a
+                if c2 < bc:
+                    bc = c2
+                    best_pred[q] = x
+                best_c[q] = bc
+        slack = budget - length + eps
+        n = state[0]
+        n_u = 0
+        for q in range(m):
+            if alive[q] and best_c[q] > lb[q] and lb[q] <= slack:
+                idx[n_u] = q
+                n_u += 1
+        if n_u > 0:
+            cur = route[:n]
+            sc = insertion_costs(E, cur, cand[idx[:n_u]])
+            state[2] += sc.size + overhead
+            for u in range(n_u):
+                be = 0
+                for e in range(1, n - 1):
+                    if sc[e, u] < sc[be, u]:
+                        be = e
+                q = idx[u]
+                best_c[q] = sc[be, u]
+                best_pred[q] = cur[be]
+                lb[q] = np.inf
+        count = 0
+        jbest = -1
+        rbest = 0.0
+        for q in range(m):
+            if alive[q] and best_c[q] <= slack:
+                rq = r[cand[q]] / (max(best_c[q], 0.0) + 1e-6)
+                idx[count] = q
+                ratio[count] = rq
+                count += 1
+                if jbest < 0 or rq > rbest:
+                    jbest, rbest = q, rq
+        if count == 0:
+            return 0, length
+        if rcl > 1 and count > 1:
+            return count, length
+        j = jbest
+
+
+
+@nb.njit(**_JIT)
+def gather(mat, rows, cols):
+    """mat[rows][:, cols] in one pass (the all-pairs caches of graph.py and planner.py), with the
+    layout numpy gives that expression: Fortran order (the column index is advanced last).  The
+    layout matters: LAPACK takes another path on a C-ordered Gram matrix, with other bits."""
+    out = np.empty((cols.size, rows.size))
+    for i in range(rows.size):
+        src = mat[rows[i]]
+        for j in range(cols.size):
+            out[j, i] = src[cols[j]]
+    return out.T
+
 _WARM = False
 
 
@@ -319,4 +518,12 @@ def warm_up() -> None:
     relocate(E, seq, 2.0, 1)
     replace(E, r, seq, 2.0, 5.0, cand[:0], np.zeros((0, 0)), 1e-9, 1e-12, 1)
     replace(E, r, seq, 2.0, 5.0, cand, np.zeros((0, 0)), 1e-9, 1e-12, 1)
+    route_reward(r, seq)
+    gather(E, seq, cand)
+    local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:0], 1e-9, 1e-12, 1)
+    local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:1], 1e-9, 1e-12, 1)
+    start = np.array([2, 3], dtype=np.int64)
+    _, best_c, best_pred, lb, alive, route, state = fill_start(E, start, 0.0, cand, 1)
+    fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, 0.0, 5.0, 1e-9, 1, -1, 3,
+              np.empty(2, dtype=np.int64), np.empty(2))
     _WARM = True

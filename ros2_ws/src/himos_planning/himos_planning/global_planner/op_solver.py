@@ -32,7 +32,8 @@ All randomness comes from the ``numpy.random.Generator`` passed in, so runs repe
 The moves run compiled (:mod:`.op_kernels`, issue 23: ~3x faster per solve); they evaluate the
 same entries with the same operations and pick the same moves as the numpy methods of
 :class:`_Search`, which stay as the reference (``solve_op(..., compiled=False)``): the result,
-the ILS rounds and the work counter are equal (tested).
+the ILS rounds and the work counter are equal (tested).  Compiled, a whole local search is one
+call and the GRASP construction runs compiled between its random draws.
 
 The exact solvers for the tests and for small instances are in :mod:`.op_exact`.
 """
@@ -55,6 +56,7 @@ _GAIN = 1e-12        # minimum reward / length improvement that counts
 #: one evaluation (~0.1 ms) at the ~200 M entries/s this code reaches on large matrices
 _OVERHEAD = 20_000
 _NO_INS = np.zeros((0, 0))
+_NO_FORBID = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -118,9 +120,13 @@ class _Search:
 
     # -- helpers -------------------------------------------------------------------------
     def length(self, seq: np.ndarray) -> float:
+        if self.compiled:          # the same sum, numpy's pairwise order (op_kernels.pairwise_sum)
+            return op_kernels.route_length(self.E, seq)
         return float(self.E[seq[:-1], seq[1:]].sum())
 
     def reward(self, seq: np.ndarray) -> float:
+        if self.compiled:
+            return op_kernels.route_reward(self.r, seq)
         return float(self.r[seq].sum())
 
     def _unrouted(self, seq: np.ndarray, forbid: np.ndarray | None = None) -> np.ndarray:
@@ -156,6 +162,8 @@ class _Search:
                 self.E, self.r, seq, length, self.budget, cand, _EPS, _OVERHEAD)
             self.work += work
             return seq, length, inserted, ((cand, cost) if same and forbid is None else None)
+        if self.compiled:
+            return self._fill_rcl(seq, length, rcl, cand, forbid)
         E, r = self.E, self.r
         cost = self._insertion_costs(seq, cand)
         self.work += cost.size + _OVERHEAD
@@ -216,6 +224,30 @@ class _Search:
             best_c = np.where(take2, c2, best_c)
             best_pred = np.where(take2, x, best_pred)
         return np.asarray(seq_list, dtype=np.int64), length, inserted, cache
+
+    def _fill_rcl(self, seq, length, rcl, cand, forbid):
+        """``fill`` with a restricted candidate list (rcl > 1), compiled: op_kernels.fill_step runs
+        the numpy loop below between random draws; the list and the draw stay here, the same
+        numpy expressions on the same ratios, so the same node is drawn from the same stream."""
+        cost, best_c, best_pred, lb, alive, route, state = op_kernels.fill_start(self.E, seq, length, cand, _OVERHEAD)
+        idx = np.empty(cand.size, dtype=np.int64)
+        ratio = np.empty(cand.size)
+        pick = -1
+        while True:
+            count, length = op_kernels.fill_step(self.E, self.r, cand, best_c, best_pred, lb, alive, route, state,
+                                                 length, self.budget, _EPS, _OVERHEAD, pick, rcl, idx, ratio)
+            if count == 0:
+                break
+            rt = ratio[:count]
+            top = (np.argsort(-rt, kind="stable")[:rcl] if count <= 4 * rcl
+                   else np.argpartition(-rt, rcl - 1)[:rcl])
+            top = np.sort(top)
+            pick = int(idx[top[self.rng.integers(top.size)]])
+        n = int(state[0])
+        inserted = n > seq.size
+        self.work += int(state[2])
+        cache = (cand, cost) if not inserted and forbid is None else None
+        return route[:n].copy(), length, inserted, cache
 
     # -- length-reducing moves -------------------------------------------------------------
     def _pairs_ij(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -361,6 +393,12 @@ class _Search:
     # -- ILS -------------------------------------------------------------------------------
     def local_search(self, seq: np.ndarray, length: float, forbid: np.ndarray | None = None):
         """Insert (without ``forbid``), then 2-opt, relocate, insert, replace to a local optimum."""
+        if self.compiled:          # the loop below in one compiled call (op_kernels.local_search)
+            seq, length, work = op_kernels.local_search(self.E, self.r, self.n, seq, length, self.budget,
+                                                        _NO_FORBID if forbid is None else forbid, _EPS, _GAIN,
+                                                        _OVERHEAD)
+            self.work += work
+            return seq, length
         seq, length, _, _ = self.fill(seq, length, 1, forbid)
         while True:
             seq, length, _ = self.two_opt(seq, length)
@@ -381,8 +419,10 @@ class _Search:
             seq = np.concatenate([seq[:i], seq[i + s:]])
         else:
             pos = 1 + rng.choice(k, size=s, replace=False)
-            removed = seq[pos].copy()
-            seq = np.delete(seq, pos)
+            removed = seq[pos]
+            keep = np.ones(seq.size, dtype=bool)
+            keep[pos] = False
+            seq = seq[keep]                      # np.delete(seq, pos)
         return seq, removed
 
 
@@ -426,7 +466,9 @@ def solve_op(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, budget:
         cand = _candidates(rewards, start_dist, budget)
     if cand.size == 0:
         return OPResult(np.zeros(0, dtype=np.int64), 0.0, 0.0, 0, 0)
-    search = _Search(dist[cand][:, cand], start_dist[cand], rewards[cand], budget, rng, compiled,
+    # the planner passes only candidates: then the gather would be a copy of the whole matrix
+    sub = dist if cand.size == dist.shape[0] else dist[cand][:, cand]
+    search = _Search(sub, start_dist[cand], rewards[cand], budget, rng, compiled,
                      None if end_cost is None else end_cost[cand])
     empty = np.array([search.S, search.T], dtype=np.int64)
     total = float(rewards[cand].sum())

@@ -139,6 +139,13 @@ class GlobalPlanner:
         when a macro node is split later (module docstring).
         """
         i = self._check_id(node_id)
+        if position is not None and self.visited[i] and i in self._reach_point:
+            # already marked from this very point (serve_plan merges every reach at every call):
+            # marking again would store the same point and make the same child visited
+            pos = np.asarray(position, dtype=np.float64).ravel()[:2]
+            prev = self._reach_point[i]
+            if pos.shape == (2,) and pos[0] == prev[0] and pos[1] == prev[1]:
+                return
         self.visited[i] = True
         if position is None and self._last_reach is not None and self._last_reach[0] == i:
             position = self._last_reach[1]
@@ -204,14 +211,16 @@ class GlobalPlanner:
         if g.n_all <= g.CACHE_LIMIT:
             if self._kernel_all is None:
                 self._kernel_all = sq_exp_kernel(g.centre, g.centre, p.gp_length_scale, p.gp_signal_variance)
-            return self._kernel_all[a][:, b]      # rows, then columns: ~3x faster than np.ix_, same numbers
+            return op_kernels.gather(self._kernel_all, a, b)      # = self._kernel_all[a][:, b], one compiled pass
         return sq_exp_kernel(g.centre[a], g.centre[b], p.gp_length_scale, p.gp_signal_variance)
 
-    def posterior(self, belief) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Alg. 1 lines 6-7 on the current graph: (ids of V_opt, mu, sigma^2), no splitting."""
+    def posterior(self, belief, layers: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Alg. 1 lines 6-7 on the current graph: (ids of V_opt, mu, sigma^2), no splitting.
+        ``layers``: ``belief_layers(belief)`` when the caller has them already."""
         p = self.params
         g = self.graph
-        prob, var = belief_layers(belief)
+        prob, var = belief_layers(belief) if layers is None else layers
         ids = g.active_ids()
         stats = aggregate_node_stats(g, prob, var)
         micro = stats.ids
@@ -219,7 +228,7 @@ class GlobalPlanner:
         gp = train_gp(stats.points, stats.rho, stats.nu2, p.gp_length_scale, p.gp_signal_variance,
                       p.gp_prior_mean, p.gp_jitter, gram=gram, overwrite_gram=True)   # gram: a fresh gather
         cross = self._kernel(micro, ids) if micro.size else None
-        mu, s2 = gp.predict(g.centre[ids], cross=cross)
+        mu, s2 = gp.predict(g.centre[ids], cross=cross, overwrite_cross=True)     # cross: a fresh gather
         return ids, mu, s2
 
     def plan(self, pose: np.ndarray, belief, t_remaining: float,
@@ -251,7 +260,7 @@ class GlobalPlanner:
         t1 = time.perf_counter()
 
         # 2. reward field (lines 6-9)
-        ids, mu, s2 = self.posterior(prob)
+        ids, mu, s2 = self.posterior(prob, layers=(prob, var))
         visited = self.visited[ids]
         reward = calc_info_reward(mu, s2, g.area[ids], visited, p.beta, p.micro_size)
         t2 = time.perf_counter()
