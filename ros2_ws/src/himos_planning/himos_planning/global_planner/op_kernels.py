@@ -25,17 +25,21 @@ _JIT = dict(cache=True, error_model="numpy")
 
 
 @nb.njit(**_JIT)
-def insertion_costs(E, seq, cand):
-    """(k + 1) x m: E[seq[e], c] + E[seq[e + 1], c] - E[seq[e], seq[e + 1]] (op_solver._insertion_costs)."""
+def cheapest_edges(E, seq, cand, best_c, best_e):
+    """Per candidate c = cand[j], its cheapest insertion edge of ``seq``: over the (k + 1) x m
+    insertion costs E[seq[e], c] + E[seq[e + 1], c] - E[seq[e], seq[e + 1]] (op_solver's
+    _insertion_costs), best_e[j] = the argmin of column j (numpy's argmin: the first minimum) and
+    best_c[j] its cost.  The same entries, row by row, without storing the matrix."""
     n_e, m = seq.size - 1, cand.size
-    out = np.empty((n_e, m))
     for e in range(n_e):
         a, b = seq[e], seq[e + 1]
         ab = E[a, b]
         for j in range(m):
             c = cand[j]
-            out[e, j] = E[a, c] + E[b, c] - ab
-    return out
+            v = E[a, c] + E[b, c] - ab
+            if e == 0 or v < best_c[j]:
+                best_c[j] = v
+                best_e[j] = e
 
 
 @nb.njit(**_JIT)
@@ -55,16 +59,14 @@ def _insert_after(route, n, a, x):
 def fill_greedy(E, r, seq, length, budget, cand, eps, overhead):
     """op_solver._Search.fill with rcl = 1: insert the best reward / insertion-cost ratio until
     none fits (:func:`fill_start`, then :func:`fill_step` without a draw).  Returns (route,
-    length, inserted, work, the first cost matrix, whether it is still the route's: nothing was
-    inserted)."""
-    cost, best_c, best_pred, lb, alive, route, state = fill_start(E, seq, length, cand, overhead)
+    length, inserted, work)."""
+    best_c, best_pred, lb, alive, route, state = fill_start(E, seq, length, cand, overhead)
     idx = np.empty(cand.size, dtype=np.int64)
     ratio = np.empty(cand.size)
     _, length = fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, length, budget, eps, overhead,
                           -1, 1, idx, ratio)
     n = state[0]
-    inserted = n > seq.size
-    return route[:n].copy(), length, inserted, state[2], cost, not inserted
+    return route[:n].copy(), length, n > seq.size, state[2]
 
 
 @nb.njit(**_JIT)
@@ -77,12 +79,16 @@ def two_opt(E, seq, length, overhead):
     if k < 2:
         return seq, length, moved, work
     seq = seq.copy()
+    el = np.empty(k + 1)
     while True:
+        for e in range(k + 1):                      # the route's edges, read once per pass
+            el[e] = E[seq[e], seq[e + 1]]
         best, bi, bj = np.inf, -1, -1
         for i in range(k):                          # np.triu_indices(k, 1) order: row-major
-            e_i = E[seq[i], seq[i + 1]]
+            e_i = el[i]
+            row_a, row_b = E[seq[i]], E[seq[i + 1]]
             for j in range(i + 1, k):
-                d = (E[seq[i], seq[j + 1]] + E[seq[i + 1], seq[j + 2]]) - e_i - E[seq[j + 1], seq[j + 2]]
+                d = (row_a[seq[j + 1]] + row_b[seq[j + 2]]) - e_i - el[j + 1]
                 if d < best:
                     best, bi, bj = d, i, j
         work += 2 * k * k + overhead
@@ -109,16 +115,20 @@ def relocate(E, seq, length, overhead):
         return seq, length, moved, work
     seq = seq.copy()
     tmp = np.empty(seq.size, dtype=np.int64)
+    el = np.empty(k + 1)
     while True:
+        for e in range(k + 1):                      # the route's edges, read once per pass
+            el[e] = E[seq[e], seq[e + 1]]
         best, bi, bm = np.inf, -1, -1
         for i in range(k):
             v = seq[i + 1]
-            saving = E[seq[i], seq[i + 1]] + E[seq[i + 1], seq[i + 2]] - E[seq[i], seq[i + 2]]
+            row_v = E[v]
+            saving = el[i] + el[i + 1] - E[seq[i], seq[i + 2]]
             for m in range(k + 1):
                 if m == i or m == i + 1:            # the edges (prev, v) and (v, next): inf
                     d = np.inf - saving
                 else:
-                    d = (E[v, seq[m]] + E[v, seq[m + 1]] - E[seq[m], seq[m + 1]]) - saving
+                    d = (row_v[seq[m]] + row_v[seq[m + 1]] - el[m]) - saving
                 if d < best or bi < 0:
                     best, bi, bm = d, i, m
         work += 2 * k * (k + 1) + overhead
@@ -163,24 +173,21 @@ def replace(E, r, seq, length, budget, cand, ins, eps, gain_eps, overhead):
     if m == 0:
         return seq, False, 0
     useful = cand[keep[:m]]
-    if ins.shape[0] == 0:
-        cost = insertion_costs(E, seq, useful)
-    else:
-        cost = np.empty((ins.shape[0], m))
-        for e in range(ins.shape[0]):
-            for q in range(m):
-                cost[e, q] = ins[e, keep[q]]
-    n_e = cost.shape[0]
-    work = cost.size + 3 * k * m + overhead
+    n_e = seq.size - 1
+    work = n_e * m + 3 * k * m + overhead          # the insertion-cost matrix of ``useful``, then the pairs
     e_best = np.empty(m, dtype=np.int64)
     c_best = np.empty(m)
-    for q in range(m):
-        be = 0
-        for e in range(1, n_e):
-            if cost[e, q] < cost[be, q]:
-                be = e
-        e_best[q] = be
-        c_best[q] = cost[be, q]
+    if ins.shape[0] == 0:
+        cheapest_edges(E, seq, useful, c_best, e_best)
+    else:
+        for q in range(m):
+            col = keep[q]
+            be = 0
+            for e in range(1, n_e):
+                if ins[e, col] < ins[be, col]:
+                    be = e
+            e_best[q] = be
+            c_best[q] = ins[be, col]
     el = np.empty(k + 1)
     for e in range(k + 1):
         el[e] = E[seq[e], seq[e + 1]]
@@ -354,9 +361,10 @@ def local_search(E, r, n, seq, length, budget, forbid, eps, gain_eps, overhead):
     work = 0
     cand = unrouted(n, seq, forbid)
     if cand.size > 0:
-        seq, length, _, w, _, _ = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
+        seq, length, _, w = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
         work += w
     no_forbid = forbid[:0]
+    no_ins = np.zeros((0, 0))
     while True:
         if seq.size - 2 >= 2:
             seq, length, _, w = two_opt(E, seq, length, overhead)
@@ -364,21 +372,16 @@ def local_search(E, r, n, seq, length, budget, forbid, eps, gain_eps, overhead):
             seq, length, _, w = relocate(E, seq, length, overhead)
             work += w
         added = False
-        have_cache = False
         cand = unrouted(n, seq, no_forbid)
-        ins = np.zeros((0, 0))
         if cand.size > 0:
-            seq, length, added, w, cost, same = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
+            seq, length, added, w = fill_greedy(E, r, seq, length, budget, cand, eps, overhead)
             work += w
-            if same:
-                have_cache = True
-                ins = cost
         swapped = False
         if seq.size - 2 >= 1:
-            if not have_cache:
+            if added:
                 cand = unrouted(n, seq, no_forbid)
             if cand.size > 0:
-                out, swapped, w = replace(E, r, seq, length, budget, cand, ins, eps, gain_eps, overhead)
+                out, swapped, w = replace(E, r, seq, length, budget, cand, no_ins, eps, gain_eps, overhead)
                 work += w
                 if swapped:
                     seq = out
@@ -390,25 +393,20 @@ def local_search(E, r, n, seq, length, budget, forbid, eps, gain_eps, overhead):
 
 @nb.njit(**_JIT)
 def fill_start(E, seq, length, cand, overhead):
-    """The start of op_solver._Search.fill (any rcl): the insertion costs of ``cand`` on ``seq``,
-    each candidate's cheapest edge, and the state :func:`fill_step` continues from.  Returns
-    (cost, best_c, best_pred, lb, alive, route, state = [route length n, alive count, work])."""
+    """The start of op_solver._Search.fill (any rcl): each candidate's cheapest edge of ``seq``
+    (its insertion-cost matrix, counted as evaluated) and the state :func:`fill_step` continues
+    from.  Returns (best_c, best_pred, lb, alive, route, state = [route length n, alive count, work])."""
     m = cand.size
-    cost = insertion_costs(E, seq, cand)
-    n_e = seq.size - 1
     best_c = np.empty(m)
+    best_e = np.empty(m, dtype=np.int64)
+    cheapest_edges(E, seq, cand, best_c, best_e)
     best_pred = np.empty(m, dtype=np.int64)
     for j in range(m):
-        be = 0
-        for e in range(1, n_e):
-            if cost[e, j] < cost[be, j]:
-                be = e
-        best_c[j] = cost[be, j]
-        best_pred[j] = seq[be]
+        best_pred[j] = seq[best_e[j]]
     route = np.empty(seq.size + m, dtype=np.int64)
     route[:seq.size] = seq
-    state = np.array([seq.size, m, cost.size + overhead], dtype=np.int64)
-    return cost, best_c, best_pred, np.full(m, np.inf), np.ones(m, dtype=np.bool_), route, state
+    state = np.array([seq.size, m, (seq.size - 1) * m + overhead], dtype=np.int64)
+    return best_c, best_pred, np.full(m, np.inf), np.ones(m, dtype=np.bool_), route, state
 
 
 @nb.njit(**_JIT)
@@ -458,16 +456,14 @@ def fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, length, bu
                 n_u += 1
         if n_u > 0:
             cur = route[:n]
-            sc = insertion_costs(E, cur, cand[idx[:n_u]])
-            state[2] += sc.size + overhead
+            sub_c = np.empty(n_u)
+            sub_e = np.empty(n_u, dtype=np.int64)
+            cheapest_edges(E, cur, cand[idx[:n_u]], sub_c, sub_e)
+            state[2] += (n - 1) * n_u + overhead
             for u in range(n_u):
-                be = 0
-                for e in range(1, n - 1):
-                    if sc[e, u] < sc[be, u]:
-                        be = e
                 q = idx[u]
-                best_c[q] = sc[be, u]
-                best_pred[q] = cur[be]
+                best_c[q] = sub_c[u]
+                best_pred[q] = cur[sub_e[u]]
                 lb[q] = np.inf
         count = 0
         jbest = -1
@@ -512,7 +508,6 @@ def warm_up() -> None:
     E = np.array([[0.0, 1.0, 1.0, 0.0], [1.0, 0.0, 1.0, 0.0], [1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
     r = np.array([1.0, 2.0, 0.0, 0.0])
     seq, cand = np.array([2, 0, 1, 3], dtype=np.int64), np.array([0, 1], dtype=np.int64)
-    insertion_costs(E, seq, cand)
     fill_greedy(E, r, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand, 1e-9, 1)
     two_opt(E, seq, 2.0, 1)
     relocate(E, seq, 2.0, 1)
@@ -523,7 +518,7 @@ def warm_up() -> None:
     local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:0], 1e-9, 1e-12, 1)
     local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:1], 1e-9, 1e-12, 1)
     start = np.array([2, 3], dtype=np.int64)
-    _, best_c, best_pred, lb, alive, route, state = fill_start(E, start, 0.0, cand, 1)
+    best_c, best_pred, lb, alive, route, state = fill_start(E, start, 0.0, cand, 1)
     fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, 0.0, 5.0, 1e-9, 1, -1, 3,
               np.empty(2, dtype=np.int64), np.empty(2))
     _WARM = True

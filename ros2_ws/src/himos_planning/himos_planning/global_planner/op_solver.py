@@ -158,10 +158,11 @@ class _Search:
         if cand.size == 0:
             return seq, length, False, None
         if self.compiled and rcl == 1:
-            seq, length, inserted, work, cost, same = op_kernels.fill_greedy(
+            seq, length, inserted, work = op_kernels.fill_greedy(
                 self.E, self.r, seq, length, self.budget, cand, _EPS, _OVERHEAD)
             self.work += work
-            return seq, length, inserted, ((cand, cost) if same and forbid is None else None)
+            # unchanged route: replace may reuse the unrouted set (it evaluates the costs itself)
+            return seq, length, inserted, ((cand, None) if not inserted and forbid is None else None)
         if self.compiled:
             return self._fill_rcl(seq, length, rcl, cand, forbid)
         E, r = self.E, self.r
@@ -229,7 +230,7 @@ class _Search:
         """``fill`` with a restricted candidate list (rcl > 1), compiled: op_kernels.fill_step runs
         the numpy loop below between random draws; the list and the draw stay here, the same
         numpy expressions on the same ratios, so the same node is drawn from the same stream."""
-        cost, best_c, best_pred, lb, alive, route, state = op_kernels.fill_start(self.E, seq, length, cand, _OVERHEAD)
+        best_c, best_pred, lb, alive, route, state = op_kernels.fill_start(self.E, seq, length, cand, _OVERHEAD)
         idx = np.empty(cand.size, dtype=np.int64)
         ratio = np.empty(cand.size)
         pick = -1
@@ -246,8 +247,7 @@ class _Search:
         n = int(state[0])
         inserted = n > seq.size
         self.work += int(state[2])
-        cache = (cand, cost) if not inserted and forbid is None else None
-        return route[:n].copy(), length, inserted, cache
+        return route[:n].copy(), length, inserted, ((cand, None) if not inserted and forbid is None else None)
 
     # -- length-reducing moves -------------------------------------------------------------
     def _pairs_ij(self, k: int) -> tuple[np.ndarray, np.ndarray]:
