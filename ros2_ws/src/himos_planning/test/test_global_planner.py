@@ -375,10 +375,16 @@ def test_compiled_sums_and_gathers_equal_numpy_bit_for_bit():
         assert op_kernels.route_reward(r, seq) == float(r[seq].sum())
     for rows, cols in ((np.sort(rng.choice(302, 40, replace=False)), np.arange(302)),
                        (np.arange(5), np.sort(rng.choice(302, 17, replace=False))), (np.arange(0), np.arange(3))):
-        ref = E[rows][:, cols]
-        got = op_kernels.gather(E, rows, cols)
-        assert np.array_equal(ref, got)
-        assert (ref.flags.c_contiguous, ref.flags.f_contiguous) == (got.flags.c_contiguous, got.flags.f_contiguous)
+        for mat, symmetric in ((E, False), (E + E.T, True)):
+            ref = mat[rows][:, cols]
+            got = op_kernels.gather(mat, rows, cols, symmetric)
+            assert np.array_equal(ref, got)
+            assert (ref.flags.c_contiguous, ref.flags.f_contiguous) == (got.flags.c_contiguous, got.flags.f_contiguous)
+    # the planner's caches are symmetric bit for bit, so their gathers read rows in memory order
+    planner = GlobalPlanner(grid_m(20.0), P)
+    planner.plan([3.0, 4.0], np.full(planner.grid.size, 0.5), 600.0)
+    planner._kernel(np.arange(3), np.arange(4))
+    assert planner._kernel_symmetric and planner.graph._dist_symmetric
 
 
 def test_posterior_equals_the_plain_numpy_formulation():

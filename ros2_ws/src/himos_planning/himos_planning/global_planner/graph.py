@@ -134,6 +134,7 @@ class MultiResolutionGraph:
         #: split[m] is True once macro m has been replaced by its micro children (permanent)
         self.split = np.zeros(self.n_macro, dtype=bool)
         self._dist_all: np.ndarray | None = None
+        self._dist_symmetric = False
 
     # -- topology --------------------------------------------------------------------------
     def children(self, macro_id: int) -> np.ndarray:
@@ -196,7 +197,9 @@ class MultiResolutionGraph:
         if self.n_all <= self.CACHE_LIMIT:
             if self._dist_all is None:
                 self._dist_all = _pairwise(self.centre, self.centre)
-            return op_kernels.gather(self._dist_all, a, b)      # = self._dist_all[a][:, b], one compiled pass
+                self._dist_symmetric = bool(np.array_equal(self._dist_all, self._dist_all.T))
+            # = self._dist_all[a][:, b], one compiled pass
+            return op_kernels.gather(self._dist_all, a, b, self._dist_symmetric)
         return _pairwise(self.centre[a], self.centre[b])
 
     # -- Alg. 1 lines 2-5 ------------------------------------------------------------------

@@ -485,11 +485,19 @@ def fill_step(E, r, cand, best_c, best_pred, lb, alive, route, state, length, bu
 
 
 @nb.njit(**_JIT)
-def gather(mat, rows, cols):
+def gather(mat, rows, cols, symmetric):
     """mat[rows][:, cols] in one pass (the all-pairs caches of graph.py and planner.py), with the
     layout numpy gives that expression: Fortran order (the column index is advanced last).  The
-    layout matters: LAPACK takes another path on a C-ordered Gram matrix, with other bits."""
+    layout matters: LAPACK takes another path on a C-ordered Gram matrix, with other bits.
+    ``symmetric``: mat equals its transpose bit for bit (the caller checked), so column j of the
+    result is read along row cols[j] of mat, in memory order."""
     out = np.empty((cols.size, rows.size))
+    if symmetric:
+        for j in range(cols.size):
+            src = mat[cols[j]]
+            for i in range(rows.size):
+                out[j, i] = src[rows[i]]
+        return out.T
     for i in range(rows.size):
         src = mat[rows[i]]
         for j in range(cols.size):
@@ -514,7 +522,7 @@ def warm_up() -> None:
     replace(E, r, seq, 2.0, 5.0, cand[:0], np.zeros((0, 0)), 1e-9, 1e-12, 1)
     replace(E, r, seq, 2.0, 5.0, cand, np.zeros((0, 0)), 1e-9, 1e-12, 1)
     route_reward(r, seq)
-    gather(E, seq, cand)
+    gather(E, seq, cand, False)
     local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:0], 1e-9, 1e-12, 1)
     local_search(E, r, 2, np.array([2, 3], dtype=np.int64), 0.0, 5.0, cand[:1], 1e-9, 1e-12, 1)
     start = np.array([2, 3], dtype=np.int64)

@@ -127,6 +127,7 @@ class GlobalPlanner:
         self._reach_point: dict[int, np.ndarray] = {}
         self._last_reach: tuple[int, np.ndarray] | None = None
         self._kernel_all: np.ndarray | None = None
+        self._kernel_symmetric = False
         self.calls = 0
         op_kernels.warm_up()      # the compiled OP moves, once per process (not in the first call)
 
@@ -211,7 +212,9 @@ class GlobalPlanner:
         if g.n_all <= g.CACHE_LIMIT:
             if self._kernel_all is None:
                 self._kernel_all = sq_exp_kernel(g.centre, g.centre, p.gp_length_scale, p.gp_signal_variance)
-            return op_kernels.gather(self._kernel_all, a, b)      # = self._kernel_all[a][:, b], one compiled pass
+                self._kernel_symmetric = bool(np.array_equal(self._kernel_all, self._kernel_all.T))
+            # = self._kernel_all[a][:, b], one compiled pass
+            return op_kernels.gather(self._kernel_all, a, b, self._kernel_symmetric)
         return sq_exp_kernel(g.centre[a], g.centre[b], p.gp_length_scale, p.gp_signal_variance)
 
     def posterior(self, belief, layers: tuple[np.ndarray, np.ndarray] | None = None
