@@ -167,8 +167,15 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   # chosen: 1 = sequential UCT, the faithful search (issue 23).  The compiled kernel makes it as cheap
   # as the numpy batch was not (bench_mcts.py), and the batch (virtual loss) is kept only if shown
   # not weaker over whole missions: 600 simulations, paper_tune_hard_01..03 x 4 starts, 2000 s,
-  # batch 20 against 1 (mcts_fairness.yaml, results/mcts_fairness).  The earlier 400 s pairing
-  # (+0.013 [-0.012, +0.038] over 12 pairs) ended before the first island was depleted.
+  # batch 20 against 1 (mcts_fairness.yaml, results/mcts_fairness, commit 436c49f), 12 pairs,
+  # d = batch 20 - batch 1, 95 % t CI, W/T/L; mean ratio batch 1 / batch 20:
+  #   at 1000 s: -0.012 [-0.104, +0.080], 5/0/7; 0.640 / 0.627
+  #   at 1500 s: -0.013 [-0.101, +0.076], 7/0/5; 0.766 / 0.753
+  #   at 2000 s: +0.002 [-0.091, +0.094], 7/0/5; 0.817 / 0.819
+  # The rule (mean d >= -0.01 and the CI's lower end above -0.02) is not met: the batch is not shown
+  # not weaker (either search can stall on a depleted island for 500+ s), so sequential UCT it is,
+  # for mcts, mcts_cheap and mcts_deep.  The earlier 400 s pairing (+0.013 [-0.012, +0.038] over
+  # 12 pairs) ended before the first island was depleted.
   batch: 1
   heading_bins: 72          # 5 deg heading bins of the precomputed FLS/FLC tables
 
