@@ -160,8 +160,15 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   # horizon matters most, and deeper trees did not help.
   depth: 12                 # steps per simulation, tree + rollout (6 s, 3 m at v)
   discount: 0.95            # per-step discount of the simulated return
-  c_uct: 1.0                # UCB1 constant on min-max normalised child values
-  info_weight: 0.1          # reward per nat of FLC information gain (expected targets per nat)
+  # c_uct and info_weight tuned like every planner's open values (`himos tune`, tuning.yaml,
+  # results/tuning/summary.md): the six tuning maps, start 0, 1000 s, 600 simulations, the compiled
+  # sequential search, commit 5a7c73a.  Mean final ratio, d against c_uct 1.0 / info_weight 0.1:
+  #   c_uct 1.0, info_weight 0.1:  0.589
+  #   c_uct 0.5:                   0.632, +0.043 [-0.091, +0.177], 2/0/4
+  #   info_weight 0.03:            0.520, -0.069 [-0.423, +0.286], 3/0/3
+  #   both:                        0.635, +0.046 [-0.167, +0.259], 4/0/2  <- the highest mean (not significant)
+  c_uct: 0.5                # UCB1 constant on min-max normalised child values
+  info_weight: 0.03         # reward per nat of FLC information gain (expected targets per nat)
   fls_weight: 0.1           # FLS gain weight relative to FLC = w_sub / w_search of Tab. I
   rollout_forward: 0.5      # rollout surges straight on with this probability, else uniform random
   # chosen: 1 = sequential UCT, the faithful search (issue 23).  The compiled kernel makes it as cheap

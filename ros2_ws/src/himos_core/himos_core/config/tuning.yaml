@@ -27,6 +27,9 @@ planners:
     - {local_planner.w_terminal: 3.0}
     - {local_planner.w_terminal: 1.0}
     - {global_planner.gp_prior_mean: 0.5}
+  # MCTS (issue 24): this round ran at commit 5a7c73a with the compiled sequential search, when the
+  # file had c_uct 1.0, info_weight 0.1; candidate 3 won and is the file's value since, so a new
+  # round must first change this list.
   mcts:                     # the faithful 600 simulations; the earlier 80-simulation sweep hinted at both
     - {}
     - {mcts.c_uct: 0.5}
