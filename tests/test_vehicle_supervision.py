@@ -216,6 +216,65 @@ def test_a_killed_launcher_leaves_no_process_and_a_bag_every_reader_opens(tmp_pa
     assert "safe stop (its launcher" in (bag.parent / "bag.logs" / "local_planner.log").read_text()
 
 
+_WATCHED_NODE = """
+import sys
+from himos_core.ros.common import StopRequest, install_stop_handlers, watch_parent
+stop = StopRequest()
+install_stop_handlers(stop, watch_parent(stop))
+print("ready", flush=True)
+stop.event.wait(60)
+open(sys.argv[1], "w").write(f"{stop.reason}|{stop.parent_died}")
+"""
+
+_THREADED_LAUNCHER = """
+import os, subprocess, sys, threading, time
+env = dict(os.environ, HIMOS_PARENT_PID=str(os.getpid()))
+kids = []
+
+def spawn():
+    kid = subprocess.Popen([sys.executable, sys.argv[1], sys.argv[2]], env=env, stdout=subprocess.PIPE, text=True)
+    assert kid.stdout.readline().strip() == "ready"
+    kids.append(kid)
+
+t = threading.Thread(target=spawn)
+t.start()
+t.join()                  # the thread that started the node has ended; the launcher lives on
+for _ in range(3):        # a multi-threaded launcher, as a real one is: SIGKILL kills its threads one by one
+    threading.Thread(target=time.sleep, args=(120,), daemon=True).start()
+print(kids[0].pid, flush=True)
+time.sleep(120)
+"""
+
+
+@pytest.mark.timeout(120)
+def test_a_node_outlives_a_launcher_thread_and_stops_when_the_launcher_is_killed(tmp_path):
+    """watch_parent: the kernel's parent-death signal comes when the launcher *thread* that started
+    the node exits.  That alone must not stop the node (the launcher lives), and a SIGKILLed
+    multi-threaded launcher must be seen as a dead launcher, never as a supervisor's SIGTERM (the
+    race the CI run of 130e08b hit: every node logged 'stopped by SIGTERM')."""
+    node, launcher, out = tmp_path / "node.py", tmp_path / "launcher.py", tmp_path / "reason.txt"
+    node.write_text(_WATCHED_NODE)
+    launcher.write_text(_THREADED_LAUNCHER)
+    proc = subprocess.Popen([sys.executable, str(launcher), str(node), str(out)], stdout=subprocess.PIPE, text=True)
+    kid = None
+    try:
+        kid = psutil.Process(int(proc.stdout.readline()))
+        assert kid.ppid() == proc.pid                                   # our own grandchild
+        time.sleep(3.0)                                                 # > PARENT_DEATH_WATCH
+        assert kid.is_running() and not out.exists(), out.read_text() if out.exists() else ""
+        t_kill = time.monotonic()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        kid.wait(timeout=10)
+        took = time.monotonic() - t_kill
+    finally:
+        _stop(proc)
+        if kid is not None and kid.is_running():
+            kid.kill()
+    assert out.read_text() == f"its launcher (pid {proc.pid}) died|True"
+    assert took < 2.0, took
+
+
 @pytest.mark.timeout(300)
 def test_a_killed_local_planner_leaves_the_vehicle_stopped_within_the_command_timeout(tmp_path):
     """No launcher here: the test starts the nodes itself, so that nothing stops the simulator

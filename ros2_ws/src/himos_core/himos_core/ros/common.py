@@ -145,6 +145,13 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: Set by the launcher (and the launch file) to its pid: a node whose parent dies stops by itself.
 PARENT_ENV = "HIMOS_PARENT_PID"
 PARENT_POLL = 0.25          # s between two looks at the parent (the PR_SET_PDEATHSIG back-up)
+#: What the kernel sends when the launcher thread that started a node exits (PR_SET_PDEATHSIG).
+#: Not SIGTERM: a SIGKILLed launcher's threads die one by one, and the first death can reach a node
+#: while its parent pid still names the launcher, so that a SIGTERM here would be taken for a
+#: supervisor's orderly stop (and the recorder would not linger for the others' last words).
+PARENT_DEATH_SIGNAL = signal.SIGUSR2
+PARENT_DEATH_WATCH = 2.0    # s of fast looks at the parent after PARENT_DEATH_SIGNAL
+PARENT_DEATH_POLL = 0.005   # s between two of those looks
 SPIN_PERIOD = 0.2           # s: the main loop's longest wait, i.e. how soon a stop request is seen
 
 
@@ -201,21 +208,32 @@ def _set_pdeathsig(signum: int) -> bool:
 
 def watch_parent(stop: StopRequest, env=None) -> int | None:
     """If ``HIMOS_PARENT_PID`` names this process's parent, stop when that parent dies, however it
-    dies (SIGKILL included): PR_SET_PDEATHSIG delivers SIGTERM at once on Linux, and a thread that
-    looks at the parent every 0.25 s is the back-up (other systems; a launcher thread that exits).
-    A process whose named parent is already gone stops at once.  Returns the parent's pid."""
+    dies (SIGKILL included).  On Linux PR_SET_PDEATHSIG delivers :data:`PARENT_DEATH_SIGNAL` when
+    the launcher thread that started this process exits; the process then looks at its parent every
+    5 ms for 2 s, so a launcher whose threads are still dying is caught at once, while a launcher
+    thread that merely ended (the launcher alive) does not stop the node.  A thread that looks at
+    the parent every 0.25 s is the back-up (other systems).  A process whose named parent is
+    already gone stops at once.  Call from the main thread (it installs a signal handler).
+    Returns the parent's pid."""
     env = os.environ if env is None else env
     try:
         parent = int(env.get(PARENT_ENV, ""))
     except ValueError:
         return None
-    _set_pdeathsig(signal.SIGTERM)
+    suspect = threading.Event()
+    signal.signal(PARENT_DEATH_SIGNAL, lambda _signum, _frame: suspect.set())
+    _set_pdeathsig(PARENT_DEATH_SIGNAL)
     if os.getppid() != parent:
         stop.request(f"its launcher (pid {parent}) died", parent_died=True)
         return parent
 
     def poll() -> None:
-        while not stop.event.wait(PARENT_POLL):
+        while not stop:
+            if suspect.wait(PARENT_POLL):
+                suspect.clear()
+                end = time.monotonic() + PARENT_DEATH_WATCH
+                while os.getppid() == parent and time.monotonic() < end and not stop:
+                    time.sleep(PARENT_DEATH_POLL)
             if os.getppid() != parent:
                 stop.request(f"its launcher (pid {parent}) died", parent_died=True)
                 return
