@@ -375,19 +375,21 @@ OUTCOME = ("total_targets", "sampled", "ratio", "timeline", "trajectory", "plann
 @pytest.mark.parametrize("planner", ["boustrophedon", "mcts_cheap"])
 def test_a_budget_independent_planners_short_run_is_the_prefix_of_its_long_run(planner):
     """The claim prefix_record rests on: for a planner whose controls never read the budget, the
-    first 20 s of the 40 s mission are the 20 s mission (same seed), sensing and decisions alike."""
+    first 20 s of the 40 s mission are the 20 s mission (same seed), sensing and decisions alike.
+    Start 0 of easy_01: both planners sample within the first 20 s there (the tuned MCTS samples
+    nothing in 40 s from start 1), so the prefix covers sampling, not only an empty search."""
     from himos_planning.planners import uses_budget
     from himos_sim.experiments.protocol import plan_runs
     from himos_sim.experiments.records import execute_run, prefix_record
 
     assert not uses_budget(planner) and uses_budget("himos") and uses_budget("with_prior")
-    short, long_ = plan_runs([planner], ["easy_01"], [1], [20.0, 40.0], keep_trajectories=True)
+    short, long_ = plan_runs([planner], ["easy_01"], [0], [20.0, 40.0], keep_trajectories=True)
     flown, carrier = execute_run(short), execute_run(long_)
-    assert flown["error"] is None and carrier["error"] is None and carrier["sampled"] > 0
+    assert flown["error"] is None and carrier["error"] is None and flown["sampled"] > 0
     cut = prefix_record(carrier, short)
     assert {k: cut[k] for k in OUTCOME} == {k: flown[k] for k in OUTCOME}
     assert cut["derived_from"] == long_.key and cut["run_wall_s"] == 0.0
-    assert prefix_record(carrier, plan_runs([planner], ["easy_01"], [1], [25.0])[0]) is None   # no row at 25 s
+    assert prefix_record(carrier, plan_runs([planner], ["easy_01"], [0], [25.0])[0]) is None   # no row at 25 s
 
 
 def test_bench_cuts_the_shorter_sweep_points_of_budget_independent_planners(tmp_path, capsys):
