@@ -28,7 +28,10 @@ the protocol with its ablations and the MCTS check::
 (the ``=`` form: a value that starts with ``--`` would otherwise be taken for an option).
 
 ``--planner-map mcts=mcts_cheap`` projects a planner that has no runs yet from another one's
-rate (say so when quoting the figure).  Prints a line per planner and the total; writes
+rate (say so when quoting the figure).  ``--rates benchmarks/results/planner_rates.json`` (any
+``bench_planner_rates.py`` record, repeatable) gives the planners that have no runs in the
+folders the rate of that record's one mission - a single-process figure, usually idle - and the
+folders may then be left out.  Prints a line per planner and the total; writes
 benchmarks/results/protocol_cost.json.
 """
 from __future__ import annotations
@@ -89,19 +92,47 @@ def rates(records: list[dict], fixed_s: dict[str, float]) -> dict[str, dict]:
             for p, v in by.items()}
 
 
+def _load(x) -> str:
+    return "unknown" if x is None else f"{x:.2f}"
+
+
+def rates_from_bench(path: str | Path, fixed_s: dict[str, float]) -> dict[str, dict]:
+    """Per planner: the rate of one ``bench_planner_rates.py`` mission (its record's "after" side, or
+    the flat ``--json`` output), With Prior's offline route taken out as in :func:`rates`."""
+    data = json.loads(Path(path).read_text())
+    side = data.get("after", data)
+    out = {}
+    for planner, r in side.items():
+        if not isinstance(r, dict) or not r.get("wall_s_per_mission_s"):
+            continue
+        budget = r["wall_s"] / r["wall_s_per_mission_s"]
+        fixed = r.get("global_solve_s_total", 0.0) if planner in fixed_s else 0.0
+        rate = max(r["wall_s"] - fixed, 0.0) / budget
+        out[planner] = {"n": 1, "median": rate, "p95": rate, "load_1min_median": r.get("load_1min_after"),
+                        "source": Path(path).name}
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folders", nargs="+", help="himos bench results folders to measure from")
+    ap.add_argument("folders", nargs="*", help="himos bench results folders to measure from")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--bench-args", action="append", default=None,
                     help="himos bench selection options, repeatable: the union is projected (default: the protocol)")
     ap.add_argument("--planner-map", action="append", default=[],
                     help="PLANNER=SOURCE: project PLANNER from SOURCE's rate (no runs of its own)")
+    ap.add_argument("--rates", action="append", default=[],
+                    help="a bench_planner_rates.py record: the rate of each planner in it that has no runs in the folders")
     args = ap.parse_args()
+    if not args.folders and not args.rates:
+        ap.error("give at least one results folder or --rates file")
     params = load_params()
     fixed = {"with_prior": params.with_prior.time_limit_s}
     records = [r for f in args.folders for r in bench.load_records(f)]
     measured = rates(records, fixed)
+    for path in args.rates:
+        for planner, rate in rates_from_bench(path, fixed).items():
+            measured.setdefault(planner, rate)
     wp_median, wp_p95, wp_source = with_prior_route_cost(params.with_prior.time_limit_s)
     per_run = {"with_prior": (wp_median, wp_p95)}
     print(f"with_prior: offline route {wp_median:.1f} s per run median (p95 {wp_p95:.1f} s), from {wp_source}")
@@ -128,16 +159,18 @@ def main() -> int:
     total_p95 = sum(e["worker_s_p95"] for e in per_planner.values())
     for p, e in per_planner.items():
         r = e["rate"]
-        print(f"{p}: {e['runs']} runs, {e['mission_s']:.0f} mission-s; measured on {r['n']} runs of {e['from']}: "
+        where = f" in {r['source']}" if r.get("source") else ""
+        print(f"{p}: {e['runs']} runs, {e['mission_s']:.0f} mission-s; measured on {r['n']} runs of {e['from']}{where}: "
               f"{r['median']:.3f} wall-s per mission-s median (p95 {r['p95']:.3f}, 1-min load median "
-              f"{r['load_1min_median']}); projected {e['worker_s_median'] / 3600:.1f} h of one worker "
+              f"{_load(r['load_1min_median'])}); projected {e['worker_s_median'] / 3600:.1f} h of one worker "
               f"(p95 rate: {e['worker_s_p95'] / 3600:.1f} h)")
     if missing:
         print(f"no runs to measure for: {', '.join(sorted(missing))} (use --planner-map); left out of the total")
     print(f"total: {len(selected)} runs, {len(derived)} of them cut from longer runs; flown {len(specs)}: "
           f"{total_med / 3600:.1f} h of one worker; on {args.workers} workers "
           f"{total_med / 3600 / args.workers:.1f} h (p95 rates: {total_p95 / 3600 / args.workers:.1f} h)")
-    path = save("protocol_cost", {"folders": args.folders, "bench_args": selections, "workers": args.workers,
+    path = save("protocol_cost", {"folders": args.folders, "rates_files": args.rates, "bench_args": selections,
+                                  "workers": args.workers,
                                   "planner_map": mapping, "measured": measured, "projected": per_planner,
                                   "with_prior_route_s": {"median": wp_median, "p95": wp_p95, "from": wp_source},
                                   "missing": sorted(missing), "runs_selected": len(selected),
