@@ -136,6 +136,26 @@ def test_the_summary_pairs_the_mission_at_checkpoints_and_reports_directives_and
     assert tuning.mission_figures({"directives": None})["directives"] is None     # MCTS: no directive log
 
 
+def test_the_summary_breaks_directives_down_by_level_with_the_reach_bound_tightness():
+    """Issue 26's 'why': per candidate and level, timeouts, T_local of reached / timed-out
+    directives, and took / T_reach of the reached ones (only where T_reach is logged)."""
+    def d(level, outcome, t, t_end, t_local, t_reach=None):
+        out = {"level": level, "outcome": outcome, "t": t, "t_end": t_end, "t_local": t_local}
+        return out if t_reach is None else dict(out, t_reach=t_reach, t_dwell=1.0)
+
+    paper = {"variant": "", "directives": [d("micro", "reached", 0.0, 4.0, 12.0), d("micro", "timeout", 4.0, 16.0, 12.0),
+                                           d("macro", "reached", 16.0, 30.0, 20.0), d("macro", "open", 30.0, None, 9.0)]}
+    dyn = {"variant": "tune1", "directives": [d("micro", "reached", 0.0, 3.0, 4.0, 2.0), d("micro", "reached", 3.0, 9.0, 5.0, 3.0),
+                                              d("micro", "timeout", 9.0, 13.0, 4.0, 2.5), d("macro", "retry", 13.0, 15.0, 6.0, 5.0)]}
+    lines = tuning.directive_lines([paper, dyn], [{}, {"global_planner.t_local_mode": "dynamics"}])
+    rows = {tuple(c.strip() for c in line.split("|")[1:3]): line for line in lines if line.startswith("| 0 ") or line.startswith("| 1 ")}
+    assert set(rows) == {("0", "macro"), ("0", "micro"), ("1", "micro")}          # retries and open ones are not ended
+    assert "| 0 | micro | 2 | 50.0 % | 12.0 | 12.0 | 4.0 | - |" in rows[("0", "micro")]
+    assert "| 0 | macro | 1 | 0.0 % | 20.0 | - | 14.0 | - |" in rows[("0", "macro")]
+    # took / T_reach of the reached ones: 3 / 2 = 1.5 and 6 / 3 = 2.0 -> median 1.75, p90 1.95
+    assert "| 1 | micro | 3 | 33.3 % | 4.5 | 4.0 | 4.5 | 1.75, 1.95 |" in rows[("1", "micro")]
+
+
 def test_the_t_local_pairing_file_pairs_paper_against_dynamics_on_24_runs():
     """Issue 26, item 2: himos_core/config/t_local_dynamics.yaml, the measurement the README names."""
     plan = tuning.load_tuning(tuning.default_path().with_name("t_local_dynamics.yaml"))

@@ -12,7 +12,9 @@ candidate 0 with its 95 % t interval (:mod:`.stats`); the winner is the highest 
 for planners with candidates to compare (:func:`mission_lines`): the same pairing of the ratio at
 a quarter, half, three quarters and all of the budget, and per candidate what the missions cost -
 directives and the share that timed out (T_local ran out before HasReached), global calls, and
-the wall time of the global and local solves (issue 26's report).
+the wall time of the global and local solves (issue 26's report) - and the directives by level of
+the graph (:func:`directive_lines`): timeouts, T_local, and how much longer a reached directive
+took than its reach-time bound.
 """
 from __future__ import annotations
 
@@ -180,6 +182,43 @@ def mission_figures(rec: dict) -> dict:
             "run_wall_s": rec.get("run_wall_s")}
 
 
+def directive_figures(rec: dict) -> list[dict]:
+    """The ended directives (reached or timed out) of one run: level, outcome, T_local, the time
+    they took, and T_reach where the record logs it (``t_local_mode: dynamics``; issue 26)."""
+    out = []
+    for d in rec.get("directives") or []:
+        if d.get("outcome") not in ("reached", "timeout") or d.get("t_end") is None:
+            continue
+        out.append({"level": d.get("level"), "outcome": d["outcome"], "t_local": float(d["t_local"]),
+                    "took": float(d["t_end"]) - float(d["t"]),
+                    "t_reach": float(d["t_reach"]) if "t_reach" in d else None})
+    return out
+
+
+def directive_lines(rows: Sequence[dict], cands) -> list[str]:
+    """Markdown: per candidate, the share of directives that timed out at each level of the graph,
+    the median T_local of the directives that were reached and of those that timed out, and - where
+    T_reach is logged - how much longer a reached directive took than its reach-time bound (issue
+    26's 'why', from the directive logs)."""
+    out = ["", "Directives by level (ended ones; T_local and the time taken in seconds, medians):", "",
+           "| candidate | level | ended | timed out | T_local reached | T_local timed out | took, reached | "
+           "took / T_reach, reached (median, p90) |",
+           "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
+    for k in range(len(cands)):
+        dirs = [d for r in rows if _candidate(r) == k for d in directive_figures(r)]
+        for level in sorted({d["level"] for d in dirs}):
+            mine = [d for d in dirs if d["level"] == level]
+            reached = [d for d in mine if d["outcome"] == "reached"]
+            late = [d for d in mine if d["outcome"] == "timeout"]
+            med = lambda xs: "-" if not xs else f"{float(np.median(xs)):.1f}"      # noqa: E731
+            tight = [d["took"] / d["t_reach"] for d in reached if d["t_reach"]]
+            ratio = "-" if not tight else f"{np.median(tight):.2f}, {np.percentile(tight, 90):.2f}"
+            out.append(f"| {k} | {level} | {len(mine)} | {100.0 * len(late) / len(mine):.1f} % | "
+                       f"{med([d['t_local'] for d in reached])} | {med([d['t_local'] for d in late])} | "
+                       f"{med([d['took'] for d in reached])} | {ratio} |")
+    return out
+
+
 def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
     """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives and compute."""
     out = ["Paired over the mission (ratio at t; d = candidate - candidate 0):", "",
@@ -225,6 +264,8 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
                    f"{cell(mean('global_calls'), '.1f')} | {cell(None if gm is None else 1e3 * gm, '.1f', ' ms')} | "
                    f"{cell(mean('global_s'), '.1f')} | {cell(mean('local_median_s'), '.3f', ' s')} | "
                    f"{cell(mean('local_s'), '.0f')} | {cell(mean('run_wall_s'), '.0f')} |")
+    if any(r.get("directives") for r in rows):
+        out += directive_lines(rows, cands)
     return out
 
 
