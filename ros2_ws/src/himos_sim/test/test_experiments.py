@@ -232,6 +232,23 @@ def test_progress_redraws_on_a_terminal_and_prints_deciles_otherwise():
     assert "ETA --" in lines[0] and re.search(r"ETA \d+:\d\d:\d\d", lines[1])
 
 
+def test_progress_in_a_log_prints_a_line_at_least_every_five_minutes_between_deciles():
+    specs = bench.plan_runs(["boustrophedon"], ["easy_01"], [0], [10.0 * (k + 1) for k in range(100)])
+    now = [0.0]
+    log = io.StringIO()
+    p = bench.Progress(100, 0, specs, log, clock=lambda: now[0])
+    for k, s in enumerate(specs[:9]):                # 9 runs, 2 min apart: still the first decile
+        now[0] += 120.0
+        p.update(s, failed=False)
+    lines = log.getvalue().splitlines()
+    # the start, then a line once 300 s have passed since the last one (at 360 s, 720 s, 1080 s)
+    assert [int(re.search(r"(\d+)/100", line).group(1)) for line in lines] == [0, 3, 6, 9]
+    assert "elapsed 0:06:00" in lines[1] and re.search(r"ETA \d+:\d\d:\d\d", lines[1])
+    now[0] += 1.0
+    p.update(specs[9], failed=False)                 # the decile: at once
+    assert log.getvalue().splitlines()[-1].startswith("bench: 10/100 runs done")
+
+
 def _synthesise(bench_dir: Path, out: Path) -> None:
     """The boustrophedon runs, plus 'himos', 'mcts' and an ablation built from them."""
     out.mkdir()

@@ -32,12 +32,18 @@ def _hms(seconds: float) -> str:
 class Progress:
     """``bench: 12/48 runs done (4 earlier), 1 failed, elapsed 0:01:10, ETA 0:05:00`` on stderr.
 
-    Redrawn in place with ``\\r`` on a terminal; otherwise one line per 10 % of the runs.  The
-    ETA weights the remaining runs by their budget (mission seconds), measured on this session's.
+    Redrawn in place with ``\\r`` on a terminal; otherwise (a log file) one line per 10 % of the runs
+    and one at least every :attr:`LOG_EVERY_S` while runs finish, so that a campaign of hours shows
+    its ETA between deciles.  The ETA weights the remaining runs by their budget (mission seconds),
+    measured on this session's.
     """
 
+    #: longest gap between two log lines while runs finish [s] (non-terminal streams)
+    LOG_EVERY_S = 300.0
+
     def __init__(self, total: int, earlier: int, todo: Sequence[RunSpec], stream: TextIO | None = None,
-                 label: str = "bench") -> None:
+                 label: str = "bench", clock=time.monotonic) -> None:
+        self.clock = clock
         self.total, self.earlier, self.label = total, earlier, label
         self.stream = stream if stream is not None else sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -45,13 +51,14 @@ class Progress:
         self.failed = 0
         self.left_s = float(sum(s.budget_s for s in todo))
         self.done_s = 0.0
-        self.t0 = time.monotonic()
+        self.t0 = self.clock()
         self._last_decile = -1
+        self._last_line = self.t0
         self._width = 0
         self.draw(force=True)
 
     def line(self) -> str:
-        elapsed = time.monotonic() - self.t0
+        elapsed = self.clock() - self.t0
         eta = _hms(elapsed / self.done_s * self.left_s) if self.done_s > 0 else "--"
         if self.done >= self.total:
             eta = "0:00:00"
@@ -74,8 +81,9 @@ class Progress:
             self.stream.flush()
             return
         decile = int(10 * self.done / self.total) if self.total else 10
-        if force or decile > self._last_decile:
-            self._last_decile = decile
+        now = self.clock()
+        if force or decile > self._last_decile or now - self._last_line >= self.LOG_EVERY_S:
+            self._last_decile, self._last_line = max(decile, self._last_decile), now
             self.stream.write(text + "\n")
             self.stream.flush()
 
