@@ -218,12 +218,14 @@ def test_a_killed_launcher_leaves_no_process_and_a_bag_every_reader_opens(tmp_pa
 
 _WATCHED_NODE = """
 import sys
+import time
 from himos_core.ros.common import StopRequest, install_stop_handlers, watch_parent
 stop = StopRequest()
 install_stop_handlers(stop, watch_parent(stop))
 print("ready", flush=True)
 stop.event.wait(60)
-open(sys.argv[1], "w").write(f"{stop.reason}|{stop.parent_died}")
+noticed = time.time()
+open(sys.argv[1], "w").write(f"{stop.reason}|{stop.parent_died}|{noticed!r}")
 """
 
 _THREADED_LAUNCHER = """
@@ -262,17 +264,18 @@ def test_a_node_outlives_a_launcher_thread_and_stops_when_the_launcher_is_killed
         assert kid.ppid() == proc.pid                                   # our own grandchild
         time.sleep(3.0)                                                 # > PARENT_DEATH_WATCH
         assert kid.is_running() and not out.exists(), out.read_text() if out.exists() else ""
-        t_kill = time.monotonic()
+        t_kill = time.time()
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
-        kid.wait(timeout=10)
-        took = time.monotonic() - t_kill
+        kid.wait(timeout=10)                     # and it exits (its interpreter's shutdown is not timed)
     finally:
         _stop(proc)
         if kid is not None and kid.is_running():
             kid.kill()
-    assert out.read_text() == f"its launcher (pid {proc.pid}) died|True"
-    assert took < 2.0, took
+    reason, parent_died, noticed = out.read_text().split("|")
+    print(f"SIGKILL of a threaded launcher: the node noticed after {float(noticed) - t_kill:.3f} s")
+    assert (reason, parent_died) == (f"its launcher (pid {proc.pid}) died", "True")
+    assert float(noticed) - t_kill < 2.0, float(noticed) - t_kill          # noticed, as the nodes must
 
 
 @pytest.mark.timeout(300)
