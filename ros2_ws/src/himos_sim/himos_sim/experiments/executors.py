@@ -83,7 +83,7 @@ class Progress:
         decile = int(10 * self.done / self.total) if self.total else 10
         now = self.clock()
         if force or decile > self._last_decile or now - self._last_line >= self.LOG_EVERY_S:
-            self._last_decile, self._last_line = max(decile, self._last_decile), now
+            self._last_decile, self._last_line = decile, now        # done only grows
             self.stream.write(text + "\n")
             self.stream.flush()
 
