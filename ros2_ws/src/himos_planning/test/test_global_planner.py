@@ -384,8 +384,31 @@ def test_compiled_sums_and_gathers_equal_numpy_bit_for_bit():
     planner = GlobalPlanner(grid_m(20.0), P)
     planner.plan([3.0, 4.0], np.full(planner.grid.size, 0.5), 600.0)
     planner._kernel(np.arange(3), np.arange(4))
-    assert planner._kernel_symmetric and planner.graph._dist_symmetric
+    assert planner._kernel.symmetric and planner.graph._dist.symmetric
 
+
+
+def test_pair_cache_serves_what_its_function_gives_bit_for_bit():
+    """PairCache (graph distances, GP kernel) from its all-pairs matrix equals the function on the
+    gathered points, with the memory layout of ``matrix[a][:, b]``; above its limit it calls the
+    function."""
+    from scipy.spatial.distance import cdist
+
+    from himos_planning.global_planner.graph import PairCache
+
+    rng = np.random.default_rng(11)
+    points = rng.uniform(0.0, 50.0, (120, 2))
+    kernel = lambda pa, pb: sq_exp_kernel(pa, pb, 7.5, 0.8)  # noqa: E731
+    calls = []
+    for f in (cdist, kernel):
+        cached, direct = PairCache(points, f, 120), PairCache(points, lambda pa, pb: calls.append(1) or f(pa, pb), 119)
+        for rows, cols in ((rng.choice(120, 30, replace=False), np.arange(120)), (np.arange(4), rng.choice(120, 9)),
+                           (np.arange(0), np.arange(3))):
+            ref, got, fancy = direct(rows, cols), cached(rows, cols), f(points, points)[rows][:, cols]
+            assert np.array_equal(ref, got) and np.array_equal(got, fancy)
+            assert (got.flags.c_contiguous, got.flags.f_contiguous) == (fancy.flags.c_contiguous, fancy.flags.f_contiguous)
+        assert cached.symmetric and direct.matrix is None
+    assert len(calls) == 6
 
 def test_posterior_equals_the_plain_numpy_formulation():
     """The planner's posterior (compiled gathers from the all-pairs kernel, the Gram matrix and the

@@ -133,8 +133,7 @@ class MultiResolutionGraph:
 
         #: split[m] is True once macro m has been replaced by its micro children (permanent)
         self.split = np.zeros(self.n_macro, dtype=bool)
-        self._dist_all: np.ndarray | None = None
-        self._dist_symmetric = False
+        self._dist = PairCache(self.centre, _pairwise, self.CACHE_LIMIT)
 
     # -- topology --------------------------------------------------------------------------
     def children(self, macro_id: int) -> np.ndarray:
@@ -187,20 +186,9 @@ class MultiResolutionGraph:
     CACHE_LIMIT = 2000
 
     def distances(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Euclidean distances between node centroids ``a`` x ``b`` (ids).
-
-        Served from an all-pairs matrix computed once when the graph is small enough
-        (``CACHE_LIMIT``; a 50 m map has 794 potential nodes), otherwise computed directly.
-        """
-        a = np.asarray(a, dtype=np.int64)
-        b = np.asarray(b, dtype=np.int64)
-        if self.n_all <= self.CACHE_LIMIT:
-            if self._dist_all is None:
-                self._dist_all = _pairwise(self.centre, self.centre)
-                self._dist_symmetric = bool(np.array_equal(self._dist_all, self._dist_all.T))
-            # = self._dist_all[a][:, b], one compiled pass
-            return op_kernels.gather(self._dist_all, a, b, self._dist_symmetric)
-        return _pairwise(self.centre[a], self.centre[b])
+        """Euclidean distances between node centroids ``a`` x ``b`` (ids), from the all-pairs
+        matrix when the graph is small enough (:class:`PairCache`, ``CACHE_LIMIT``)."""
+        return self._dist(a, b)
 
     # -- Alg. 1 lines 2-5 ------------------------------------------------------------------
     def macro_uncertainty(self, variance: np.ndarray) -> np.ndarray:
@@ -253,3 +241,28 @@ class MultiResolutionGraph:
 
 def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return cdist(a, b)
+
+
+class PairCache:
+    """``f(points[a], points[b])`` for id arrays ``a`` x ``b``: the all-pairs matrix of ``f`` is
+    computed on first use when there are at most ``limit`` points, and served by one compiled
+    gather (``op_kernels.gather``, the layout and the bits of ``matrix[a][:, b]``); above the limit
+    ``f`` is evaluated directly (same values, in ``f``'s own layout).  Node-centroid distances (graph) and the GP kernel (planner).
+
+    ``symmetric``: the matrix equals its transpose bit for bit (checked once, not assumed), so a
+    gather may read rows in memory order."""
+
+    def __init__(self, points: np.ndarray, f, limit: int):
+        self.points, self.f, self.limit = points, f, int(limit)
+        self.matrix: np.ndarray | None = None
+        self.symmetric = False
+
+    def __call__(self, a, b) -> np.ndarray:
+        a = np.asarray(a, dtype=np.int64)
+        b = np.asarray(b, dtype=np.int64)
+        if self.points.shape[0] > self.limit:
+            return self.f(self.points[a], self.points[b])
+        if self.matrix is None:
+            self.matrix = self.f(self.points, self.points)
+            self.symmetric = bool(np.array_equal(self.matrix, self.matrix.T))
+        return op_kernels.gather(self.matrix, a, b, self.symmetric)

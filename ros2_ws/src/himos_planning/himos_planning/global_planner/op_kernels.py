@@ -105,6 +105,24 @@ def two_opt(E, seq, length, overhead):
 
 
 @nb.njit(**_JIT)
+def _drop_and_insert_after(seq, drop, pred, node, tmp, out):
+    """out = seq without seq[drop], with ``node`` right after ``pred``: the reference's
+    ``del lst[drop]; lst.insert(lst.index(pred) + 1, node)`` (relocate, replace).  ``tmp`` is
+    scratch of seq's size; ``out`` (seq's size) may be ``seq`` itself."""
+    n = 0
+    for q in range(seq.size):
+        if q != drop:
+            tmp[n] = seq[q]
+            n += 1
+    pos = 0
+    while tmp[pos] != pred:
+        pos += 1
+    out[:pos + 1] = tmp[:pos + 1]
+    out[pos + 1] = node
+    out[pos + 2:] = tmp[pos + 1:n]
+
+
+@nb.njit(**_JIT)
 def relocate(E, seq, length, overhead):
     """op_solver._Search.relocate: move single nodes to their best other edge while that
     shortens the path.  Returns (route, length, moved, work)."""
@@ -134,19 +152,7 @@ def relocate(E, seq, length, overhead):
         work += 2 * k * (k + 1) + overhead
         if best >= -1e-10:
             break
-        node, pred = seq[bi + 1], seq[bm]
-        # del lst[i + 1]; lst.insert(lst.index(pred) + 1, node)
-        n = 0
-        for q in range(seq.size):
-            if q != bi + 1:
-                tmp[n] = seq[q]
-                n += 1
-        pos = 0
-        while tmp[pos] != pred:
-            pos += 1
-        seq[:pos + 1] = tmp[:pos + 1]
-        seq[pos + 1] = node
-        seq[pos + 2:] = tmp[pos + 1:n]
+        _drop_and_insert_after(seq, bi + 1, seq[bm], seq[bi + 1], tmp, seq)
         length += best
         moved = True
     return seq, length, moved, work
@@ -226,21 +232,8 @@ def replace(E, r, seq, length, budget, cand, ins, eps, gain_eps, overhead):
     if e == bi or e == bi + 1:
         out[bi + 1] = u
         return out, True, work
-    pred = seq[e]
-    n = 0
-    tmp = np.empty(seq.size, dtype=np.int64)
-    for q in range(seq.size):
-        if q != bi + 1:
-            tmp[n] = seq[q]
-            n += 1
-    pos = 0
-    while tmp[pos] != pred:
-        pos += 1
-    out[:pos + 1] = tmp[:pos + 1]
-    out[pos + 1] = u
-    out[pos + 2:] = tmp[pos + 1:n]
+    _drop_and_insert_after(seq, bi + 1, seq[e], u, np.empty(seq.size, dtype=np.int64), out)
     return out, True, work
-
 
 
 @nb.njit(**_JIT)

@@ -73,7 +73,7 @@ from himos_core.planner_api import Directive, PlanStats, has_reached, reach_radi
 from himos_core.world.grid import GridSpec
 from himos_planning.global_planner import op_kernels
 from himos_planning.global_planner.gp import sq_exp_kernel, train_gp
-from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph
+from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph, PairCache
 from himos_planning.global_planner.node_stats import aggregate_node_stats, belief_layers
 from himos_planning.global_planner.op_solver import solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, global_params_from_dict
@@ -126,8 +126,9 @@ class GlobalPlanner:
         self.visited = np.zeros(self.graph.n_all, dtype=bool)
         self._reach_point: dict[int, np.ndarray] = {}
         self._last_reach: tuple[int, np.ndarray] | None = None
-        self._kernel_all: np.ndarray | None = None
-        self._kernel_symmetric = False
+        self._kernel = PairCache(self.graph.centre,
+                                 lambda pa, pb: sq_exp_kernel(pa, pb, self.params.gp_length_scale, self.params.gp_signal_variance),
+                                 self.graph.CACHE_LIMIT)   # k(p_a, p_b) between node centroids (ids)
         self.calls = 0
         op_kernels.warm_up()      # the compiled OP moves, once per process (not in the first call)
 
@@ -204,18 +205,6 @@ class GlobalPlanner:
         if not np.all(np.isfinite(a)):
             raise ValueError(f"pose must be finite, got {a.tolist()}")
         return a[:2].copy()
-
-    def _kernel(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """k(p_a, p_b) between node centroids (ids); all pairs cached once on small graphs."""
-        p = self.params
-        g = self.graph
-        if g.n_all <= g.CACHE_LIMIT:
-            if self._kernel_all is None:
-                self._kernel_all = sq_exp_kernel(g.centre, g.centre, p.gp_length_scale, p.gp_signal_variance)
-                self._kernel_symmetric = bool(np.array_equal(self._kernel_all, self._kernel_all.T))
-            # = self._kernel_all[a][:, b], one compiled pass
-            return op_kernels.gather(self._kernel_all, a, b, self._kernel_symmetric)
-        return sq_exp_kernel(g.centre[a], g.centre[b], p.gp_length_scale, p.gp_signal_variance)
 
     def posterior(self, belief, layers: tuple[np.ndarray, np.ndarray] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
