@@ -263,6 +263,10 @@ def _gp_non_negative(name: str, value: Any) -> None:
         raise ParamError(f"{_GP_PREFIX}.{name} must be a non-negative finite number, got {value!r}")
 
 
+#: planner registry name of each MCTS setting -> the MctsParams field with its simulations per decision
+MCTS_SIMS_FIELD = {"mcts": "sims", "mcts_cheap": "sims_cheap", "mcts_deep": "sims_deep"}
+
+
 @dataclass(frozen=True)
 class MctsParams:
     """The MCTS baseline (Sec. VI, Tab. I action space): UCT over simulated sensing futures.

@@ -78,6 +78,7 @@ import time
 
 import numpy as np
 
+from himos_core.params import MCTS_SIMS_FIELD
 from himos_core.planner_api import MissionContext, PlannerTimings
 from himos_core.sensors import flc_model, fls_model
 from himos_planning.baselines import mcts_kernel as kernel
@@ -86,7 +87,8 @@ from himos_planning.baselines.mcts_tables import _F, _SUB, _SUB_DLC, _footprint_
 
 KERNELS = ("numba", "numpy")
 # setting -> (registry name, the mcts.* field with its simulations per decision)
-SETTINGS = {"default": ("mcts", "sims"), "cheap": ("mcts_cheap", "sims_cheap"), "deep": ("mcts_deep", "sims_deep")}
+SETTINGS = {setting: (name, MCTS_SIMS_FIELD[name])
+            for setting, name in (("default", "mcts"), ("cheap", "mcts_cheap"), ("deep", "mcts_deep"))}
 
 
 class MctsPlanner(NumpyUct):

@@ -43,6 +43,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Sequence
 
+from himos_core.params import MCTS_SIMS_FIELD
 from himos_sim.experiments import claims as C, figures as F, stats as S
 from himos_sim.experiments.protocol import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
                                             hardest_maps, records_suite)
@@ -185,10 +186,9 @@ def _ablation_lines(ok: Sequence[dict], root: Path) -> list[str]:
 def mcts_setting(planner: str, params) -> str:
     """How many simulations a decision of ``planner`` got (the MCTS budget, Sec. VI)."""
     m = params.mcts
-    field, what = {"mcts": ("sims", "paper-faithful, what 0.5 s bought the numpy search"),
-                   "mcts_cheap": ("sims_cheap", "the cheaper sweep setting"),
-                   "mcts_deep": ("sims_deep", "the check whether more search removes the plateau")}[planner]
-    sims = getattr(m, field)
+    what = {"mcts": "paper-faithful, what 0.5 s bought the numpy search", "mcts_cheap": "the cheaper sweep setting",
+            "mcts_deep": "the check whether more search removes the plateau"}[planner]
+    sims = getattr(m, MCTS_SIMS_FIELD[planner])
     if planner == "mcts" and sims == 0:
         return f"`mcts`: wall-clock budget {m.time_budget_s:g} s per decision"
     return f"`{planner}`: {sims} simulations per decision ({what})"
