@@ -6,13 +6,16 @@
   (:mod:`.figures`), the final-ratio table, the paired statistics against HIMoS and the paper's
   claims (:mod:`.stats` computes, :mod:`.claims` writes the markdown).
 * :mod:`.tuning`  ``himos tune``: one tuning procedure for every planner, on the tuning maps only.
+* :mod:`.compare` ``himos compare``: one planner's runs in two folders (an option against a reference).
 """
 
 
 def add_subcommands(sub) -> None:
-    """Register ``himos bench``, ``himos report`` and ``himos tune`` (called by :mod:`himos_sim.cli`)."""
-    from himos_sim.experiments import bench, report, tuning
+    """Register ``himos bench``, ``himos report``, ``himos tune`` and ``himos compare`` (called by
+    :mod:`himos_sim.cli`)."""
+    from himos_sim.experiments import bench, compare, report, tuning
 
     bench.add_subcommand(sub)
     report.add_subcommand(sub)
     tuning.add_subcommand(sub)
+    compare.add_subcommand(sub)

@@ -1,0 +1,86 @@
+"""``himos compare``: one planner's runs in two results folders, paired mission by mission.
+
+For an option flown beside a reference set at the same commit, e.g. issue 26's hard-map runs with
+``global_planner.t_local_mode: dynamics`` (``himos bench --params ...``) against the reference
+campaign's HIMoS runs: both folders hold runs under the same planner name and file names, so they
+cannot share a folder, and ``himos report --before`` would call them before / after.  This pairs
+them on (map, start index, budget, seed) and writes the tuning summary's mission tables
+(:func:`.tuning.mission_lines`): the ratio at a quarter, half, three quarters and all of the
+budget (d = candidate folder − reference folder, 95 % t interval, W/T/L), then per folder the
+directives and the share that timed out, the global calls and the solve times, and the
+directives by level of the graph.
+
+    himos compare REFERENCE_DIR CANDIDATE_DIR [--planner himos] [--out FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Sequence
+
+from himos_sim.experiments import stats as S
+from himos_sim.experiments.claims import _commits
+from himos_sim.experiments.records import load_records
+from himos_sim.experiments.tuning import mission_lines
+
+
+def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner: str,
+                  labels: tuple[str, str]) -> list[str]:
+    """Markdown: ``planner``'s finished runs of ``candidate`` paired with those of ``reference``."""
+    ref = [r for r in reference if r["planner"] == planner and not r.get("error")]
+    cand = [r for r in candidate if r["planner"] == planner and not r.get("error")]
+    if not cand:
+        raise ValueError(f"no finished {planner!r} runs in {labels[1]}")
+    budget = Counter(float(r["budget_s"]) for r in cand).most_common(1)[0][0]
+    ref = [r for r in ref if float(r["budget_s"]) == budget]
+    cand = [r for r in cand if float(r["budget_s"]) == budget]
+    pairing = S.pair_runs([dict(r, planner="c1") for r in cand] + [dict(r, planner="c0") for r in ref], "c1", "c0")
+    keys = {S.pair_key(p) for p, _ in pairing.pairs}
+    # candidate 0 / 1 as the tuning summary tags them (variant "" / "tune1"), paired runs only
+    rows = ([dict(r, variant="") for r in ref if S.pair_key(r) in keys]
+            + [dict(r, variant="tune1") for r in cand if S.pair_key(r) in keys])
+    md = [f"# `{planner}`: {labels[1]} against {labels[0]}", "",
+          f"Candidate 0 = `{labels[0]}` ({len(ref)} runs at {budget:g} s, code {_commits(ref)}); candidate 1 = "
+          f"`{labels[1]}` ({len(cand)} runs, code {_commits(cand)}). Paired on map, start index, budget and seed "
+          f"(the same seabed, start pose and sensor noise): {len(pairing.pairs)} pairs, "
+          f"{pairing.unpaired_planner} runs of candidate 1 and {pairing.unpaired_reference} of candidate 0 without a twin "
+          f"(left out). A tie is |d| <= {S.TIE_TOL:g}.", ""]
+    if not pairing.pairs:
+        return md + ["No pairs.", ""]
+    return md + mission_lines(rows, list(labels), budget) + [""]
+
+
+def add_subcommand(sub) -> None:
+    p = sub.add_parser("compare", help="pair one planner's runs of two results folders (an option against a reference)",
+                       description="Pair PLANNER's runs in CANDIDATE_DIR with those in REFERENCE_DIR on map, start, "
+                                   "budget and seed, and write the ratio at 1/4..4/4 of the budget, the directives "
+                                   "timed out, global calls and solve times (the tuning summary's tables).")
+    p.add_argument("reference_dir", metavar="REFERENCE_DIR", help="results folder of candidate 0 (e.g. results/paper_reference)")
+    p.add_argument("candidate_dir", metavar="CANDIDATE_DIR", help="results folder of candidate 1 (the option)")
+    p.add_argument("--planner", default="himos", help="planner name in both folders (default: himos)")
+    p.add_argument("--out", default=None, help="markdown file to write (default: CANDIDATE_DIR/compare.md)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    dirs = [Path(args.reference_dir), Path(args.candidate_dir)]
+    for d in dirs:
+        if not d.is_dir():
+            print(f"himos compare: {d}: no such folder", file=sys.stderr)
+            return 2
+    labels = tuple(d.resolve().name for d in dirs)
+    try:
+        md = compare_lines(load_records(dirs[0]), load_records(dirs[1]), args.planner, labels)
+    except ValueError as exc:
+        print(f"himos compare: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else dirs[1] / "compare.md"
+    try:
+        out.write_text("\n".join(md))
+    except OSError as exc:
+        print(f"himos compare: cannot write {out} ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,38 @@
+"""`himos compare`: one planner's runs in two folders, paired (issue 26's hard-map pairs)."""
+from __future__ import annotations
+
+import json
+
+from himos_sim.cli import main as himos
+from himos_sim.experiments import bench
+
+
+def _folder(path, specs, dyn: bool):
+    path.mkdir()
+    for s in specs:
+        rec = bench._base_record(s)
+        # the option is behind at 500 s (0.10 vs 0.20) and ahead from 1000 s on (+0.1)
+        rec.update(error=None, ratio=0.8 if dyn else 0.7, sampled=800 if dyn else 700, total_targets=1000,
+                   timeline=[[0.0, 0], [500.0, 100 if dyn else 200], [1000.0, 500 if dyn else 400],
+                             [1500.0, 700 if dyn else 600], [2000.0, 800 if dyn else 700]],
+                   directives=[{"outcome": o} for o in (["reached"] * 3 + ["timeout"] if dyn else ["reached", "timeout"])],
+                   global_solve_s=[0.03, 0.05], local_solve_s=[0.1, 0.2], run_wall_s=100.0)
+        (path / f"{rec['key']}.json").write_text(json.dumps(rec))
+
+
+def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, capsys):
+    specs = bench.plan_runs(["himos"], ["paper_hard_01"], [0, 1, 2], [2000.0])
+    ref, cand = tmp_path / "paper_reference", tmp_path / "dynamics"
+    _folder(ref, specs, dyn=False)
+    _folder(cand, specs[:2], dyn=True)                       # start 2 only in the reference: unpaired
+    assert himos(["compare", str(ref), str(cand)]) == 0
+    text = (cand / "compare.md").read_text()
+    assert text.startswith("# `himos`: dynamics against paper_reference") and "2 pairs, 0 runs of candidate 1 and 1 of candidate 0" in text
+    assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
+    assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
+    assert "50.0 % (2 / 4)" in text and "25.0 % (2 / 8)" in text          # timeouts: paired runs only
+    # one clear line for what cannot be compared
+    assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2
+    assert himos(["compare", str(ref), str(cand), "--planner", "mcts"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-2].endswith("missing: no such folder") and err[-1] == "himos compare: no finished 'mcts' runs in dynamics"
