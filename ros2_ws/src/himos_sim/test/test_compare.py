@@ -27,7 +27,7 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     _folder(cand, specs[:2], dyn=True)                       # start 2 only in the reference: unpaired
     assert himos(["compare", str(ref), str(cand)]) == 0
     text = (cand / "compare.md").read_text()
-    assert text.startswith("# `himos`: dynamics against paper_reference") and "2 pairs, 0 runs of candidate 1 and 1 of candidate 0" in text
+    assert text.startswith("# `himos`: dynamics against paper_reference") and "2 pairs; without a twin (left out): 0 runs of candidate 1, 1 run of candidate 0" in text
     assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
     assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
     assert "50.0 % (2 / 4)" in text and "25.0 % (2 / 8)" in text          # timeouts: paired runs only

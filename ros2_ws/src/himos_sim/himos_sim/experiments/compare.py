@@ -41,12 +41,15 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
     # candidate 0 / 1 as the tuning summary tags them (variant "" / "tune1"), paired runs only
     rows = ([dict(r, variant="") for r in ref if S.pair_key(r) in keys]
             + [dict(r, variant="tune1") for r in cand if S.pair_key(r) in keys])
+    def n(k, what):
+        return f"{k} {what}{'' if k == 1 else 's'}"
+
     md = [f"# `{planner}`: {labels[1]} against {labels[0]}", "",
-          f"Candidate 0 = `{labels[0]}` ({len(ref)} runs at {budget:g} s, code {_commits(ref)}); candidate 1 = "
-          f"`{labels[1]}` ({len(cand)} runs, code {_commits(cand)}). Paired on map, start index, budget and seed "
-          f"(the same seabed, start pose and sensor noise): {len(pairing.pairs)} pairs, "
-          f"{pairing.unpaired_planner} runs of candidate 1 and {pairing.unpaired_reference} of candidate 0 without a twin "
-          f"(left out). A tie is |d| <= {S.TIE_TOL:g}.", ""]
+          f"Candidate 0 = `{labels[0]}` ({n(len(ref), 'run')} at {budget:g} s, code {_commits(ref)}); candidate 1 = "
+          f"`{labels[1]}` ({n(len(cand), 'run')}, code {_commits(cand)}). Paired on map, start index, budget and "
+          f"seed (the same seabed, start pose and sensor noise): {n(len(pairing.pairs), 'pair')}; without a twin "
+          f"(left out): {n(pairing.unpaired_planner, 'run')} of candidate 1, {n(pairing.unpaired_reference, 'run')} "
+          f"of candidate 0. A tie is |d| <= {S.TIE_TOL:g}.", ""]
     if not pairing.pairs:
         return md + ["No pairs.", ""]
     return md + mission_lines(rows, list(labels), budget) + [""]
