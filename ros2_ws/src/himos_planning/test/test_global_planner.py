@@ -390,8 +390,8 @@ def test_compiled_sums_and_gathers_equal_numpy_bit_for_bit():
 
 def test_pair_cache_serves_what_its_function_gives_bit_for_bit():
     """PairCache (graph distances, GP kernel) from its all-pairs matrix equals the function on the
-    gathered points, with the memory layout of ``matrix[a][:, b]``; above its limit it calls the
-    function."""
+    gathered points, with the memory layout of ``matrix[a][:, b]``, and so does the function's own
+    answer above its limit."""
     from scipy.spatial.distance import cdist
 
     from himos_planning.global_planner.graph import PairCache
@@ -406,7 +406,8 @@ def test_pair_cache_serves_what_its_function_gives_bit_for_bit():
                            (np.arange(0), np.arange(3))):
             ref, got, fancy = direct(rows, cols), cached(rows, cols), f(points, points)[rows][:, cols]
             assert np.array_equal(ref, got) and np.array_equal(got, fancy)
-            assert (got.flags.c_contiguous, got.flags.f_contiguous) == (fancy.flags.c_contiguous, fancy.flags.f_contiguous)
+            for out in (ref, got):
+                assert (out.flags.c_contiguous, out.flags.f_contiguous) == (fancy.flags.c_contiguous, fancy.flags.f_contiguous)
         assert cached.symmetric and direct.matrix is None
     assert len(calls) == 6
 

@@ -247,7 +247,8 @@ class PairCache:
     """``f(points[a], points[b])`` for id arrays ``a`` x ``b``: the all-pairs matrix of ``f`` is
     computed on first use when there are at most ``limit`` points, and served by one compiled
     gather (``op_kernels.gather``, the layout and the bits of ``matrix[a][:, b]``); above the limit
-    ``f`` is evaluated directly (same values, in ``f``'s own layout).  Node-centroid distances (graph) and the GP kernel (planner).
+    ``f`` is evaluated directly and returned in the same (Fortran) layout, so that LAPACK takes the
+    same path on a Gram matrix whichever side of the limit a map falls.  Node-centroid distances (graph) and the GP kernel (planner).
 
     ``symmetric``: the matrix equals its transpose bit for bit (checked once, not assumed), so a
     gather may read rows in memory order."""
@@ -261,7 +262,7 @@ class PairCache:
         a = np.asarray(a, dtype=np.int64)
         b = np.asarray(b, dtype=np.int64)
         if self.points.shape[0] > self.limit:
-            return self.f(self.points[a], self.points[b])
+            return np.asfortranarray(self.f(self.points[a], self.points[b]))
         if self.matrix is None:
             self.matrix = self.f(self.points, self.points)
             self.symmetric = bool(np.array_equal(self.matrix, self.matrix.T))
