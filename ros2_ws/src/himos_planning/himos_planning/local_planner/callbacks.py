@@ -115,26 +115,37 @@ def _array(buffer) -> np.ndarray:
     return np.frombuffer(buffer, dtype=np.float64)
 
 
-class ValueCallback(ca.Callback):
+class _IterateCallback(ca.Callback):
+    """A callback of the iterate's future poses x_1..x_H (3H values) that reads :class:`InfoState`,
+    through CasADi's copy-free interface (module docstring); subclasses give the outputs."""
+
+    _cb_name = ""
+
     def __init__(self, info: InfoState):
         ca.Callback.__init__(self)
         self.info = info
-        self.construct(f"j_info_{info.horizon}", {"enable_fd": False})
+        self.construct(f"{self._cb_name}_{info.horizon}", {"enable_fd": False})
 
     def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
         return 1
 
     def get_sparsity_in(self, i):
         return ca.Sparsity.dense(3 * self.info.horizon, 1)
 
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(1, 1)
-
     def has_eval_buffer(self):
         return True
+
+
+class ValueCallback(_IterateCallback):
+    """J_info(x_1..x_H) for IPOPT's line search."""
+
+    _cb_name = "j_info"
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
 
     def eval_buffer(self, arg, res):
         j = self.info.value(_array(arg[0]))
@@ -157,28 +168,16 @@ class ValueCallback(ca.Callback):
         return ca.Function(name, [x, out], [grad.T], inames, onames, opts)
 
 
-class GradCallback(ca.Callback):
+class GradCallback(_IterateCallback):
     """(J_info, grad J_info) for IPOPT's grad_f function."""
 
-    def __init__(self, info: InfoState):
-        ca.Callback.__init__(self)
-        self.info = info
-        self.construct(f"j_info_grad_{info.horizon}", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 1
+    _cb_name = "j_info_grad"
 
     def get_n_out(self):
         return 2
 
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(3 * self.info.horizon, 1)
-
     def get_sparsity_out(self, i):
         return [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(3 * self.info.horizon, 1)][i]
-
-    def has_eval_buffer(self):
-        return True
 
     def eval_buffer(self, arg, res):
         j, g, _ = self.info.derivatives(_array(arg[0]))
@@ -193,29 +192,17 @@ class GradCallback(ca.Callback):
         return [j, g.ravel()]
 
 
-class HessCallback(ca.Callback):
+class HessCallback(_IterateCallback):
     """The exact Hessian of J_info (dense 3H x 3H) for IPOPT's hess_lag function."""
 
-    def __init__(self, info: InfoState):
-        ca.Callback.__init__(self)
-        self.info = info
-        self.construct(f"j_info_hess_{info.horizon}", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 1
+    _cb_name = "j_info_hess"
 
     def get_n_out(self):
         return 1
 
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(3 * self.info.horizon, 1)
-
     def get_sparsity_out(self, i):
         n = 3 * self.info.horizon
         return ca.Sparsity.dense(n, n)
-
-    def has_eval_buffer(self):
-        return True
 
     def eval_buffer(self, arg, res):
         h = self.info.derivatives(_array(arg[0]))[2]
