@@ -258,7 +258,8 @@ def statistics_lines(compared: Sequence[dict], main: Sequence[dict], sweep: Sequ
 # --------------------------------------------------------------------------------------------
 # Before / after (issue 24): each planner at the reference commit against an earlier folder
 # --------------------------------------------------------------------------------------------
-def _commits(runs: Sequence[dict]) -> str:
+def commits_text(runs: Sequence[dict]) -> str:
+    """The commits the runs' code came from, with their run counts, most runs first (markdown)."""
     from collections import Counter
 
     c = Counter(((r.get("code") or {}).get("commit") or "unknown")[:12] for r in runs)
@@ -300,8 +301,8 @@ def before_after_lines(after: Sequence[dict], before: Sequence[dict], before_lab
     pa, pb = {r["planner"] for r in after}, {r["planner"] for r in before}
     both = F.ordered_planners(pa & pb)
     md = [f"## Before / after: this folder against `{before_label}`", "",
-          f"Each planner of this folder (after; code {_commits(after)}) paired with the runs of the **same planner "
-          f"name** in `{before_label}` (before; code {_commits(before)}) on the same map, start index, budget and "
+          f"Each planner of this folder (after; code {commits_text(after)}) paired with the runs of the **same planner "
+          f"name** in `{before_label}` (before; code {commits_text(before)}) on the same map, start index, budget and "
           f"seed, so the same seabed, start pose and sensor noise; a key whose two runs differ in the map's target "
           f"count or the start pose is not the same mission and is left out (counted). d = after − before, so "
           f"d > 0 means the planner does better now; W / T / L = pairs where the after run won / tied (|d| ≤ "

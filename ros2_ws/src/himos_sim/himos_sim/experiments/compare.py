@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Sequence
 
 from himos_sim.experiments import stats as S
-from himos_sim.experiments.claims import _commits
+from himos_sim.experiments.claims import commits_text
 from himos_sim.experiments.records import load_records
 from himos_sim.experiments.tuning import mission_lines
 
@@ -45,8 +45,8 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
         return f"{k} {what}{'' if k == 1 else 's'}"
 
     md = [f"# `{planner}`: {labels[1]} against {labels[0]}", "",
-          f"Candidate 0 = `{labels[0]}` ({n(len(ref), 'run')} at {budget:g} s, code {_commits(ref)}); candidate 1 = "
-          f"`{labels[1]}` ({n(len(cand), 'run')}, code {_commits(cand)}). Paired on map, start index, budget and "
+          f"Candidate 0 = `{labels[0]}` ({n(len(ref), 'run')} at {budget:g} s, code {commits_text(ref)}); candidate 1 = "
+          f"`{labels[1]}` ({n(len(cand), 'run')}, code {commits_text(cand)}). Paired on map, start index, budget and "
           f"seed (the same seabed, start pose and sensor noise): {n(len(pairing.pairs), 'pair')}; without a twin "
           f"(left out): {n(pairing.unpaired_planner, 'run')} of candidate 1, {n(pairing.unpaired_reference, 'run')} "
           f"of candidate 0. A tie is |d| <= {S.TIE_TOL:g}.", ""]
