@@ -248,7 +248,8 @@ class PairCache:
     computed on first use when there are at most ``limit`` points, and served by one compiled
     gather (``op_kernels.gather``, the layout and the bits of ``matrix[a][:, b]``); above the limit
     ``f`` is evaluated directly and returned in the same (Fortran) layout, so that LAPACK takes the
-    same path on a Gram matrix whichever side of the limit a map falls.  Node-centroid distances (graph) and the GP kernel (planner).
+    same path on a Gram matrix whichever side of the limit a map falls.  Serves the node-centroid
+    distances (graph) and the GP kernel (planner).
 
     ``symmetric``: the matrix equals its transpose bit for bit (checked once, not assumed), so a
     gather may read rows in memory order."""
