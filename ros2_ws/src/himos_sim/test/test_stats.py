@@ -198,6 +198,33 @@ def test_claim_plateau():
     assert S.claim_plateau(few).verdict == S.TOO_FEW
 
 
+def _main_2000(rise_himos, rise_mcts):
+    """48 keys at 2000 s: each run's timeline rises by the given amount from t = 1500 s to 2000 s."""
+    runs = []
+    for k, (m, s) in enumerate((m, s) for m, _ in MAPS for s in range(4)):
+        for p, rise in (("himos", rise_himos), ("mcts", rise_mcts)):
+            end = float(BASE[k]) + 0.1
+            tl = [[0.0, 0], [1500.0, int(round((end - rise) * TOTAL))], [2000.0, int(round(end * TOTAL))]]
+            runs.append(run(p, m, s, end, 2000.0, timeline=tl))
+    return runs
+
+
+def test_claim_plateau_reads_the_paper_words_within_the_2000_s_runs_as_a_secondary_part():
+    # "its discovery rate plateaus after 1500 s" (Fig. 5a-c): HIMoS rises by 0.10 within its
+    # 2000 s runs on every map, MCTS by 0.01.  The part is reported, not in the verdict.
+    sweep = _sweep(0.2, 0.2)                       # the budget sweep refutes the claim
+    c = S.claim_plateau(sweep, main=_main_2000(0.10, 0.01))
+    assert len(c.parts) == 3 and c.verdict == "refuted"
+    third = c.parts[2]
+    assert not third.primary and "on all maps" in third.label and "t = 1500 s to 2000 s" in third.label
+    assert third.stats.n == 48 and third.verdict == "confirmed"
+    assert third.means == pytest.approx((0.10, 0.01), abs=0.001)
+    assert S.claim_plateau(sweep, main=_main_2000(0.01, 0.10)).parts[2].verdict == "refuted"
+    assert len(S.claim_plateau(sweep).parts) == 2   # without main: the two sweep parts only
+    # evaluate_claims passes the compared runs as main
+    assert len(S.evaluate_claims(_main_2000(0.10, 0.01), sweep)[1].parts) == 3
+
+
 def _budgets(margins: dict[float, dict[str, float]], seed=0):
     """hard_04 x 4 starts x 2 seeds per budget; planner ratio = HIMoS ratio - margin."""
     rng = np.random.default_rng(seed)

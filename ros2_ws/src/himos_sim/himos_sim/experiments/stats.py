@@ -479,12 +479,27 @@ def _quads(runs: Sequence[dict], planners: Sequence[str], budgets: Sequence[floa
     return full, len(by) - len(full)
 
 
-def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float = PLATEAU_TO_S) -> Claim:
+def _rise_judgement(runs: Sequence[dict], m: str, budget_s: float, t0: float, t1: float, where: str) -> Judgement:
+    """Secondary part of claim (b): within the ``budget_s`` runs of ``runs``, x = rise_HIMoS -
+    rise_MCTS, rise = ratio at t1 - ratio at t0 read from the run's own timeline (:func:`ratio_at`)."""
+    pg = pair_runs([r for r in runs if float(r["budget_s"]) == budget_s], "himos", m)
+    inc = lambda r: ratio_at(r, t1) - ratio_at(r, t0)  # noqa: E731
+    s = paired_stats(pg.diffs(inc))
+    return Judgement(f"within the {budget_s:g} s runs{where}: HIMoS's ratio rises more than {_label(m)}'s from "
+                     f"t = {t0:g} s to {t1:g} s", f"rise_HIMoS − rise_{_label(m)}", TIE_TOL, s, judge(s, TIE_TOL),
+                     (float(np.mean([inc(p) for p, _ in pg.pairs])), float(np.mean([inc(q) for _, q in pg.pairs])))
+                     if pg.pairs else None, pg.unpaired_planner + pg.unpaired_reference, primary=False)
+
+
+def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float = PLATEAU_TO_S,
+                  main: Sequence[dict] | None = None) -> Claim:
     """(b) On the sweep maps MCTS's final ratio gains little from ``t0`` to ``t1`` budget while
     HIMoS keeps gaining.  Primary: x = gain_HIMoS - gain_MCTS, gain = ratio(t1 run) - ratio(t0 run)
     of the same map/start/seed, against +TIE_TOL.  Secondary (not in the verdict): the same with
-    the gains from ``t0`` to ``t1`` within the ``t1`` runs' timelines."""
-    m = mcts_name(sweep)
+    the gains from ``t0`` to ``t1`` within the ``t1`` runs' timelines; and, given ``main`` (the
+    compared planners' runs on every map), from ``t0`` to the end within the CLAIM_BUDGET_S runs:
+    the paper's own words for Fig. 5a-c, "its discovery rate plateaus after 1500 s" (Sec. VI-B)."""
+    m = mcts_name(sweep if main is None else list(main) + list(sweep))
     quads, incomplete = _quads(sweep, ("himos", m), (t0, t1))
     gain = {p: np.array([q[(p, t1)]["ratio"] - q[(p, t0)]["ratio"] for q in quads.values()], dtype=float)
             for p in ("himos", m)}
@@ -492,14 +507,9 @@ def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float =
     primary = Judgement(f"HIMoS gains more than {_label(m)} from the {t0:g} s to the {t1:g} s budget",
                         f"gain_HIMoS − gain_{_label(m)}", TIE_TOL, s, judge(s, TIE_TOL),
                         (float(gain["himos"].mean()), float(gain[m].mean())) if len(quads) else None, incomplete)
-    pg = pair_runs([r for r in sweep if float(r["budget_s"]) == t1], "himos", m)
-    inc = lambda r: ratio_at(r, t1) - ratio_at(r, t0)  # noqa: E731
-    s2 = paired_stats(pg.diffs(inc))
-    secondary = Judgement(f"within the {t1:g} s runs: HIMoS's ratio rises more than {_label(m)}'s from "
-                          f"t = {t0:g} s to {t1:g} s", f"rise_HIMoS − rise_{_label(m)}", TIE_TOL, s2,
-                          judge(s2, TIE_TOL),
-                          (float(np.mean([inc(p) for p, _ in pg.pairs])), float(np.mean([inc(q) for _, q in pg.pairs])))
-                          if pg.pairs else None, pg.unpaired_planner + pg.unpaired_reference, primary=False)
+    parts = [primary, _rise_judgement(sweep, m, t1, t0, t1, "")]
+    if main is not None and t0 < CLAIM_BUDGET_S:
+        parts.append(_rise_judgement(main, m, CLAIM_BUDGET_S, t0, CLAIM_BUDGET_S, " on all maps"))
     notes = []
     if quads:
         g = paired_stats(gain[m])
@@ -509,7 +519,7 @@ def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float =
     return Claim("(b) plateau", f"{_label(m)} plateaus after {t0:g} s while HIMoS keeps gaining (sweep maps)",
                  f"x = (HIMoS ratio at {t1:g} s − at {t0:g} s) − (the same for {_label(m)}) over the runs of the same "
                  f"map/start/seed at both budgets, against +{TIE_TOL:g}", combine([primary.verdict]),
-                 (primary, secondary), tuple(notes))
+                 tuple(parts), tuple(notes))
 
 
 def claim_steady(sweep: Sequence[dict]) -> Claim:
@@ -543,5 +553,6 @@ def claim_steady(sweep: Sequence[dict]) -> Claim:
 
 def evaluate_claims(main: Sequence[dict], sweep: Sequence[dict]) -> list[Claim]:
     """The three claims: (a) from ``main`` (the compared planners' runs; those at 2000 s are used),
-    (b) and (c) from ``sweep`` (the runs on the sweep maps)."""
-    return [claim_ranking(main), claim_plateau(sweep), claim_steady(sweep)]
+    (b) and (c) from ``sweep`` (the runs on the sweep maps); (b) also reads ``main``'s 2000 s runs
+    for a secondary part."""
+    return [claim_ranking(main), claim_plateau(sweep, main=main), claim_steady(sweep)]
