@@ -287,6 +287,12 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert "No runs at all of With Prior" in md
     assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
     assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md
+    # Where the targets were missed: the compared planners' runs with their (real) trajectories.
+    cov = md.split("## Where the targets were missed")[1].split("## Trajectory")[0]
+    row = next(line for line in cov.splitlines() if line.startswith("| Boustrophedon"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == "4" and 0.0 < float(cells[-1].split(" ± ")[0]) <= 1.0
+    assert "HIMoS without J_scout" not in cov
     # The ablations have their own figure and per-map table, and stay out of the planner comparison.
     assert (res / report.ABLATION_PNG).stat().st_size > 10_000 and f"]({report.ABLATION_PNG})" in md
     compared, ablations = md.split("## Ablations")

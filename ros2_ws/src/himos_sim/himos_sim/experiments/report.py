@@ -18,7 +18,8 @@ Writes next to the run files:
   the budget-sweep table, the paired differences of each planner against HIMoS (per class, overall
   and per sweep budget: mean, t and bootstrap 95 % CIs, W/T/L, p-values, significance; the same at
   1000 s and 1500 s within the 2000 s runs and for the mean ratio over the mission) and the
-  paper's claims judged confirmed/refuted/undecided (:mod:`.stats`, :mod:`.claims`), compute-cost
+  paper's claims judged confirmed/refuted/undecided (:mod:`.stats`, :mod:`.claims`), where the
+  targets were missed (the share within sensor reach of the flown path, :mod:`.coverage`), compute-cost
   numbers and the global planner's time-cost table, ablations (only if ablation runs exist), the
   before / after pairing against an earlier folder (``--before``) and the failed runs, after a
   header naming the commit(s), time span, load and MCTS setting of the runs.
@@ -44,7 +45,7 @@ from pathlib import Path
 from typing import Sequence
 
 from himos_core.params import MCTS_SIMS_FIELD
-from himos_sim.experiments import claims as C, figures as F, stats as S
+from himos_sim.experiments import claims as C, coverage as COV, figures as F, stats as S
 from himos_sim.experiments.protocol import (ABLATION_PLANNERS, PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS,
                                             hardest_maps, records_suite)
 from himos_sim.experiments.records import load_records
@@ -387,6 +388,43 @@ def _trajectory_lines(root: Path, ok) -> list[str]:
     return md
 
 
+def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
+    """Where the targets were missed (:mod:`.coverage`): the report budget's runs of the compared
+    planners, each target's distance to the flown path against the sensor ranges."""
+    if not main or params is None:
+        return []
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
+
+    worlds: dict[str, object] = {}
+
+    def world_of(r):
+        ref = r.get("map_ref") or r["map"]
+        if ref not in worlds:
+            worlds[ref] = load_map(resolve_map_path(ref))
+        return worlds[ref]
+
+    radii = COV.sensor_radii(params)
+    planners = F.ordered_planners({r["planner"] for r in main})
+    header, rows, missing = COV.coverage_table(main, world_of, radii, params.vehicle.v_max, planners, F.planner_label)
+    md = ["## Where the targets were missed: path coverage and local conversion", "",
+          f"Over the {budget:g} s runs: the share of each map's targets that the flown path came within a "
+          f"sensor's reach of, next to the share sampled. DLC reach = L_DLC / sqrt 2, the half-diagonal of the "
+          f"down-looking footprint: a target farther from the path was never under the DLC. FLC and FLS range: "
+          f"within the camera's or the sonar's range of some pose, whatever the heading was. The run files keep "
+          f"a pose every 2.5 s; between two poses the vehicle stays within sqrt((v_max dt / 2)^2 - (chord / 2)^2) "
+          f"of the chord, and that slack is added, so each share is an upper bound (exact on straight legs) and "
+          f"*sampled / within DLC reach* a lower bound of the local conversion, never above 1. A low share within "
+          f"reach is a global miss (the vehicle never went there); a low conversion a local one (it passed over "
+          f"targets and did not sample them). Mean ± std over the runs.", ""]
+    if not rows:
+        return md + ["No run here has a recorded trajectory.", ""]
+    md += C.md_table(header, rows) + [""]
+    if missing:
+        md += [f"{missing} runs without a recorded trajectory are left out.", ""]
+    return md
+
+
 def cost_surface_table(surface) -> tuple[list[str], list[list[str]]]:
     """Fig. 7's time-cost surface in numbers: rows = |V_opt| bins, columns = D_rem bins (equal width
     over the calls' range), cells = median global solve time [s] (number of calls)."""
@@ -484,6 +522,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None,
     sweep = [r for r in compared if r["map"] in sweep_maps]
     md = (_header_lines(root, recs, ok, failed, planners, expected, params)
           + _performance_lines(root, compared, main, sweep, budget, sweep_maps, expected)
+          + _coverage_lines(main, budget, params)
           + _trajectory_lines(root, ok)
           + _cost_lines(root, ok, compared, planners, params)
           + _ablation_lines(ok, root)

@@ -1,0 +1,130 @@
+"""Where a planner missed its targets: how near its path came to each target, against what it sampled.
+
+A run's final ratio mixes two things: where the planner took the vehicle (global coverage) and
+what it sampled of what it came near (local conversion).  From a run file's trajectory and the
+map's ground truth, each target's distance to the flown path is compared with the sensor ranges
+of Tab. I:
+
+* **DLC reach** = L_DLC / sqrt(2), the half-diagonal of the down-looking footprint: a target
+  farther from the path never was under the DLC, so it could not have been sampled.
+* **FLC range** R_FLC and **FLS range** R_FLS: the target lay within the camera's or the sonar's
+  reach of some pose on the path (whatever the heading was then).
+
+The run file keeps a pose every 2.5 s, and between two of them the vehicle may have flown off the
+chord.  With |v| <= v_max (Tab. I), every position between poses A and B, dt apart, lies in the
+ellipse |p - A| + |p - B| <= v_max dt, so within b = sqrt((v_max dt / 2)^2 - (|AB| / 2)^2) of the
+segment AB.  A target counts as within reach r when its distance to some segment is at most
+r + b of that segment: an upper bound of what came within r, exact on straight fast legs (b ~ 0)
+and loose where the vehicle turned or hovered.  The run file rounds positions to 1 mm, so each
+pose may be :data:`ROUNDING` off per axis; the distances and chords are shortened by that much.  So ``sampled / within DLC reach`` never exceeds 1,
+and is a lower bound of the local conversion: the share of the targets that passed under the
+vehicle that the local planner did sample.  Pure numpy/scipy, no plotting.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: [m] per axis: run files keep positions to 1 mm (records.execute_run), so a recorded pose is at
+#: most half of that off
+ROUNDING = 0.0005
+_POSE_ERROR = ROUNDING * math.sqrt(2.0)
+#: target-segment pairs per block of the distance computation (~2 MB per float array)
+_PAIRS_PER_BLOCK = 1 << 18
+
+
+def sensor_radii(params) -> dict[str, float]:
+    """The three distances [m] of the module docstring, from the parameter file's sensors."""
+    s = params.sensors
+    return {"DLC reach": s.dlc.side / math.sqrt(2.0), "FLC range": s.flc.range, "FLS range": s.fls.range}
+
+
+def target_xy(world) -> np.ndarray:
+    """(n, 2) map-frame centres of the world's target cells."""
+    row, col = np.nonzero(np.asarray(world.targets))
+    x, y = world.grid.centre_of(row, col)
+    return np.column_stack([x, y]).astype(float)
+
+
+def path_slack(trajectory: Sequence[Sequence[float]], v_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segments (A, B) of a recorded path [t, x, y, yaw] and each one's slack b [m] (module docstring)."""
+    traj = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    if not len(traj):
+        raise ValueError("the run has an empty trajectory")
+    if len(traj) == 1:
+        traj = np.vstack([traj, traj])
+    a, b = traj[:-1, 1:3], traj[1:, 1:3]
+    half_path = 0.5 * v_max * np.diff(traj[:, 0])
+    # each end may be ROUNDING * sqrt 2 off, so the true half chord may be that much shorter
+    half_chord = np.maximum(0.5 * np.linalg.norm(b - a, axis=1) - _POSE_ERROR, 0.0)
+    return a, b, np.sqrt(np.maximum(half_path ** 2 - half_chord ** 2, 0.0))
+
+
+def path_distances(trajectory: Sequence[Sequence[float]], targets: np.ndarray, v_max: float,
+                   r_max: float = math.inf) -> np.ndarray:
+    """Per target, min over the path's segments of (distance to the segment - its slack), >= 0 [m]:
+    a target whose value is above r never came within r of the vehicle.  Values above ``r_max``
+    come back as inf (only the segments whose midpoint is within r_max + v_max dt / 2 are looked at)."""
+    a, b, slack = path_slack(trajectory, v_max)
+    out = np.full(len(targets), np.inf)
+    if not len(targets):
+        return out
+    if math.isfinite(r_max):
+        reach = r_max + _POSE_ERROR + float((np.linalg.norm(b - a, axis=1) / 2 + slack).max())
+        pairs = cKDTree(targets).sparse_distance_matrix(cKDTree(0.5 * (a + b)), reach, output_type="ndarray")
+        ti, si = pairs["i"].astype(np.intp), pairs["j"].astype(np.intp)
+    else:
+        ti, si = np.repeat(np.arange(len(targets)), len(a)), np.tile(np.arange(len(a)), len(targets))
+    for k in range(0, len(ti), _PAIRS_PER_BLOCK):
+        t, g = ti[k:k + _PAIRS_PER_BLOCK], si[k:k + _PAIRS_PER_BLOCK]
+        ab = b[g] - a[g]
+        u = np.clip(((targets[t] - a[g]) * ab).sum(axis=1) / np.maximum((ab ** 2).sum(axis=1), 1e-18), 0.0, 1.0)
+        d = np.maximum(np.linalg.norm(targets[t] - (a[g] + u[:, None] * ab), axis=1) - slack[g] - _POSE_ERROR, 0.0)
+        np.minimum.at(out, t, d)
+    if math.isfinite(r_max):
+        out[out > r_max] = np.inf
+    return out
+
+
+def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float) -> dict[str, float]:
+    """{'sampled': final ratio, <radius name>: share of targets within it, 'conversion': sampled /
+    within DLC reach} of one run on its world."""
+    d = path_distances(rec["trajectory"], target_xy(world), v_max, r_max=max(radii.values(), default=0.0))
+    out = {"sampled": float(rec["ratio"])}
+    out.update({name: float((d <= r).mean()) if len(d) else math.nan for name, r in radii.items()})
+    near = out.get("DLC reach", math.nan)
+    out["conversion"] = out["sampled"] / near if near and near > 0 else math.nan
+    return out
+
+
+def coverage_table(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
+                   planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]], int]:
+    """Per planner, mean ± std over its runs of the sampled share, the share of targets within each
+    radius of the path and the conversion; and how many runs had no trajectory (left out)."""
+    cols = ["sampled"] + list(radii) + ["conversion"]
+    by: dict[str, list[dict]] = {p: [] for p in planners}
+    missing = 0
+    for r in runs:
+        if r["planner"] not in by:
+            continue
+        if not r.get("trajectory"):
+            missing += 1
+            continue
+        by[r["planner"]].append(run_coverage(r, world_of(r), radii, v_max))
+    header = ["planner", "runs", "sampled"] + [f"within {n} ({radii[n]:.2f} m) of the path" for n in radii] + [
+        "sampled / within DLC reach"]
+    rows = []
+    for p in planners:
+        vals = by[p]
+        if not vals:
+            continue
+        cells = []
+        for c in cols:
+            a = np.array([v[c] for v in vals], dtype=float)
+            a = a[np.isfinite(a)]
+            cells.append(f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if len(a) > 1 else (f"{a[0]:.3f}" if len(a) else "-"))
+        rows.append([label(p), str(len(vals))] + cells)
+    return header, rows, missing
