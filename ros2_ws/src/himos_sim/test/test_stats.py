@@ -161,6 +161,31 @@ def test_claim_ranking_confirmed_refuted_undecided_and_missing():
     assert c.verdict == "confirmed" and "MCTS (cheap)" in c.text
 
 
+def test_claim_every_class_needs_himos_ahead_of_mcts_and_boustrophedon_in_each_class():
+    good = protocol({"himos": BASE + 0.10 + _noise(1), "mcts": BASE + _noise(3), "boustrophedon": BASE - 0.3})
+    c = S.claim_every_class(good)
+    assert c.verdict == "confirmed" and len(c.parts) == 6
+    assert [p.label for p in c.parts[:2]] == ["easy: HIMoS > MCTS", "easy: HIMoS > Boustrophedon"]
+    assert all(p.stats.n == 16 for p in c.parts)
+    # MCTS ahead on the hard maps only (the last 16 keys): that part is refuted, so is the claim.
+    hard_ahead = BASE + 0.10 + _noise(1)
+    mcts = hard_ahead.copy()
+    mcts[32:] += 0.2
+    c = S.claim_every_class(protocol({"himos": hard_ahead, "mcts": mcts, "boustrophedon": BASE - 0.3}))
+    verdicts = {p.label: p.verdict for p in c.parts}
+    assert verdicts["hard: HIMoS > MCTS"] == "refuted" and verdicts["easy: HIMoS > MCTS"] == "refuted"
+    assert c.verdict == "refuted"
+    # equal to MCTS within noise on one class: undecided, not confirmed
+    close = BASE + 0.10 + _noise(1)
+    mcts = BASE + _noise(3)
+    mcts[16:32] = close[16:32] + np.random.default_rng(9).normal(0.0, 0.05, 16)
+    c = S.claim_every_class(protocol({"himos": close, "mcts": mcts, "boustrophedon": BASE - 0.3}))
+    assert {p.label: p.verdict for p in c.parts}["medium: HIMoS > MCTS"] == "undecided" and c.verdict == "undecided"
+    assert S.claim_every_class([r for r in good if r["planner"] != "mcts"]).verdict == S.NO_RUNS
+    assert S.claim_every_class([]).verdict == S.NO_RUNS
+    assert [c.key for c in S.evaluate_claims(good, [])][-1] == "(d) every class"
+
+
 def _sweep(gain_himos, gain_mcts, rise_mcts_within=None, seed=0):
     """hard_04/hard_03 x 4 starts at 1500 and 3000 s; final ratios gain by the given amounts from
     the 1500 s to the 3000 s run; the 3000 s runs' timelines rise by ``rise_within`` after 1500 s."""
@@ -295,10 +320,11 @@ def test_write_report_has_the_paired_and_claims_sections(tmp_path, monkeypatch):
     verdicts = [[c.strip() for c in line.strip("|").split("|")][1] for line in claims.splitlines()
                 if line.startswith("| (")]
     # (c): the sweep's MCTS is 0.1 better than HIMoS at 1500 s (and With Prior and Boustrophedon
-    # were not swept): refuted.
-    assert verdicts == ["**confirmed**", "**confirmed**", "**refuted**"]
+    # were not swept): refuted.  (d): HIMoS 0.08 above MCTS (cheap) and 0.4 above Boustrophedon
+    # in every class: confirmed.
+    assert verdicts == ["**confirmed**", "**confirmed**", "**refuted**", "**confirmed**"]
     assert "| (b) plateau: MCTS (cheap) plateaus after 1500 s" in claims
-    assert "- Confirmed: (a) ranking, (b) plateau." in claims and "- Refuted: (c) steady." in claims
+    assert "- Confirmed: (a) ranking, (b) plateau, (d) every class." in claims and "- Refuted: (c) steady." in claims
     assert "| 1500 s | With Prior | 0 (0 / 4) |" in per_budget
     assert "95 % confidence interval of that mean" in md and "## Failed runs (1)" in md
 

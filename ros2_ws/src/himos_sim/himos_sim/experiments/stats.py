@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -466,6 +466,24 @@ def claim_ranking(runs: Sequence[dict], budget_s: float = CLAIM_BUDGET_S) -> Cla
                  f"A > B: x = A − B against +{TIE_TOL:g}", combine([p.verdict for p in parts]), parts)
 
 
+def claim_every_class(runs: Sequence[dict], budget_s: float = CLAIM_BUDGET_S) -> Claim:
+    """(d) The paper's headline for Fig. 5a-c (Sec. VI-B): "HIMoS consistently outperforms both
+    MCTS and Boustrophedon across all difficulty levels".  One part per class and rival, "HIMoS > P"
+    on the paired runs of that class at ``budget_s``."""
+    at = [r for r in runs if float(r["budget_s"]) == float(budget_s)]
+    m = mcts_name(at)
+    parts = []
+    for cls in classes_of(at):
+        sub = [r for r in at if r["difficulty"] == cls]
+        for p in (m, "boustrophedon"):
+            j = _judge_pair(sub, "himos", p, strict=True)
+            parts.append(replace(j, label=f"{cls}: {j.label}"))
+    return Claim("(d) every class", f"At {budget_s:g} s: HIMoS outperforms {_label(m)} and Boustrophedon in every "
+                 f"difficulty class", f"HIMoS > P for P = {_label(m)}, Boustrophedon in each class on paired runs at "
+                 f"{budget_s:g} s, x = HIMoS − P against +{TIE_TOL:g}",
+                 combine([p.verdict for p in parts]) if parts else NO_RUNS, tuple(parts))
+
+
 def _quads(runs: Sequence[dict], planners: Sequence[str], budgets: Sequence[float]) -> tuple[dict, int]:
     """(map, start, seed) -> {(planner, budget): run} for the keys that have every combination;
     and how many keys have some but not all of them."""
@@ -552,7 +570,7 @@ def claim_steady(sweep: Sequence[dict]) -> Claim:
 
 
 def evaluate_claims(main: Sequence[dict], sweep: Sequence[dict]) -> list[Claim]:
-    """The three claims: (a) from ``main`` (the compared planners' runs; those at 2000 s are used),
-    (b) and (c) from ``sweep`` (the runs on the sweep maps); (b) also reads ``main``'s 2000 s runs
-    for a secondary part."""
-    return [claim_ranking(main), claim_plateau(sweep, main=main), claim_steady(sweep)]
+    """The four claims: (a) and (d) from ``main`` (the compared planners' runs; those at 2000 s are
+    used), (b) and (c) from ``sweep`` (the runs on the sweep maps); (b) also reads ``main``'s 2000 s
+    runs for a secondary part."""
+    return [claim_ranking(main), claim_plateau(sweep, main=main), claim_steady(sweep), claim_every_class(main)]
