@@ -569,3 +569,18 @@ def test_the_trajectory_figure_takes_the_2500_s_sweep_runs_of_a_hard_map(monkeyp
     # only the main protocol: a 2000 s hard pair (the caption then says the times are scaled)
     pick = report.pick_trajectory_runs([r for r in recs if r["budget_s"] == 2000.0])
     assert pick["difficulty"] == "hard" and pick["map"] == "hard_04" and pick["budget_s"] == 2000.0
+
+
+def test_write_report_coverage_section_names_an_unreadable_map_and_goes_on(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    traj = [[2.5 * i, 3.0 + 1.25 * i, 3.0, 0.0] for i in range(20)]
+    good = _full(run("himos", "easy_01", 0, 0.01))
+    lost = _full(run("himos", "easy_02", 0, 0.01))
+    for r, ref in ((good, "easy_01"), (lost, str(tmp_path / "gone.yaml"))):
+        r.update(trajectory=traj, map_ref=ref)
+        bench.write_record(tmp_path, r)
+    md = report.write_report(tmp_path).read_text()
+    cov = md.split("## Where the targets were missed")[1].split("## Trajectory")[0]
+    assert "| HIMoS | 1 |" in cov
+    assert "1 runs without a recorded trajectory or a readable map are left out." in cov
+    assert f"Map `{tmp_path / 'gone.yaml'}` could not be read" in cov

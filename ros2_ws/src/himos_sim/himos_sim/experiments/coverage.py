@@ -103,17 +103,19 @@ def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float) -> dic
 def coverage_table(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
                    planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]], int]:
     """Per planner, mean ± std over its runs of the sampled share, the share of targets within each
-    radius of the path and the conversion; and how many runs had no trajectory (left out)."""
+    radius of the path and the conversion; and how many runs were left out: no trajectory, or
+    ``world_of`` returned None (their map cannot be read here)."""
     cols = ["sampled"] + list(radii) + ["conversion"]
     by: dict[str, list[dict]] = {p: [] for p in planners}
     missing = 0
     for r in runs:
         if r["planner"] not in by:
             continue
-        if not r.get("trajectory"):
+        world = world_of(r) if r.get("trajectory") else None
+        if world is None:
             missing += 1
             continue
-        by[r["planner"]].append(run_coverage(r, world_of(r), radii, v_max))
+        by[r["planner"]].append(run_coverage(r, world, radii, v_max))
     header = ["planner", "runs", "sampled"] + [f"within {n} ({radii[n]:.2f} m) of the path" for n in radii] + [
         "sampled / within DLC reach"]
     rows = []

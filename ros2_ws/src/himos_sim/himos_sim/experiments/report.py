@@ -397,11 +397,16 @@ def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
     from himos_core.world.map_io import load_map
 
     worlds: dict[str, object] = {}
+    unreadable: dict[str, str] = {}
 
     def world_of(r):
         ref = r.get("map_ref") or r["map"]
         if ref not in worlds:
-            worlds[ref] = load_map(resolve_map_path(ref))
+            try:
+                worlds[ref] = load_map(resolve_map_path(ref))
+            except Exception as exc:               # a map file moved or broken: say so, go on
+                worlds[ref] = None
+                unreadable[ref] = f"{type(exc).__name__}: {exc}"
         return worlds[ref]
 
     radii = COV.sensor_radii(params)
@@ -417,11 +422,12 @@ def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
           f"*sampled / within DLC reach* a lower bound of the local conversion, never above 1. A low share within "
           f"reach is a global miss (the vehicle never went there); a low conversion a local one (it passed over "
           f"targets and did not sample them). Mean ± std over the runs.", ""]
+    notes = [f"Map `{ref}` could not be read ({why}), so its runs are left out." for ref, why in sorted(unreadable.items())]
     if not rows:
-        return md + ["No run here has a recorded trajectory.", ""]
+        return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
     md += C.md_table(header, rows) + [""]
     if missing:
-        md += [f"{missing} runs without a recorded trajectory are left out.", ""]
+        md += [f"{missing} runs without a recorded trajectory or a readable map are left out."] + notes + [""]
     return md
 
 
