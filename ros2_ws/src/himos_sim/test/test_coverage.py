@@ -84,13 +84,27 @@ def test_every_target_the_dlc_saw_counts_as_within_dlc_reach_of_the_recorded_pat
     assert cov["DLC reach"] <= cov["FLC range"] <= cov["FLS range"]
 
 
-def test_the_table_counts_runs_without_a_trajectory_and_skips_other_planners():
+def test_the_table_counts_runs_without_a_trajectory_or_map_and_skips_other_planners():
     world = load_map(suite_map_path("easy_01"))
     traj = [[2.5 * i, 3.0 + 1.25 * i, 3.0, 0.0] for i in range(20)]
-    runs = [{"planner": "himos", "trajectory": traj, "ratio": 0.01},
-            {"planner": "himos", "trajectory": [], "ratio": 0.0},
-            {"planner": "other", "trajectory": traj, "ratio": 0.5}]
+    runs = [{"planner": "himos", "trajectory": traj, "ratio": 0.01, "map": "easy_01"},
+            {"planner": "himos", "trajectory": [], "ratio": 0.0, "map": "easy_01"},
+            {"planner": "himos", "trajectory": traj, "ratio": 0.0, "map": "lost"},
+            {"planner": "other", "trajectory": traj, "ratio": 0.5, "map": "easy_01"}]
     radii = COV.sensor_radii(PARAMS)
-    header, rows, missing = COV.coverage_table(runs, lambda r: world, radii, V, ["himos"], str.upper)
-    assert missing == 1 and len(rows) == 1 and rows[0][:2] == ["HIMOS", "1"]
+    covered, missing = COV.coverage_runs(runs, lambda r: world if r["map"] == "easy_01" else None, radii, V, ["himos"])
+    assert missing == 2 and [r["ratio"] for r, _ in covered] == [0.01]
+    header, rows = COV.coverage_table(covered, radii, ["himos"], str.upper)
+    assert len(rows) == 1 and rows[0][:2] == ["HIMOS", "1"]
     assert len(header) == len(rows[0]) == 3 + len(radii) + 1
+
+
+def test_where_the_targets_went_sums_to_one_in_rings():
+    values = [{"sampled": 0.5, "DLC reach": 0.6, "FLC range": 0.8, "FLS range": 0.9},
+              {"sampled": 0.7, "DLC reach": 0.8, "FLC range": 0.8, "FLS range": 1.0}]
+    parts = COV.where_targets_went(values, ["DLC reach", "FLC range", "FLS range"])
+    assert [name for name, _ in parts] == ["sampled", "within DLC reach, not sampled",
+                                           "within FLC range, not within DLC reach",
+                                           "within FLS range, not within FLC range", "never within FLS range"]
+    assert [share for _, share in parts] == pytest.approx([0.6, 0.1, 0.1, 0.15, 0.05])
+    assert sum(share for _, share in parts) == pytest.approx(1.0)

@@ -293,6 +293,7 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1] == "4" and 0.0 < float(cells[-1].split(" ± ")[0]) <= 1.0
     assert "HIMoS without J_scout" not in cov
+    assert (res / report.COVERAGE_PNG).stat().st_size > 10_000 and f"]({report.COVERAGE_PNG})" in cov
     # The ablations have their own figure and per-map table, and stay out of the planner comparison.
     assert (res / report.ABLATION_PNG).stat().st_size > 10_000 and f"]({report.ABLATION_PNG})" in md
     compared, ablations = md.split("## Ablations")
@@ -332,7 +333,7 @@ def test_report_regenerates_every_file_byte_for_byte(bench_dir, tmp_path):
     runs = {p.name for p in res.glob("*.json")}
     assert himos(["report", str(res)]) == 0
     outputs = sorted(p.name for p in res.iterdir() if p.name not in runs)
-    assert set(outputs) >= {"report.md", "runs.csv", report.ABLATION_PNG, *report.PNG_NAMES}
+    assert set(outputs) >= {"report.md", "runs.csv", report.ABLATION_PNG, report.COVERAGE_PNG, *report.PNG_NAMES}
     first = {n: (res / n).read_bytes() for n in outputs}
     md = first["report.md"].decode()
     assert "report written" not in md and str(tmp_path) not in md     # no clock, no absolute path

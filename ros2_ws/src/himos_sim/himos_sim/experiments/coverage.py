@@ -100,27 +100,32 @@ def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float) -> dic
     return out
 
 
-def coverage_table(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
-                   planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]], int]:
-    """Per planner, mean ± std over its runs of the sampled share, the share of targets within each
-    radius of the path and the conversion; and how many runs were left out: no trajectory, or
-    ``world_of`` returned None (their map cannot be read here)."""
-    cols = ["sampled"] + list(radii) + ["conversion"]
-    by: dict[str, list[dict]] = {p: [] for p in planners}
-    missing = 0
+def coverage_runs(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
+                  planners: Sequence[str]) -> tuple[list[tuple[dict, dict[str, float]]], int]:
+    """[(run, :func:`run_coverage` of it)] for the runs of ``planners``; and how many were left out:
+    no trajectory, or ``world_of`` returned None (their map cannot be read here)."""
+    out, missing = [], 0
     for r in runs:
-        if r["planner"] not in by:
+        if r["planner"] not in planners:
             continue
         world = world_of(r) if r.get("trajectory") else None
         if world is None:
             missing += 1
             continue
-        by[r["planner"]].append(run_coverage(r, world, radii, v_max))
+        out.append((r, run_coverage(r, world, radii, v_max)))
+    return out, missing
+
+
+def coverage_table(covered: Sequence[tuple[dict, dict[str, float]]], radii: dict[str, float],
+                   planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]]]:
+    """Per planner, mean ± std over its runs (``covered``, from :func:`coverage_runs`) of the sampled
+    share, the share of targets within each radius of the path and the conversion."""
+    cols = ["sampled"] + list(radii) + ["conversion"]
     header = ["planner", "runs", "sampled"] + [f"within {n} ({radii[n]:.2f} m) of the path" for n in radii] + [
         "sampled / within DLC reach"]
     rows = []
     for p in planners:
-        vals = by[p]
+        vals = [c for r, c in covered if r["planner"] == p]
         if not vals:
             continue
         cells = []
@@ -129,4 +134,18 @@ def coverage_table(runs: Sequence[dict], world_of: Callable[[dict], object], rad
             a = a[np.isfinite(a)]
             cells.append(f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if len(a) > 1 else (f"{a[0]:.3f}" if len(a) else "-"))
         rows.append([label(p), str(len(vals))] + cells)
-    return header, rows, missing
+    return header, rows
+
+
+def where_targets_went(values: Sequence[dict[str, float]], radii: Sequence[str]) -> list[tuple[str, float]]:
+    """Mean shares of a map's targets, summing to 1: sampled, then each ring of ``radii`` (inner to
+    outer; the first ring is 'within it, not sampled'), then beyond the last radius."""
+    names = list(radii)
+    m = {k: float(np.mean([v[k] for v in values])) for k in ["sampled"] + names}
+    parts = [("sampled", m["sampled"])]
+    inner, prev = "sampled", m["sampled"]
+    for n in names:
+        parts.append((f"within {n}, not {'sampled' if inner == 'sampled' else 'within ' + inner}", max(m[n] - prev, 0.0)))
+        inner, prev = n, max(m[n], prev)
+    parts.append((f"never within {names[-1]}" if names else "not sampled", max(1.0 - prev, 0.0)))
+    return parts

@@ -254,6 +254,52 @@ def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Pa
 
 
 # --------------------------------------------------------------------------------------------
+# Where the targets were missed (coverage.py): not a figure of the paper
+# --------------------------------------------------------------------------------------------
+#: segment colours, inner to outer: sampled, passed under the DLC, seen by the FLC's range only,
+#: the FLS's range only, never near
+_COVERAGE_COLOURS = ("#1a9641", "#fdae61", "#fee08b", "#abd9e9", "#bdbdbd")
+
+
+def coverage_bars(groups: Sequence[tuple[str, dict[str, list[tuple[str, float]]]]], png: str | Path,
+                  title: str) -> tuple[Path, list[str]]:
+    """One panel per group (e.g. all maps, then each class): a horizontal bar per planner, split into
+    the mean shares of the targets (:func:`.coverage.where_targets_went`, summing to 1)."""
+    fig = _figure(12.0, 1.6 + 0.55 * max(len(g[1]) for g in groups) if groups else 3.0)
+    if not groups:
+        ax = fig.add_subplot(1, 1, 1)
+        _empty(ax, "no runs with a recorded trajectory")
+        return _save(fig, Path(png)), ["No run has a recorded trajectory."]
+    axes = fig.subplots(1, len(groups), sharey=True, squeeze=False)[0]
+    fig.subplots_adjust(left=0.11, right=0.99, top=0.84, bottom=0.27, wspace=0.08)
+    legend = None
+    for ax, (name, by_planner) in zip(axes, groups):
+        planners = list(by_planner)[::-1]                  # first planner on top
+        for i, p in enumerate(planners):
+            left = 0.0
+            for k, (label, share) in enumerate(by_planner[p]):
+                ax.barh(i, share, left=left, color=_COVERAGE_COLOURS[k % len(_COVERAGE_COLOURS)], label=label,
+                        edgecolor="white", linewidth=0.5)
+                if share >= 0.12:                          # narrower segments have no room for a label
+                    ax.text(left + share / 2, i, f"{share:.2f}", ha="center", va="center", fontsize=7)
+                left += share
+            legend = legend or [lab for lab, _ in by_planner[p]]
+        ax.set_yticks(range(len(planners)))
+        ax.set_yticklabels([planner_label(p) for p in planners], fontsize=9)
+        ax.set_xlim(0, 1)
+        ax.set_xlabel("share of the map's targets")
+        ax.set_title(name, fontsize=10)
+        ax.grid(alpha=0.3, axis="x")
+    handles, labels = axes[0].get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=len(seen), fontsize=8, frameon=False)
+    fig.suptitle(title, fontsize=11)
+    return _save(fig, Path(png)), []
+
+
+# --------------------------------------------------------------------------------------------
 # fig:trajectory_analysis (left)
 # --------------------------------------------------------------------------------------------
 def _densify(traj: np.ndarray, dt: float = 0.5) -> np.ndarray:

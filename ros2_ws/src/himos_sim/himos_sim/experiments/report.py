@@ -11,6 +11,9 @@ Writes next to the run files:
 * ``computation_cost.png`` - fig:computation_cost (the paper's Fig. 7): local-planner solve-time
   histogram, global-planner solve-time distribution, its time-cost surface over active nodes and
   remaining budget, solve time against each of the two, and local solve time against the horizon.
+* ``coverage.png`` - where the targets went (:mod:`.coverage`; not a figure of the paper): per
+  planner, the shares sampled, passed under the DLC, within FLC or FLS range of the path, never
+  near; over all maps and per class.  Only if runs have trajectories and their maps can be read.
 * ``ablations.png`` - only if the folder has ablation runs: full HIMoS against each ablation on
   the same runs (ratio vs time, final ratio per map).  The ablations stay out of the other figures
   and tables, which compare the planners.
@@ -58,6 +61,7 @@ RUNS_CSV_FIELDS = ("key", "planner", "map", "difficulty", "start_index", "budget
                    "finished_at", "error")
 PNG_NAMES = ("performance_curves.png", "trajectory_snapshots.png", "computation_cost.png")
 ABLATION_PNG = "ablations.png"          # only when the folder has ablation runs
+COVERAGE_PNG = "coverage.png"           # only when runs have trajectories and readable maps
 
 
 def is_ablation(planner: str) -> bool:
@@ -388,7 +392,7 @@ def _trajectory_lines(root: Path, ok) -> list[str]:
     return md
 
 
-def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
+def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[str]:
     """Where the targets were missed (:mod:`.coverage`): the report budget's runs of the compared
     planners, each target's distance to the flown path against the sensor ranges."""
     if not main or params is None:
@@ -411,7 +415,8 @@ def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
 
     radii = COV.sensor_radii(params)
     planners = F.ordered_planners({r["planner"] for r in main})
-    header, rows, missing = COV.coverage_table(main, world_of, radii, params.vehicle.v_max, planners, F.planner_label)
+    covered, missing = COV.coverage_runs(main, world_of, radii, params.vehicle.v_max, planners)
+    header, rows = COV.coverage_table(covered, radii, planners, F.planner_label)
     md = ["## Where the targets were missed: path coverage and local conversion", "",
           f"Over the {budget:g} s runs: the share of each map's targets that the flown path came within a "
           f"sensor's reach of, next to the share sampled. DLC reach = L_DLC / sqrt 2, the half-diagonal of the "
@@ -425,6 +430,16 @@ def _coverage_lines(main: Sequence[dict], budget, params) -> list[str]:
     notes = [f"Map `{ref}` could not be read ({why}), so its runs are left out." for ref, why in sorted(unreadable.items())]
     if not rows:
         return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
+    groups = []
+    for name in ["all maps"] + S.classes_of([r for r, _ in covered]):
+        by = {p: [c for r, c in covered if r["planner"] == p and name in ("all maps", r["difficulty"])]
+              for p in planners}
+        groups.append((name, {p: COV.where_targets_went(v, radii) for p, v in by.items() if v}))
+    png, _ = F.coverage_bars(groups, root / COVERAGE_PNG, f"Where the targets went: {budget:g} s runs, mean shares")
+    md += [f"![where the targets went]({png.name})", "",
+           "Each bar splits a planner's targets (mean over its runs): sampled; within DLC reach of the path "
+           "but not sampled; within FLC range but never within DLC reach; within FLS range only; never within "
+           "FLS range.", ""]
     md += C.md_table(header, rows) + [""]
     if missing:
         md += [f"{missing} runs without a recorded trajectory or a readable map are left out."] + notes + [""]
@@ -528,7 +543,7 @@ def write_report(results_dir: str | Path, budget_s: float | None = None,
     sweep = [r for r in compared if r["map"] in sweep_maps]
     md = (_header_lines(root, recs, ok, failed, planners, expected, params)
           + _performance_lines(root, compared, main, sweep, budget, sweep_maps, expected)
-          + _coverage_lines(main, budget, params)
+          + _coverage_lines(root, main, budget, params)
           + _trajectory_lines(root, ok)
           + _cost_lines(root, ok, compared, planners, params)
           + _ablation_lines(ok, root)
