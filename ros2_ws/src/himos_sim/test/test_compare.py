@@ -16,7 +16,9 @@ def _folder(path, specs, dyn: bool):
                    timeline=[[0.0, 0], [500.0, 100 if dyn else 200], [1000.0, 500 if dyn else 400],
                              [1500.0, 700 if dyn else 600], [2000.0, 800 if dyn else 700]],
                    directives=[{"outcome": o} for o in (["reached"] * 3 + ["timeout"] if dyn else ["reached", "timeout"])],
-                   global_solve_s=[0.03, 0.05], local_solve_s=[0.1, 0.2], run_wall_s=100.0)
+                   global_solve_s=[0.03, 0.05], local_solve_s=[0.1, 0.2], run_wall_s=100.0,
+                   # the option flies 12.5 m along y = 3 in 25 s; the reference hovers at the start
+                   trajectory=[[2.5 * i, 3.0 + (1.25 * i if dyn else 0.0), 3.0, 0.0] for i in range(11)])
         (path / f"{rec['key']}.json").write_text(json.dumps(rec))
 
 
@@ -31,6 +33,12 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
     assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
     assert "50.0 % (2 / 4)" in text and "25.0 % (2 / 8)" in text          # timeouts: paired runs only
+    cov = text.split("Where the targets were missed")[1]
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")]
+            for line in cov.splitlines() if line.startswith("| 0:") or line.startswith("| 1:")}
+    assert list(rows) == ["0: `paper_reference`", "1: `dynamics`"] and rows["1: `dynamics`"][1] == "2"
+    fls = lambda c: float(rows[c][-2].split(" ± ")[0])                   # noqa: E731
+    assert fls("1: `dynamics`") > fls("0: `paper_reference`") > 0.0
     # one clear line for what cannot be compared
     assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2
     assert himos(["compare", str(ref), str(cand), "--planner", "mcts"]) == 2

@@ -100,6 +100,32 @@ def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float) -> dic
     return out
 
 
+def map_reader() -> tuple[Callable[[dict], object], dict[str, str]]:
+    """``world_of(run)``: the run's map (``map_ref``, else ``map``), read once per map; None when it
+    cannot be read, with the reason kept in the returned dict (map -> reason)."""
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
+
+    worlds: dict[str, object] = {}
+    unreadable: dict[str, str] = {}
+
+    def world_of(r: dict):
+        ref = r.get("map_ref") or r["map"]
+        if ref not in worlds:
+            try:
+                worlds[ref] = load_map(resolve_map_path(ref))
+            except Exception as exc:               # a map file moved or broken: say so, go on
+                worlds[ref] = None
+                unreadable[ref] = f"{type(exc).__name__}: {exc}"
+        return worlds[ref]
+
+    return world_of, unreadable
+
+
+def unreadable_notes(unreadable: dict[str, str]) -> list[str]:
+    return [f"Map `{ref}` could not be read ({why}), so its runs are left out." for ref, why in sorted(unreadable.items())]
+
+
 def coverage_runs(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
                   planners: Sequence[str]) -> tuple[list[tuple[dict, dict[str, float]]], int]:
     """[(run, :func:`run_coverage` of it)] for the runs of ``planners``; and how many were left out:

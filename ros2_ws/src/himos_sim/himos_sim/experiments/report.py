@@ -397,22 +397,7 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
     planners, each target's distance to the flown path against the sensor ranges."""
     if not main or params is None:
         return []
-    from himos_core.world.catalogue import resolve_map_path
-    from himos_core.world.map_io import load_map
-
-    worlds: dict[str, object] = {}
-    unreadable: dict[str, str] = {}
-
-    def world_of(r):
-        ref = r.get("map_ref") or r["map"]
-        if ref not in worlds:
-            try:
-                worlds[ref] = load_map(resolve_map_path(ref))
-            except Exception as exc:               # a map file moved or broken: say so, go on
-                worlds[ref] = None
-                unreadable[ref] = f"{type(exc).__name__}: {exc}"
-        return worlds[ref]
-
+    world_of, unreadable = COV.map_reader()
     radii = COV.sensor_radii(params)
     planners = F.ordered_planners({r["planner"] for r in main})
     covered, missing = COV.coverage_runs(main, world_of, radii, params.vehicle.v_max, planners)
@@ -427,7 +412,7 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
           f"*sampled / within DLC reach* a lower bound of the local conversion, never above 1. A low share within "
           f"reach is a global miss (the vehicle never went there); a low conversion a local one (it passed over "
           f"targets and did not sample them). Mean ± std over the runs.", ""]
-    notes = [f"Map `{ref}` could not be read ({why}), so its runs are left out." for ref, why in sorted(unreadable.items())]
+    notes = COV.unreadable_notes(unreadable)
     if not rows:
         return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
     groups = []
