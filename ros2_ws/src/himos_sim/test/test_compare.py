@@ -35,10 +35,10 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     assert "50.0 % (2 / 4)" in text and "25.0 % (2 / 8)" in text          # timeouts: paired runs only
     cov = text.split("Where the targets were missed")[1]
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")]
-            for line in cov.splitlines() if line.startswith("| 0:") or line.startswith("| 1:")}
-    assert list(rows) == ["0: `paper_reference`", "1: `dynamics`"] and rows["1: `dynamics`"][1] == "2"
+            for line in cov.splitlines() if line.startswith("| 0 |") or line.startswith("| 1 |")}
+    assert list(rows) == ["0", "1"] and rows["1"][1] == "2"
     fls = lambda c: float(rows[c][-2].split(" ± ")[0])                   # noqa: E731
-    assert fls("1: `dynamics`") > fls("0: `paper_reference`") > 0.0
+    assert fls("1") > fls("0") > 0.0
     # one clear line for what cannot be compared
     assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2
     assert himos(["compare", str(ref), str(cand), "--planner", "mcts"]) == 2

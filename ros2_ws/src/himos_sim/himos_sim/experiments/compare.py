@@ -21,8 +21,8 @@ from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
-from himos_sim.experiments import coverage as COV, stats as S
-from himos_sim.experiments.claims import commits_text, md_table
+from himos_sim.experiments import stats as S
+from himos_sim.experiments.claims import commits_text
 from himos_sim.experiments.records import load_records
 from himos_sim.experiments.tuning import mission_lines
 
@@ -53,28 +53,8 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
           f"of candidate 0. A tie is |d| <= {S.TIE_TOL:g}.", ""]
     if not pairing.pairs:
         return md + ["No pairs.", ""]
-    return md + mission_lines(rows, list(labels), budget) + [""] + _coverage_lines(rows, labels)
+    return md + mission_lines(rows, list(labels), budget) + [""]
 
-
-def _coverage_lines(rows: Sequence[dict], labels: tuple[str, str]) -> list[str]:
-    """Where each folder's paired runs missed their targets (:mod:`.coverage`); [] without trajectories."""
-    from himos_core.params import load_params
-
-    params = load_params()
-    world_of, unreadable = COV.map_reader()
-    tagged = [dict(r, planner=f"c{int(r['variant'] == 'tune1')}") for r in rows]
-    radii = COV.sensor_radii(params)
-    covered, missing = COV.coverage_runs(tagged, world_of, radii, params.vehicle.v_max, ["c0", "c1"])
-    if not covered:
-        return []
-    header, table = COV.coverage_table(covered, radii, ["c0", "c1"], lambda c: f"{c[1]}: `{labels[int(c[1])]}`")
-    md = ["Where the targets were missed (`himos report`'s coverage section: the share of targets within each "
-          "sensor's reach of the flown path, an upper bound; sampled / within DLC reach, a lower bound of the "
-          "local conversion):", ""] + md_table(["candidate"] + header[1:], table) + [""]
-    if missing:
-        md += [f"{missing} runs without a recorded trajectory or a readable map are left out."] + \
-            COV.unreadable_notes(unreadable) + [""]
-    return md
 
 
 def add_subcommand(sub) -> None:

@@ -175,3 +175,27 @@ def where_targets_went(values: Sequence[dict[str, float]], radii: Sequence[str])
         inner, prev = n, max(m[n], prev)
     parts.append((f"never within {names[-1]}" if names else "not sampled", max(1.0 - prev, 0.0)))
     return parts
+
+
+def candidate_lines(rows: Sequence[dict], n_candidates: int, candidate_of: Callable[[dict], int]) -> list[str]:
+    """Markdown for the tuning summary and ``himos compare`` (:func:`.tuning.mission_lines`): the
+    coverage table of each candidate's runs; [] when none has a trajectory."""
+    from himos_core.params import load_params
+    from himos_sim.experiments.claims import md_table
+
+    params = load_params()
+    world_of, unreadable = map_reader()
+    names = [f"c{k}" for k in range(n_candidates)]
+    tagged = [dict(r, planner=f"c{candidate_of(r)}") for r in rows]
+    radii = sensor_radii(params)
+    covered, missing = coverage_runs(tagged, world_of, radii, params.vehicle.v_max, names)
+    if not covered:
+        return []
+    header, table = coverage_table(covered, radii, names, lambda c: c[1:])
+    md = ["", "Where the targets were missed (`himos report`'s coverage section: the share of targets within each "
+          "sensor's reach of the flown path, an upper bound; sampled / within DLC reach, a lower bound of the "
+          "local conversion):", ""] + md_table(["candidate"] + header[1:], table)
+    if missing:
+        md += ["", f"{missing} runs without a recorded trajectory or a readable map are left out."] + \
+            unreadable_notes(unreadable)
+    return md

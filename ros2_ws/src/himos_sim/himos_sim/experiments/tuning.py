@@ -14,7 +14,8 @@ a quarter, half, three quarters and all of the budget, and per candidate what th
 directives and the share that timed out (T_local ran out before HasReached), global calls, and
 the wall time of the global and local solves (issue 26's report) - and the directives by level of
 the graph (:func:`directive_lines`): timeouts, T_local, and how much longer a reached directive
-took than its reach-time bound.
+took than its reach-time bound; and where each candidate's runs missed their targets
+(:func:`.coverage.candidate_lines`).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from himos_sim.experiments import bench, stats as S
+from himos_sim.experiments import bench, coverage as COV, stats as S
 
 TUNING_OUT = "results/tuning"
 SUMMARY_NAME = "summary.md"
@@ -220,7 +221,8 @@ def directive_lines(rows: Sequence[dict], cands) -> list[str]:
 
 
 def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
-    """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives and compute."""
+    """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives, compute
+    and path coverage."""
     out = ["Paired over the mission (ratio at t; d = candidate - candidate 0):", "",
            "| at | candidate | pairs | mean ratio c0 | mean ratio | d | 95 % CI | W/T/L |",
            "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
@@ -266,7 +268,7 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
                    f"{cell(mean('local_s'), '.0f')} | {cell(mean('run_wall_s'), '.0f')} |")
     if any(r.get("directives") for r in rows):
         out += directive_lines(rows, cands)
-    return out
+    return out + COV.candidate_lines(rows, len(cands), _candidate)
 
 
 def add_subcommand(sub) -> None:
