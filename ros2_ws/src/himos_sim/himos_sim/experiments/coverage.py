@@ -14,7 +14,7 @@ The run file keeps a pose every 2.5 s, and between two of them the vehicle may h
 chord.  With |v| <= v_max (Tab. I), every position between poses A and B, dt apart, lies in the
 ellipse |p - A| + |p - B| <= v_max dt, so within b = sqrt((v_max dt / 2)^2 - (|AB| / 2)^2) of the
 segment AB.  A target counts as within reach r when its distance to some segment is at most
-r + b of that segment: an upper bound of what came within r, exact on straight fast legs (b ~ 0)
+r + b of that segment: an upper bound of what came within r, tight on straight legs at full speed (b ~ 0)
 and loose where the vehicle turned or hovered.  The run file rounds positions to 1 mm, so each
 pose may be :data:`ROUNDING` off per axis; the distances and chords are shortened by that much.  So ``sampled / within DLC reach`` never exceeds 1,
 and is a lower bound of the local conversion: the share of the targets that passed under the
