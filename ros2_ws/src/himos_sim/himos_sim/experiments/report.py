@@ -408,10 +408,10 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
           f"down-looking footprint: a target farther from the path was never under the DLC. FLC and FLS range: "
           f"within the camera's or the sonar's range of some pose, whatever the heading was. The run files keep "
           f"a pose every 2.5 s; between two poses the vehicle stays within sqrt((v_max dt / 2)^2 - (chord / 2)^2) "
-          f"of the chord, and that slack is added, so each share is an upper bound (within a few cm on straight legs at full speed) and "
-          f"*sampled / within DLC reach* a lower bound of the local conversion, never above 1. A low share within "
-          f"reach is a global miss (the vehicle never went there); a low conversion a local one (it passed over "
-          f"targets and did not sample them). Mean ± std over the runs.", ""]
+          f"of the chord, and that slack is added, so each share is an upper bound (within a few cm on straight "
+          f"legs at full speed) and *sampled / within DLC reach* a lower bound of the local conversion, never "
+          f"above 1. A low share within reach is a global miss (the vehicle never went there); a low conversion "
+          f"a local one (it passed over targets and did not sample them). Mean ± std over the runs.", ""]
     notes = COV.unreadable_notes(unreadable)
     if not rows:
         return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
