@@ -383,6 +383,31 @@ def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     assert "--quick: planners" in err and "600 s" in err and not (tmp_path / "q").exists()
 
 
+def test_bench_refuses_to_add_runs_of_another_commit_to_a_folder(tmp_path, capsys):
+    out = tmp_path / "ref"
+    base = ["bench", "--planners", "boustrophedon", "--maps", "easy_01", "--budgets", "20", "--no-sweep",
+            "--workers", "1", "--out", str(out)]
+    assert himos(base + ["--starts", "0"]) == 0
+    own = bench.code_version()["commit"]
+    if own is None:
+        pytest.skip("the package is not in a git checkout: code_version() names no commit to compare")
+    assert himos(base + ["--starts", "1"]) == 0                      # the same commit: resumes
+    f = next(out.glob("*start0*.json"))
+    rec = json.loads(f.read_text())
+    rec["code"] = {"commit": "f" * 40, "dirty": False}               # as if flown by another commit
+    f.write_text(json.dumps(rec))
+    before = sorted(p.name for p in out.iterdir())
+    capsys.readouterr()
+    assert himos(base + ["--starts", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and err[-1].startswith(f"himos bench: {out} holds runs of fffffff, and this code is {own[:7]}")
+    assert "--allow-mixed-commits" in err[-1] and sorted(p.name for p in out.iterdir()) == before   # nothing flown
+    assert himos(base + ["--starts", "2", "--dry-run"]) == 0          # listing is not adding
+    assert himos(base + ["--starts", "1"]) == 0                      # nothing to run: nothing to refuse
+    assert himos(base + ["--starts", "2", "--allow-mixed-commits"]) == 0
+    assert len(list(out.glob("*start2*.json"))) == 1
+
+
 def test_the_budget_panel_uses_only_maps_swept_over_several_budgets():
     run = lambda m, b: {"map": m, "budget_s": b}  # noqa: E731
     # hard_03 has only its main-protocol run: it must not enter the 2000 s point of panel (d).

@@ -72,10 +72,13 @@ def test_summary_pairs_candidates_with_the_parameter_file_and_picks_the_best(tmp
     gain = {("mcts", ""): 0.0, ("mcts", "tune1"): 0.04, ("himos", ""): 0.0, ("himos", "tune1"): -0.02,
             ("boustrophedon", ""): 0.0}
     recs = [_record(s, 0.5 + 0.01 * s.start_index + gain[(s.planner, s.variant)]) for s in specs]
+    for r in recs:                          # rounds of tuning are flown at different commits
+        r["code"] = {"commit": ("a" if r["planner"] == "mcts" and r["start_index"] else "b") * 40, "dirty": False}
     text = "\n".join(tuning.summarise(recs, plan))
     mcts = text.split("## `mcts`")[1].split("##")[0]
     himos_part = text.split("## `himos`")[1].split("##")[0]
     assert "Winner: candidate 1" in mcts and "+0.040" in mcts and "4/0/0" in mcts
+    assert "Code: `aaaaaaaaaaaa` (4 runs), `bbbbbbbbbbbb` (4 runs)." in mcts and "Code: `bbbbbbbbbbbb` (8 runs)." in himos_part
     assert "Winner: candidate 0" in himos_part and "-0.020" in himos_part and "0/0/4" in himos_part
     assert "No open value" in text.split("## `boustrophedon`")[1]
     # A missing run: no winner is declared.

@@ -44,10 +44,34 @@ class BenchSummary:
     written: list[Path] = field(default_factory=list)
 
 
+class MixedCommitsError(ValueError):
+    """The results folder holds runs of another commit than the code about to add to it."""
+
+
+def check_one_commit(out_dir: Path, stream: TextIO) -> None:
+    """Raise :class:`MixedCommitsError` if ``out_dir``'s finished runs come from another commit than
+    this code: a reference set must name one commit (issue 24).  Outside a git checkout the commit
+    is unknown, and a note says that nothing could be checked."""
+    current = code_version()["commit"]
+    if current is None:
+        print(f"bench: note: this code's commit is unknown (not a git checkout), so it cannot be checked "
+              f"that {out_dir} comes from one commit", file=stream)
+        return
+    others = sorted({(r.get("code") or {}).get("commit") for r in load_records(out_dir) if not r.get("error")}
+                    - {current, None})
+    if others:
+        raise MixedCommitsError(
+            f"{out_dir} holds runs of {', '.join(c[:7] for c in others)}, and this code is {current[:7]}: a results "
+            f"folder should come from one commit. Resume it from a worktree at that commit (git worktree add "
+            f"../himos-{others[0][:7]} {others[0][:7]}), use another --out, or pass --allow-mixed-commits")
+
+
 def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None = None,
               dask_address: str | None = None, retry_failed: bool = False,
-              stream: TextIO | None = None, dry_run: bool = False) -> BenchSummary:
-    """Run every spec whose file is missing (``retry_failed``: only the failed ones)."""
+              stream: TextIO | None = None, dry_run: bool = False, one_commit: bool = False) -> BenchSummary:
+    """Run every spec whose file is missing (``retry_failed``: only the failed ones).  With
+    ``one_commit``, refuse (:class:`MixedCommitsError`, before any run) to add runs to a folder
+    that holds runs of another commit."""
     stream = stream if stream is not None else sys.stderr
     out_dir = Path(out_dir)
     specs = dedupe(specs)
@@ -88,6 +112,8 @@ def run_bench(specs: Sequence[RunSpec], out_dir: str | Path, workers: int | None
         return summary
     if not todo and not derived:
         return summary
+    if one_commit and out_dir.is_dir():
+        check_one_commit(out_dir, stream)
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in out_dir.glob(".*.json.*.tmp"):      # left by a sweep killed while writing
         with contextlib.suppress(OSError):
@@ -251,6 +277,9 @@ def add_subcommand(sub) -> None:
     p.add_argument("--keep-trajectories", action="store_true",
                    help="keep the trajectory at every update (default: every 2.5 s)")
     p.add_argument("--retry-failed", action="store_true", help="rerun only the runs recorded as failed")
+    p.add_argument("--allow-mixed-commits", action="store_true",
+                   help="add runs to a results folder that holds runs of another commit (default: refuse, "
+                        "so that a set names one commit)")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
     p.set_defaults(func=main)
 
@@ -350,8 +379,9 @@ def main(args: argparse.Namespace) -> int:
             return 2
     try:
         summary = run_bench(specs, out, workers=workers, dask_address=args.dask,
-                            retry_failed=args.retry_failed, stream=stream, dry_run=args.dry_run)
-    except OSError as exc:
+                            retry_failed=args.retry_failed, stream=stream, dry_run=args.dry_run,
+                            one_commit=not args.allow_mixed_commits)
+    except (OSError, MixedCommitsError) as exc:
         print(f"himos bench: {exc}", file=stream)
         return 2
     if args.dry_run:

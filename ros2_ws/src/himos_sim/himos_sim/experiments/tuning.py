@@ -29,6 +29,7 @@ import numpy as np
 import yaml
 
 from himos_sim.experiments import bench, coverage as COV, stats as S
+from himos_sim.experiments.claims import commits_text
 
 TUNING_OUT = "results/tuning"
 SUMMARY_NAME = "summary.md"
@@ -132,7 +133,8 @@ def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
              "significant = the 95 % t interval excludes 0.", ""]
     for planner, cands in plan.candidates.items():
         rows = [r for r in ok if r["planner"] == planner]
-        lines += [f"## `{planner}`", "", "| candidate | overrides | runs | mean ratio | d vs 0 | 95 % CI | W/T/L |",
+        lines += [f"## `{planner}`", ""] + ([f"Code: {commits_text(rows)}.", ""] if rows else []) + [
+                  "| candidate | overrides | runs | mean ratio | d vs 0 | 95 % CI | W/T/L |",
                   "|---|---|:---:|:---:|:---:|:---:|:---:|"]
         means = {}
         for k, ov in enumerate(cands):
