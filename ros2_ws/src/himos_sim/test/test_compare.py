@@ -37,7 +37,9 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")]
             for line in cov.splitlines() if line.startswith("| 0 |") or line.startswith("| 1 |")}
     assert list(rows) == ["0", "1"] and rows["1"][1] == "2"
-    fls = lambda c: float(rows[c][-2].split(" ± ")[0])                   # noqa: E731
+    head = next([c.strip() for c in line.strip("|").split("|")] for line in cov.splitlines() if line.startswith("| candidate"))
+    col = next(i for i, h in enumerate(head) if h.startswith("within FLS range"))
+    fls = lambda c: float(rows[c][col].split(" ± ")[0])                  # noqa: E731
     assert fls("1") > fls("0") > 0.0
     # one clear line for what cannot be compared
     assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2

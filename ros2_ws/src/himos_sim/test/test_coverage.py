@@ -22,6 +22,7 @@ from himos_sim.runner.mission import run_mission
 
 PARAMS = load_params()
 V = PARAMS.vehicle.v_max
+SIDE = PARAMS.sensors.dlc.side
 E = COV._POSE_ERROR
 
 
@@ -79,7 +80,7 @@ def test_every_target_the_dlc_saw_counts_as_within_dlc_reach_of_the_recorded_pat
     d = COV.path_distances(kept, tg, V, r_max=radius)
     r, c = np.nonzero(np.asarray(world.targets))
     assert np.all(d[under[r, c]] <= radius)
-    cov = COV.run_coverage({"trajectory": kept, "ratio": res.ratio}, world, COV.sensor_radii(PARAMS), V)
+    cov = COV.run_coverage({"trajectory": kept, "ratio": res.ratio}, world, COV.sensor_radii(PARAMS), V, SIDE)
     assert 0.0 < cov["conversion"] <= 1.0
     assert cov["DLC reach"] <= cov["FLC range"] <= cov["FLS range"]
 
@@ -92,11 +93,12 @@ def test_the_table_counts_runs_without_a_trajectory_or_map_and_skips_other_plann
             {"planner": "himos", "trajectory": traj, "ratio": 0.0, "map": "lost"},
             {"planner": "other", "trajectory": traj, "ratio": 0.5, "map": "easy_01"}]
     radii = COV.sensor_radii(PARAMS)
-    covered, missing = COV.coverage_runs(runs, lambda r: world if r["map"] == "easy_01" else None, radii, V, ["himos"])
+    covered, missing = COV.coverage_runs(runs, lambda r: world if r["map"] == "easy_01" else None, radii, V, ["himos"],
+                                         SIDE)
     assert missing == 2 and [r["ratio"] for r, _ in covered] == [0.01]
     header, rows = COV.coverage_table(covered, radii, ["himos"], str.upper)
     assert len(rows) == 1 and rows[0][:2] == ["HIMOS", "1"]
-    assert len(header) == len(rows[0]) == 3 + len(radii) + 1
+    assert len(header) == len(rows[0]) == 3 + len(radii) + 2
 
 
 def test_where_the_targets_went_sums_to_one_in_rings():
@@ -108,3 +110,18 @@ def test_where_the_targets_went_sums_to_one_in_rings():
                                            "within FLS range, not within FLC range", "never within FLS range"]
     assert [share for _, share in parts] == pytest.approx([0.6, 0.1, 0.1, 0.15, 0.05])
     assert sum(share for _, share in parts) == pytest.approx(1.0)
+
+
+def test_re_swept_is_zero_for_a_straight_leg_a_half_there_and_back_and_high_when_circling():
+    line = [[2.5 * i, 5.0 + 1.25 * i, 5.0, 0.0] for i in range(17)]                      # 20 m east
+    back = line + [[40.0 + 2.5 * i, 25.0 - 1.25 * i, 5.0, math.pi] for i in range(1, 17)]  # and back
+    # a 1 m-radius circle, a lap every 12.6 s, for 200 s
+    t = np.arange(0.0, 200.1, 2.5)
+    loop = np.column_stack([t, 10.0 + np.cos(0.5 * t), 10.0 + np.sin(0.5 * t), 0.5 * t + math.pi / 2])
+    r_line, r_back, r_loop = (COV.reswept_share(p, SIDE, 0.25) for p in (line, back, loop))
+    assert abs(r_line) < 0.03 and abs(r_back - 0.5) < 0.03 and r_loop > 0.8
+    # lanes one footprint apart (a lawnmower) overlap nothing
+    xs = [5.0 + 1.25 * i for i in range(9)]
+    xy = [(x, 5.0 + 1.0 * k) for k in range(6) for x in (xs if k % 2 == 0 else xs[::-1])]
+    lanes = [[2.5 * i, x, y, 0.0] for i, (x, y) in enumerate(xy)]
+    assert abs(COV.reswept_share(lanes, SIDE, 0.25)) < 0.05

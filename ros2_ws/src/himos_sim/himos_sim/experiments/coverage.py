@@ -18,7 +18,13 @@ r + b of that segment: an upper bound of what came within r, tight on straight l
 and loose where the vehicle turned or hovered.  The run file rounds positions to 1 mm, so each
 pose may be :data:`ROUNDING` off per axis; the distances and chords are shortened by that much.  So ``sampled / within DLC reach`` never exceeds 1,
 and is a lower bound of the local conversion: the share of the targets that passed under the
-vehicle that the local planner did sample.  Pure numpy/scipy, no plotting.
+vehicle that the local planner did sample.
+
+**Re-swept** (:func:`reswept_share`): the share of the DLC's swath (path length x L_DLC) that fell
+on ground the DLC had already swept - Sec. VI-C's "traversing previously swept areas".  It reads
+the 2.5 s poses as straight chords and rasterises the swath on the map's cells, so it is
+approximate: a lawnmower with lanes one footprint apart reads about -0.01.  Pure numpy/scipy, no
+plotting.
 """
 from __future__ import annotations
 
@@ -89,14 +95,35 @@ def path_distances(trajectory: Sequence[Sequence[float]], targets: np.ndarray, v
     return out
 
 
-def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float) -> dict[str, float]:
+def reswept_share(trajectory: Sequence[Sequence[float]], side: float, resolution: float, dt: float = 0.25) -> float:
+    """1 - (cells whose centre came within side / 2 of the path, counted once) x resolution^2 /
+    (path length x side + the end caps' pi side^2 / 4): about 0 for a path that never crosses its
+    own swath, 0.5 for one flown there and back, near 1 for circling on the spot."""
+    traj = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    if len(traj) < 2:
+        return math.nan
+    t = np.arange(traj[0, 0], traj[-1, 0] + 1e-9, dt)
+    xy = np.column_stack([np.interp(t, traj[:, 0], traj[:, 1]), np.interp(t, traj[:, 0], traj[:, 2])])
+    length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+    k = int(math.ceil(side / 2 / resolution)) + 1
+    off = np.array([(i, j) for i in range(-k, k + 1) for j in range(-k, k + 1)], dtype=np.int64)
+    cell = np.floor(xy / resolution).astype(np.int64)
+    cand = cell[:, None, :] + off[None]                                   # (n, (2k+1)^2, 2)
+    near = np.linalg.norm((cand + 0.5) * resolution - xy[:, None, :], axis=2) <= side / 2
+    picked = cand[near]
+    swept = np.unique(picked[:, 0] * (1 << 32) + picked[:, 1]).size * resolution ** 2
+    return 1.0 - swept / (length * side + math.pi * side ** 2 / 4)
+
+
+def run_coverage(rec: dict, world, radii: dict[str, float], v_max: float, side: float) -> dict[str, float]:
     """{'sampled': final ratio, <radius name>: share of targets within it, 'conversion': sampled /
-    within DLC reach} of one run on its world."""
+    within DLC reach, 're-swept': :func:`reswept_share`} of one run on its world (``side``: L_DLC)."""
     d = path_distances(rec["trajectory"], target_xy(world), v_max, r_max=max(radii.values(), default=0.0))
     out = {"sampled": float(rec["ratio"])}
     out.update({name: float((d <= r).mean()) if len(d) else math.nan for name, r in radii.items()})
     near = out.get("DLC reach", math.nan)
     out["conversion"] = out["sampled"] / near if near and near > 0 else math.nan
+    out["re-swept"] = reswept_share(rec["trajectory"], side, world.grid.resolution)
     return out
 
 
@@ -127,7 +154,7 @@ def unreadable_notes(unreadable: dict[str, str]) -> list[str]:
 
 
 def coverage_runs(runs: Sequence[dict], world_of: Callable[[dict], object], radii: dict[str, float], v_max: float,
-                  planners: Sequence[str]) -> tuple[list[tuple[dict, dict[str, float]]], int]:
+                  planners: Sequence[str], side: float) -> tuple[list[tuple[dict, dict[str, float]]], int]:
     """[(run, :func:`run_coverage` of it)] for the runs of ``planners``; and how many were left out:
     no trajectory, or ``world_of`` returned None (their map cannot be read here)."""
     out, missing = [], 0
@@ -138,7 +165,7 @@ def coverage_runs(runs: Sequence[dict], world_of: Callable[[dict], object], radi
         if world is None:
             missing += 1
             continue
-        out.append((r, run_coverage(r, world, radii, v_max)))
+        out.append((r, run_coverage(r, world, radii, v_max, side)))
     return out, missing
 
 
@@ -146,9 +173,9 @@ def coverage_table(covered: Sequence[tuple[dict, dict[str, float]]], radii: dict
                    planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]]]:
     """Per planner, mean ± std over its runs (``covered``, from :func:`coverage_runs`) of the sampled
     share, the share of targets within each radius of the path and the conversion."""
-    cols = ["sampled"] + list(radii) + ["conversion"]
+    cols = ["sampled"] + list(radii) + ["conversion", "re-swept"]
     header = ["planner", "runs", "sampled"] + [f"within {n} ({radii[n]:.2f} m) of the path" for n in radii] + [
-        "sampled / within DLC reach"]
+        "sampled / within DLC reach", "DLC swath re-swept"]
     rows = []
     for p in planners:
         vals = [c for r, c in covered if r["planner"] == p]
@@ -188,7 +215,7 @@ def candidate_lines(rows: Sequence[dict], n_candidates: int, candidate_of: Calla
     names = [f"c{k}" for k in range(n_candidates)]
     tagged = [dict(r, planner=f"c{candidate_of(r)}") for r in rows]
     radii = sensor_radii(params)
-    covered, missing = coverage_runs(tagged, world_of, radii, params.vehicle.v_max, names)
+    covered, missing = coverage_runs(tagged, world_of, radii, params.vehicle.v_max, names, params.sensors.dlc.side)
     if not covered:
         return []
     header, table = coverage_table(covered, radii, names, lambda c: c[1:])

@@ -400,7 +400,7 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
     world_of, unreadable = COV.map_reader()
     radii = COV.sensor_radii(params)
     planners = F.ordered_planners({r["planner"] for r in main})
-    covered, missing = COV.coverage_runs(main, world_of, radii, params.vehicle.v_max, planners)
+    covered, missing = COV.coverage_runs(main, world_of, radii, params.vehicle.v_max, planners, params.sensors.dlc.side)
     header, rows = COV.coverage_table(covered, radii, planners, F.planner_label)
     md = ["## Where the targets were missed: path coverage and local conversion", "",
           f"Over the {budget:g} s runs: the share of each map's targets that the flown path came within a "
@@ -411,7 +411,11 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
           f"of the chord, and that slack is added, so each share is an upper bound (within a few cm on straight "
           f"legs at full speed) and *sampled / within DLC reach* a lower bound of the local conversion, never "
           f"above 1. A low share within reach is a global miss (the vehicle never went there); a low conversion "
-          f"a local one (it passed over targets and did not sample them). Mean ± std over the runs.", ""]
+          f"a local one (it passed over targets and did not sample them). *DLC swath re-swept*: the share of "
+          f"the DLC's swath (path length x L_DLC) that fell on ground it had already swept (Sec. VI-C's "
+          f"\"traversing previously swept areas\"; from the 2.5 s poses as chords, rasterised on the map's cells, "
+          f"so approximate: a lawnmower with lanes one footprint apart reads about -0.01). Mean ± std over the "
+          f"runs.", ""]
     notes = COV.unreadable_notes(unreadable)
     if not rows:
         return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
