@@ -284,6 +284,11 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1].endswith("(2)") and cells[2] == "-" and cells[3].endswith("(2)") and cells[4].endswith("(4)")
     assert "| With Prior" in md                  # a protocol planner without runs: '-' cells
+    # per map: the synthetic HIMoS has 1.25x MCTS's targets on every run, so its mean is the bold one
+    per_map = md.split("Per map (mean")[1].split("###")[0]
+    hard = next(line for line in per_map.splitlines() if line.startswith("| hard_04 | hard |"))
+    cells = [c.strip() for c in hard.strip("|").split("|")]
+    assert cells[2].startswith("**") and cells[2].endswith("(2)**") and not cells[3].startswith("**")
     assert "No runs at all of With Prior" in md
     assert "single budget (60 s)" in md and "longest available runs (60 s)" in md
     assert "## Ablations" in md and "`himos_no_scout` **loses** to full HIMoS" in md

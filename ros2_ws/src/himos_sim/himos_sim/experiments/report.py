@@ -101,6 +101,22 @@ def final_ratio_table(runs: Sequence[dict], planners: Sequence[str]) -> tuple[li
     return header, rows
 
 
+def per_map_table(runs: Sequence[dict], planners: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+    """Markdown rows: map (class order, then name) x planner: mean ± std of the final ratio over the
+    map's runs (start poses, seeds), the best mean in bold."""
+    order = {c: i for i, c in enumerate(F.CLASS_ORDER)}
+    maps = sorted({(r["difficulty"], r["map"]) for r in runs}, key=lambda dm: (order.get(dm[0], len(order)), dm))
+    header = ["map", "class"] + [F.planner_label(p) for p in planners]
+    rows = []
+    for d, m in maps:
+        vals = {p: [r["ratio"] for r in runs if r["map"] == m and r["planner"] == p] for p in planners}
+        means = {p: sum(v) / len(v) for p, v in vals.items() if v}
+        best = max(means.values()) if means else None
+        rows.append([m, d] + [(f"**{_fmt(vals[p])}**" if means.get(p) == best and len(means) > 1 else _fmt(vals[p]))
+                              for p in planners])
+    return header, rows
+
+
 def _pair_key(r: dict) -> tuple:
     return (r["map"], r["start_index"], float(r["budget_s"]), r["seed"])
 
@@ -327,6 +343,8 @@ def _performance_lines(root: Path, compared, main, sweep, budget, sweep_maps, ex
     if main:
         header, rows = final_ratio_table(main, F.ordered_planners({r["planner"] for r in compared} | set(expected)))
         md += C.md_table(header, rows) + [""]
+        md += ["Per map (mean ± std over its start poses and seeds, number of runs; the best mean in bold):", ""]
+        md += C.md_table(*per_map_table(main, F.ordered_planners({r["planner"] for r in main}))) + [""]
     else:
         md += [f"No finished runs at {(budget or PROTOCOL_BUDGET_S):g} s.", ""]
     if sweep:
