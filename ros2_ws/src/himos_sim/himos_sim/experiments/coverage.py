@@ -14,17 +14,18 @@ The run file keeps a pose every 2.5 s, and between two of them the vehicle may h
 chord.  With |v| <= v_max (Tab. I), every position between poses A and B, dt apart, lies in the
 ellipse |p - A| + |p - B| <= v_max dt, so within b = sqrt((v_max dt / 2)^2 - (|AB| / 2)^2) of the
 segment AB.  A target counts as within reach r when its distance to some segment is at most
-r + b of that segment: an upper bound of what came within r, tight on straight legs at full speed (b ~ 0)
-and loose where the vehicle turned or hovered.  The run file rounds positions to 1 mm, so each
-pose may be :data:`ROUNDING` off per axis; the distances and chords are shortened by that much.  So ``sampled / within DLC reach`` never exceeds 1,
-and is a lower bound of the local conversion: the share of the targets that passed under the
-vehicle that the local planner did sample.
+r + b of that segment: an upper bound of what came within r, tight on straight legs at full
+speed (b ~ 0) and loose where the vehicle turned or hovered.  The run file rounds positions to
+1 mm, so each pose may be :data:`ROUNDING` off per axis; the distances and chords are shortened by
+that much.  So ``sampled / within DLC reach`` never exceeds 1, and is a lower bound of the local
+conversion: the share of the targets that passed under the vehicle that the local planner did
+sample.
 
 **Re-swept** (:func:`reswept_share`): the share of the DLC's swath (path length x L_DLC) that fell
 on ground the DLC had already swept - Sec. VI-C's "traversing previously swept areas".  It reads
 the 2.5 s poses as straight chords and rasterises the swath on the map's cells, so it is
-approximate: a lawnmower with lanes one footprint apart reads about -0.01.  Pure numpy/scipy, no
-plotting.
+approximate: Boustrophedon, whose lanes are one footprint apart, reads 0.004 on the paper suite.
+Pure numpy/scipy, no plotting.
 """
 from __future__ import annotations
 

@@ -432,7 +432,7 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
           f"a local one (it passed over targets and did not sample them). *DLC swath re-swept*: the share of "
           f"the DLC's swath (path length x L_DLC) that fell on ground it had already swept (Sec. VI-C's "
           f"\"traversing previously swept areas\"; from the 2.5 s poses as chords, rasterised on the map's cells, "
-          f"so approximate: a lawnmower with lanes one footprint apart reads about -0.01). Mean ± std over the "
+          f"so approximate: a lawnmower with lanes one footprint apart reads about 0). Mean ± std over the "
           f"runs.", ""]
     notes = COV.unreadable_notes(unreadable)
     if not rows:
