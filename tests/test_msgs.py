@@ -77,3 +77,14 @@ def test_doctor_round_trip_across_processes():
     from himos_planning import doctor
 
     assert doctor.run(calls=5) == 0
+
+
+def test_doctor_retries_a_first_call_left_unanswered(monkeypatch, capsys):
+    # The responder holds its first answer 3 s, past the 2 s a first try waits: as when Fast DDS
+    # drops an answer sent before the responder matched the client.  The second try goes through.
+    from himos_planning import doctor
+
+    monkeypatch.setenv(doctor._STALL_ENV, "3")
+    assert doctor.run(calls=2) == 0
+    out = capsys.readouterr().out
+    assert "first round trip answered at try 2" in out and "2 PlanGlobal round trips across processes OK" in out

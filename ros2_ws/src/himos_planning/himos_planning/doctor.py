@@ -3,7 +3,9 @@
 It imports the generated interfaces and times service round trips of the global-planner
 interface (himos_msgs/srv/PlanGlobal) to a responder in a *separate process*, i.e. over DDS
 exactly as the node graph talks.  The responder answers with the request's own numbers, so a
-wrong field mapping or a lost request is detected, not only a missing reply.
+wrong field mapping or a lost request is detected, not only a missing reply.  The first call
+after discovery gets up to three tries (see ``_WARM_UP_TRIES``); every timed call after it must
+come back.
 """
 from __future__ import annotations
 
@@ -16,6 +18,13 @@ import time
 from himos_core.ros.env import apply_discovery_defaults
 
 _SERVE_SECONDS = 30.0
+#: The first call after discovery may go unanswered: Fast DDS drops a response sent before the
+#: responder has matched this client's reply reader (it waits only max_blocking_time, 100 ms, for
+#: that; ros2/rmw_fastrtps#704), and on a loaded machine matching can take longer.  So the first
+#: round trip gets a few tries; every timed one after it must come back.
+_WARM_UP_TRIES, _WARM_UP_TIMEOUT_S, _CALL_TIMEOUT_S = 3, 2.0, 5.0
+#: test hook: the responder holds its first answer this long [s] (tests/test_msgs.py)
+_STALL_ENV = "HIMOS_DOCTOR_STALL_FIRST_S"
 
 
 def _serve(service: str) -> int:
@@ -28,7 +37,12 @@ def _serve(service: str) -> int:
     rclpy.init()
     node = Node("himos_doctor_responder")
 
+    stall = [float(os.environ.get(_STALL_ENV, "0") or 0.0)]
+
     def echo(request, response):
+        if stall[0] > 0:
+            time.sleep(stall[0])
+            stall[0] = 0.0
         response.success = True
         response.message = "echo"
         response.directive.t_local = request.t_remaining
@@ -48,6 +62,24 @@ def _serve(service: str) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _round_trip(rclpy, node, client, srv, i: int, timeout: float) -> float | bool | None:
+    """One PlanGlobal call numbered ``i``: its round-trip time [s]; False if the echo came back
+    wrong; None if no answer came within ``timeout``."""
+    request = srv.Request()
+    request.t_remaining = float(i) + 0.5
+    request.pose.position.x = 2.0 * i
+    start = time.perf_counter()
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    reply = future.result() if future.done() else None
+    if reply is None:
+        client.remove_pending_request(future)
+        return None
+    if reply.directive.t_local != request.t_remaining or reply.directive.v_next.x != 2.0 * i:
+        return False
+    return time.perf_counter() - start
 
 
 def run(calls: int = 20) -> int:
@@ -82,22 +114,29 @@ def run(calls: int = 20) -> int:
             print(f"doctor: no DDS discovery of {service} within 10 s", file=sys.stderr)
             return 1
         print(f"doctor: discovered the responder process over DDS ({time.monotonic() - t0:.2f} s)")
+        for attempt in range(1, _WARM_UP_TRIES + 1):
+            first = _round_trip(rclpy, node, client, PlanGlobal, -1, _WARM_UP_TIMEOUT_S)
+            if first is not None:
+                break
+        if first is None:
+            print(f"doctor: no answer to {_WARM_UP_TRIES} first calls ({_WARM_UP_TIMEOUT_S:g} s each)", file=sys.stderr)
+            return 1
+        if first is False:
+            print("doctor: the first call came back with wrong fields", file=sys.stderr)
+            return 1
+        if attempt > 1:
+            print(f"doctor: first round trip answered at try {attempt} (an answer sent before the responder "
+                  f"matched this client is lost)")
         round_trips = []
         for i in range(calls):
-            request = PlanGlobal.Request()
-            request.t_remaining = float(i) + 0.5
-            request.pose.position.x = 2.0 * i
-            start = time.perf_counter()
-            future = client.call_async(request)
-            rclpy.spin_until_future_complete(node, future, timeout_sec=5.0)
-            reply = future.result()
-            if reply is None:
-                print(f"doctor: call {i} timed out after 5 s", file=sys.stderr)
+            took = _round_trip(rclpy, node, client, PlanGlobal, i, _CALL_TIMEOUT_S)
+            if took is None:
+                print(f"doctor: call {i} timed out after {_CALL_TIMEOUT_S:g} s", file=sys.stderr)
                 return 1
-            if reply.directive.t_local != request.t_remaining or reply.directive.v_next.x != 2.0 * i:
+            if took is False:
                 print(f"doctor: call {i} came back with wrong fields", file=sys.stderr)
                 return 1
-            round_trips.append(time.perf_counter() - start)
+            round_trips.append(took)
         ms = sorted(1e3 * r for r in round_trips)
         print(
             f"doctor: {calls} PlanGlobal round trips across processes OK: "
