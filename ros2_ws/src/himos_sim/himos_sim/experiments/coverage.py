@@ -30,6 +30,7 @@ Pure numpy/scipy, no plotting.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
@@ -170,6 +171,27 @@ def coverage_runs(runs: Sequence[dict], world_of: Callable[[dict], object], radi
     return out, missing
 
 
+@dataclass(frozen=True)
+class Coverage:
+    """What :func:`cover` found: [(run, :func:`run_coverage`)], the radii used, and one line per
+    kind of run left out (no trajectory, or a map that cannot be read)."""
+
+    covered: list[tuple[dict, dict[str, float]]]
+    radii: dict[str, float]
+    left_out: list[str]
+
+
+def cover(runs: Sequence[dict], planners: Sequence[str], params) -> Coverage:
+    """:func:`coverage_runs` of ``planners``' runs with the parameter file's sensors and v_max, each
+    run's map read once (:func:`map_reader`): the one entry of ``himos report``, ``himos tune`` and
+    ``himos compare``."""
+    world_of, unreadable = map_reader()
+    radii = sensor_radii(params)
+    covered, missing = coverage_runs(runs, world_of, radii, params.vehicle.v_max, planners, params.sensors.dlc.side)
+    left_out = ([f"{missing} runs without a recorded trajectory or a readable map are left out."] if missing else [])
+    return Coverage(covered, radii, left_out + unreadable_notes(unreadable))
+
+
 def coverage_table(covered: Sequence[tuple[dict, dict[str, float]]], radii: dict[str, float],
                    planners: Sequence[str], label: Callable[[str], str]) -> tuple[list[str], list[list[str]]]:
     """Per planner, mean ± std over its runs (``covered``, from :func:`coverage_runs`) of the sampled
@@ -211,19 +233,12 @@ def candidate_lines(rows: Sequence[dict], n_candidates: int, candidate_of: Calla
     from himos_core.params import load_params
     from himos_sim.experiments.claims import md_table
 
-    params = load_params()
-    world_of, unreadable = map_reader()
     names = [f"c{k}" for k in range(n_candidates)]
-    tagged = [dict(r, planner=f"c{candidate_of(r)}") for r in rows]
-    radii = sensor_radii(params)
-    covered, missing = coverage_runs(tagged, world_of, radii, params.vehicle.v_max, names, params.sensors.dlc.side)
-    if not covered:
+    cov = cover([dict(r, planner=f"c{candidate_of(r)}") for r in rows], names, load_params())
+    if not cov.covered:
         return []
-    header, table = coverage_table(covered, radii, names, lambda c: c[1:])
+    header, table = coverage_table(cov.covered, cov.radii, names, lambda c: c[1:])
     md = ["", "Where the targets were missed (`himos report`'s coverage section: the share of targets within each "
           "sensor's reach of the flown path, an upper bound; sampled / within DLC reach, a lower bound of the "
           "local conversion):", ""] + md_table(["candidate"] + header[1:], table)
-    if missing:
-        md += ["", f"{missing} runs without a recorded trajectory or a readable map are left out."] + \
-            unreadable_notes(unreadable)
-    return md
+    return md + ([""] + cov.left_out if cov.left_out else [])

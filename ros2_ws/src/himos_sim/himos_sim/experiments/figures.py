@@ -272,7 +272,6 @@ def coverage_bars(groups: Sequence[tuple[str, dict[str, list[tuple[str, float]]]
         return _save(fig, Path(png)), ["No run has a recorded trajectory."]
     axes = fig.subplots(1, len(groups), sharey=True, squeeze=False)[0]
     fig.subplots_adjust(left=0.11, right=0.99, top=0.84, bottom=0.27, wspace=0.08)
-    legend = None
     for ax, (name, by_planner) in zip(axes, groups):
         planners = list(by_planner)[::-1]                  # first planner on top
         for i, p in enumerate(planners):
@@ -283,7 +282,6 @@ def coverage_bars(groups: Sequence[tuple[str, dict[str, list[tuple[str, float]]]
                 if share >= 0.12:                          # narrower segments have no room for a label
                     ax.text(left + share / 2, i, f"{share:.2f}", ha="center", va="center", fontsize=7)
                 left += share
-            legend = legend or [lab for lab, _ in by_planner[p]]
         ax.set_yticks(range(len(planners)))
         ax.set_yticklabels([planner_label(p) for p in planners], fontsize=9)
         ax.set_xlim(0, 1)

@@ -415,10 +415,9 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
     planners, each target's distance to the flown path against the sensor ranges."""
     if not main or params is None:
         return []
-    world_of, unreadable = COV.map_reader()
-    radii = COV.sensor_radii(params)
     planners = F.ordered_planners({r["planner"] for r in main})
-    covered, missing = COV.coverage_runs(main, world_of, radii, params.vehicle.v_max, planners, params.sensors.dlc.side)
+    cov = COV.cover(main, planners, params)
+    covered, radii = cov.covered, cov.radii
     header, rows = COV.coverage_table(covered, radii, planners, F.planner_label)
     md = ["## Where the targets were missed: path coverage and local conversion", "",
           f"Over the {budget:g} s runs: the share of each map's targets that the flown path came within a "
@@ -434,9 +433,9 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
           f"\"traversing previously swept areas\"; from the 2.5 s poses as chords, rasterised on the map's cells, "
           f"so approximate: a lawnmower with lanes one footprint apart reads about 0). Mean ± std over the "
           f"runs.", ""]
-    notes = COV.unreadable_notes(unreadable)
     if not rows:
-        return md + ["No run here has a recorded trajectory and a readable map.", ""] + notes + ([""] if notes else [])
+        return md + ["No run here has a recorded trajectory and a readable map.", ""] + cov.left_out + (
+            [""] if cov.left_out else [])
     groups = []
     for name in ["all maps"] + S.classes_of([r for r, _ in covered]):
         by = {p: [c for r, c in covered if r["planner"] == p and name in ("all maps", r["difficulty"])]
@@ -448,9 +447,7 @@ def _coverage_lines(root: Path, main: Sequence[dict], budget, params) -> list[st
            "but not sampled; within FLC range but never within DLC reach; within FLS range only; never within "
            "FLS range.", ""]
     md += C.md_table(header, rows) + [""]
-    if missing:
-        md += [f"{missing} runs without a recorded trajectory or a readable map are left out."] + notes + [""]
-    return md
+    return md + (cov.left_out + [""] if cov.left_out else [])
 
 
 def cost_surface_table(surface) -> tuple[list[str], list[list[str]]]:
