@@ -96,6 +96,20 @@ def test_unpaired_runs_are_counted_not_dropped():
     assert rows[0][2] == "4 (2 / 1)" and rows[0][3] == "+0.100"
 
 
+def test_a_planner_not_flown_in_a_class_gets_no_row():
+    runs = [run("himos", m, s, 0.5) for m in ("easy_01", "hard_01") for s in range(3)]
+    runs += [run("mcts", "hard_01", s, 0.6) for s in range(3)]             # hard maps only
+    runs += [run("with_prior", "easy_01", 0, 0.9, seed=999)]               # flown, but no twin
+    comps = S.by_class(runs, ["mcts", "with_prior"])
+    _, rows = C.comparison_rows(comps)
+    kept = [(r[0], r[1], r[2]) for r in rows]
+    assert ("easy", "MCTS", "0 (0 / 3)") not in kept and ("hard", "MCTS", "3 (0 / 0)") in kept
+    assert ("easy", "With Prior", "0 (1 / 3)") in kept                      # unpaired runs are news
+    assert not any(r[1] == "With Prior" and r[0] == "hard" for r in rows)
+    text = " ".join(C.summary_sentences(comps))
+    assert "With Prior (easy)" in text and "MCTS (easy)" not in text
+
+
 def test_ties_use_the_tolerance_inclusively():
     assert S.win_tie_loss([0.004, -0.004, 0.006, -0.006, 0.005, -0.005, 0.0, 0.0051]) == (2, 5, 1)
     h = np.linspace(0.1, 0.9, 9)                         # +0.005 in floating point: still ties
@@ -325,7 +339,7 @@ def test_write_report_has_the_paired_and_claims_sections(tmp_path, monkeypatch):
     assert verdicts == ["**confirmed**", "**confirmed**", "**refuted**", "**confirmed**"]
     assert "| (b) plateau: MCTS (cheap) plateaus after 1500 s" in claims
     assert "- Confirmed: (a) ranking, (b) plateau, (d) every class." in claims and "- Refuted: (c) steady." in claims
-    assert "| 1500 s | With Prior | 0 (0 / 4) |" in per_budget
+    assert "| 1500 s | With Prior |" not in per_budget                 # not swept: no empty row
     assert "95 % confidence interval of that mean" in md and "## Failed runs (1)" in md
 
 

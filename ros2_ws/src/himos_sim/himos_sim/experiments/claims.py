@@ -50,11 +50,19 @@ def _group(g) -> str:
     return f"{g:g} s" if isinstance(g, float) else str(g)
 
 
+def flown(comps: Sequence[S.Comparison]) -> list[S.Comparison]:
+    """The comparisons whose planner has runs in the group.  A planner flown on some classes only
+    (the MCTS check's settings, the ablations: hard maps) would otherwise fill the class tables
+    with empty rows."""
+    return [c for c in comps if c.stats.n or c.pairing.unpaired_planner]
+
+
 def comparison_rows(comps: Sequence[S.Comparison], ref: str = "HIMoS") -> tuple[list[str], list[list[str]]]:
+    """One table row per comparison in :func:`flown`."""
     header = ["group", "planner P", f"pairs (unpaired P / {ref})", f"mean d = P − {ref}", "95 % CI (t)",
               "95 % CI (bootstrap)", "W / T / L", "p (t)", "p (Wilcoxon)", "significant?"]
     rows = []
-    for c in comps:
+    for c in flown(comps):
         s, pg = c.stats, c.pairing
         rows.append([_group(c.group), F.planner_label(c.planner),
                      f"{s.n} ({pg.unpaired_planner} / {pg.unpaired_reference})",
@@ -66,7 +74,7 @@ def comparison_rows(comps: Sequence[S.Comparison], ref: str = "HIMoS") -> tuple[
 def summary_sentences(comps: Sequence[S.Comparison], ref: str = "HIMoS") -> list[str]:
     """Which differences are significant, which are not, and which could not be judged."""
     sig, not_sig, few, none = [], [], [], []
-    for c in comps:
+    for c in flown(comps):
         s, name = c.stats, f"{F.planner_label(c.planner)} ({_group(c.group)})"
         if s.n == 0:
             none.append(name)
