@@ -134,3 +134,87 @@ def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.timeout(90)
+def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice():
+    """The local planner resends a request left unanswered for RESEND_AFTER (a reply Fast DDS
+    dropped, ros2/rmw_fastrtps#704); the global planner answers the repeat from its cache, so the
+    directive is the one a single plan gives (lockstep runs stay equal to batch runs)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from himos_core.params import load_params
+    from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin
+    from himos_core.sensors import flc_model, fls_model
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
+    from himos_msgs.msg import BeliefState
+    from himos_msgs.srv import PlanGlobal
+    from himos_planning.belief import Belief
+    from himos_planning.global_planner import GlobalPlanner
+    from himos_planning.hierarchy import serve_plan
+    from himos_planning.nodes.convert import belief_from_msg, belief_to_msg
+    from himos_planning.nodes.global_planner_node import GlobalPlannerNode
+    from himos_planning.nodes.local_planner_node import RESEND_AFTER, ServiceGlobal
+
+    class FirstReplyLate(GlobalPlannerNode):
+        """Answers its first request only after the client has given up on it."""
+        late = True
+
+        def on_request(self, request, response):
+            if self.late:
+                self.late = False
+                time.sleep(RESEND_AFTER + 1.0)
+            return super().on_request(request, response)
+
+    params = load_params()
+    grid = load_map(resolve_map_path("easy_01")).grid
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    spins = []
+    try:
+        gp = FirstReplyLate(context=context, parameter_overrides=[Parameter("map", value="easy_01")])
+        spins.append(BackgroundSpin(gp, owns_node=False))
+        tester = BackgroundSpin(Node("tester", context=context))
+        spins.append(tester)
+        pub = tester.node.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
+        cli = tester.node.create_client(PlanGlobal, T.PLAN_GLOBAL.name, qos_profile=RELIABLE)
+        belief = Belief(grid, params.belief, fls_model(params), flc_model(params))
+        belief.t = 4.5
+        msg = belief_to_msg(belief)
+        pub.publish(msg)
+        t0 = time.monotonic()
+        while 4.5 not in gp._beliefs and time.monotonic() - t0 < 20:
+            time.sleep(0.05)
+        assert 4.5 in gp._beliefs, "the belief did not reach the global planner within 20 s"
+
+        host = SimpleNamespace(client=cli, graph=SimpleNamespace(busy=lambda why: None),
+                               get_logger=tester.node.get_logger)
+        backend = ServiceGlobal(host, timeout=15.0)
+        pose = np.array([3.0, 3.0, 0.4])
+        t0 = time.monotonic()
+        directive = backend.plan(pose, belief, 100.0, [])
+        took = time.monotonic() - t0
+        assert (backend.resends, backend.failures) == (1, 0)
+        assert (gp.calls, gp.repeated) == (1, 1)        # planned once, the repeat answered from the cache
+        assert RESEND_AFTER <= took < RESEND_AFTER + 10.0
+        once = serve_plan(GlobalPlanner(grid, params, seed=0), pose, belief_from_msg(msg, params, grid), 100.0, [])
+        assert directive.v_next_id == once.v_next_id and directive.t_local == once.t_local
+        assert np.array_equal(directive.route_ids, once.route_ids)
+
+        # Another question is planned, and only the last answer is kept.
+        other = backend.plan(pose, belief, 90.0, [])
+        assert (gp.calls, gp.repeated, backend.resends) == (2, 1, 1) and other.t_local <= 90.0
+        backend.plan(pose, belief, 90.0, [])
+        assert (gp.calls, gp.repeated) == (2, 2)
+        backend.plan(pose, belief, 100.0, [])
+        assert (gp.calls, gp.repeated) == (3, 2)
+    finally:
+        for s in reversed(spins):
+            s.stop()
+        gp.destroy_node()
+        rclpy.try_shutdown(context=context)

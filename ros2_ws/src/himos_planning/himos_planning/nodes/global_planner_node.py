@@ -18,6 +18,11 @@ The node's state is the multi-resolution graph and the visited set.  Both are re
 restart: the graph from the belief (a region splits once its uncertainty is low, so a new node
 splits the same regions), the visited set from the request, which always carries the full list.
 
+A request equal to the last one answered (same pose, T_rem, belief stamp and visits: the local
+planner's resend after a lost reply) gets the same answer again from a one-entry cache, and is not
+planned twice: a second plan would draw new random numbers, and lockstep runs would no longer
+equal batch runs.
+
 A request with a non-finite pose, a negative or non-finite T_rem, or ids/positions of different
 lengths is answered with success = false and the reason; the planner state is not touched.
 
@@ -43,7 +48,7 @@ from himos_core.health import Health, Recent
 from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember
 from himos_core.world.map_io import load_map
-from himos_msgs.msg import BeliefState
+from himos_msgs.msg import BeliefState, GlobalDirective
 from himos_msgs.srv import PlanGlobal
 from himos_planning.global_planner import GlobalPlanner
 from himos_planning.hierarchy import serve_plan
@@ -78,6 +83,8 @@ class GlobalPlannerNode(HimosNode):
         self._rejected_recent = Recent()
         self.last_solve_s: float | None = None
         self.last_nodes: int | None = None
+        self._last_answer: tuple[tuple, GlobalDirective, str] | None = None   # (request key, directive, message)
+        self.repeated = 0
         self.diagnostics = NodeDiagnostics(self, self.health)
         self.get_logger().info("ready: /himos/plan_global")
 
@@ -88,6 +95,7 @@ class GlobalPlannerNode(HimosNode):
         h.value("active_nodes", self.last_nodes if self.last_nodes is not None else "n/a")
         h.value("beliefs_kept", len(self._beliefs))
         h.value("rejected", self.rejected)
+        h.value("repeated_requests", self.repeated)
         h.check("rejected_recent", self._rejected_recent.count(), "rejected requests in 10 s")
         return h
 
@@ -139,6 +147,13 @@ class GlobalPlannerNode(HimosNode):
             for _, xy in visits:
                 if not np.all(np.isfinite(xy)):
                     raise MessageError("a visited position is not finite")
+            key = request_key(pose, t_rem, request)
+            if self._last_answer is not None and self._last_answer[0] == key:
+                self.repeated += 1
+                self.get_logger().info(f"repeated request (belief t = {from_time(request.belief_stamp):g} s): "
+                                       f"the same answer again, not planned twice")
+                response.success, response.directive, response.message = True, *self._last_answer[1:]
+                return response
             belief_msg = self._belief_for(request.belief_stamp)
             belief = belief_from_msg(belief_msg, self.params, self.grid)
             t0 = time.perf_counter()
@@ -158,7 +173,16 @@ class GlobalPlannerNode(HimosNode):
         response.message = ("exhausted: no reward left" if directive.exhausted else
                             f"v_next {directive.v_next_id} ({directive.v_next_level}), "
                             f"T_local {directive.t_local:.1f} s, {directive.stats.n_nodes} nodes")
+        self._last_answer = (key, response.directive, response.message)
         return response
+
+
+def request_key(pose: np.ndarray, t_rem: float, request: PlanGlobal.Request) -> tuple:
+    """What makes two PlanGlobal requests the same question (the stamp as sent, not rounded)."""
+    stamp = request.belief_stamp
+    return (tuple(float(v) for v in pose), float(t_rem), (stamp.sec, stamp.nanosec),
+            tuple(int(i) for i in request.visited_ids),
+            tuple((float(p.x), float(p.y)) for p in request.visited_positions))
 
 
 def main(args=None) -> int:

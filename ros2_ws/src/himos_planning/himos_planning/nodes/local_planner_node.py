@@ -23,7 +23,10 @@ Publishes, besides the command:
                              global route and v_next, sampling candidates (Foxglove / RViz)
 
 If the global planner does not answer within ``global_timeout`` seconds (e.g. it is being
-restarted), the local planner continues on information alone and asks again 20 s later.
+restarted), the local planner continues on information alone and asks again 20 s later.  Within
+that time a request left unanswered for ``RESEND_AFTER`` (2 s) is sent again: a reply lost in
+transport is answered from the global planner's cache, so the directive is still the one planned
+once (lockstep runs stay equal to batch runs).
 
 **Safe stop** (issue 25).  The node sends only valid commands: a planner call that fails is
 answered with zero velocity, and in real time a planner that has sent no valid command for
@@ -69,6 +72,11 @@ from himos_planning.safety import CommandGuard, GuardedPlanner
 
 
 ACK_WAIT = 0.3     # s the safe stop waits for its zero commands to be acknowledged
+# s without an answer before the same request is sent again.  Fast DDS can drop the first reply
+# of a new client (ros2/rmw_fastrtps#704: "failed to send response (timeout)"); the global
+# planner answers a repeated request from its cache, so a resend never plans twice.  A global
+# call takes < 0.4 s, so 2 s is not a slow solve.
+RESEND_AFTER = 2.0
 
 
 def unavailable_directive(pose: np.ndarray) -> Directive:
@@ -83,6 +91,7 @@ class ServiceGlobal:
         self.node = node
         self.timeout = timeout
         self.failures = 0
+        self.resends = 0
 
     def plan(self, pose: np.ndarray, belief, t_remaining: float, visits) -> Directive:
         req = PlanGlobal.Request()
@@ -95,12 +104,21 @@ class ServiceGlobal:
         self.node.graph.busy(f"waiting for /himos/plan_global (belief t = {belief.t:.1f} s)")
         if not client.wait_for_service(timeout_sec=self.timeout):
             return self._fail(pose, "service /himos/plan_global not available")
-        done = threading.Event()
-        future = client.call_async(req)
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(self.timeout):
+        deadline = time.monotonic() + self.timeout
+        while True:
+            done = threading.Event()
+            future = client.call_async(req)
+            future.add_done_callback(lambda _, d=done: d.set())
+            left = deadline - time.monotonic()
+            if done.wait(max(0.0, min(RESEND_AFTER, left))):
+                break
             client.remove_pending_request(future)
-            return self._fail(pose, f"no answer within {self.timeout:.0f} s")
+            if left <= RESEND_AFTER:
+                return self._fail(pose, f"no answer within {self.timeout:.0f} s")
+            self.resends += 1
+            self.node.get_logger().warning(
+                f"no answer from /himos/plan_global within {RESEND_AFTER:.0f} s (belief t = {belief.t:.1f} s); "
+                f"sending the same request again")
         reply = future.result()
         if reply is None or not reply.success:
             return self._fail(pose, reply.message if reply is not None else "no reply")
@@ -261,6 +279,7 @@ class LocalPlannerNode(HimosNode):
             h.value("last_problem", self.guard.last_problem)
         if self.planner_name == "himos":
             h.value("global_failures", self.backend.failures)
+            h.value("global_resends", self.backend.resends)
         if self.driver is not None:
             h.value("restarts_behind", self.driver.stats.behind)
         return h
