@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from himos_sim.cli import main as himos
-from himos_sim.experiments import bench
+from himos_sim.experiments import bench, figures as F
 
 
 def _folder(path, specs, dyn: bool):
@@ -41,6 +43,14 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     col = next(i for i, h in enumerate(head) if h.startswith("within FLS range"))
     fls = lambda c: float(rows[c][col].split(" ± ")[0])                  # noqa: E731
     assert fls("1") > fls("0") > 0.0
+    # the picture: linked, drawn, and its paired difference is the table's
+    assert "![himos: dynamics against paper_reference over the mission](compare.png)" in text
+    assert (cand / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    recs = {d.name: {r["key"]: r for r in bench.load_records(d)} for d in (ref, cand)}
+    pairs = [(recs["dynamics"][k], recs["paper_reference"][k]) for k in recs["dynamics"]]
+    grid = np.array([0.0, 499.0, 500.0, 999.0, 1000.0, 2000.0])
+    m, lo, hi = F.difference_band(pairs, grid)
+    assert np.allclose(m, [0.0, 0.0, -0.1, -0.1, 0.1, 0.1]) and np.allclose(hi - lo, 0.0)   # the same d twice
     # one clear line for what cannot be compared
     assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2
     assert himos(["compare", str(ref), str(cand), "--planner", "mcts"]) == 2

@@ -137,6 +137,10 @@ def test_the_summary_pairs_the_mission_at_checkpoints_and_reports_directives_and
     assert "| 2 | 4.0 | 75.0 % (6 / 8) | 4.0 | 40.0 ms |" in rows["0"] and "0.200 s" in rows["0"]
     assert "| 2 | 5.0 | 25.0 % (2 / 8) | 6.0 | 40.0 ms |" in rows["1"] and "| 300 |" in rows["1"]
     assert tuning.mission_figures({"directives": None})["directives"] is None     # MCTS: no directive log
+    drawn = "\n".join(tuning.summarise(recs, plan, figure_dir=tmp_path))
+    assert "![himos: ratio and paired difference over the mission](curves_himos.png)" in drawn
+    assert (tmp_path / "curves_himos.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "curves_" not in text                                                     # no folder: no picture
 
 
 def test_the_summary_breaks_directives_down_by_level_with_the_reach_bound_tightness():

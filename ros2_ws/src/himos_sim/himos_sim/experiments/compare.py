@@ -24,12 +24,14 @@ from typing import Sequence
 from himos_sim.experiments import stats as S
 from himos_sim.experiments.claims import commits_text
 from himos_sim.experiments.records import load_records
-from himos_sim.experiments.tuning import mission_lines
+from himos_sim.experiments import figures as F
+from himos_sim.experiments.tuning import CHECKPOINTS, _candidate, mission_lines
 
 
 def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner: str,
-                  labels: tuple[str, str]) -> list[str]:
-    """Markdown: ``planner``'s finished runs of ``candidate`` paired with those of ``reference``."""
+                  labels: tuple[str, str], figure: Path | None = None) -> list[str]:
+    """Markdown: ``planner``'s finished runs of ``candidate`` paired with those of ``reference``;
+    with ``figure``, that PNG is drawn too (figures.candidate_curves) and linked."""
     ref = [r for r in reference if r["planner"] == planner and not r.get("error")]
     cand = [r for r in candidate if r["planner"] == planner and not r.get("error")]
     if not cand:
@@ -53,7 +55,12 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
           f"of candidate 0. A tie is |d| <= {S.TIE_TOL:g}.", ""]
     if not pairing.pairs:
         return md + ["No pairs.", ""]
-    return md + mission_lines(rows, list(labels), budget) + [""]
+    md += mission_lines(rows, list(labels), budget) + [""]
+    if figure is not None:
+        png, notes = F.candidate_curves(rows, list(labels), _candidate, budget, figure, planner, CHECKPOINTS)
+        md += [f"![{planner}: {labels[1]} against {labels[0]} over the mission]({png.name})", ""] + (
+            [" ".join(notes), ""] if notes else [])
+    return md
 
 
 
@@ -77,11 +84,15 @@ def main(args: argparse.Namespace) -> int:
             return 2
     labels = tuple(d.resolve().name for d in dirs)
     try:
-        md = compare_lines(load_records(dirs[0]), load_records(dirs[1]), args.planner, labels)
+        out = Path(args.out) if args.out else dirs[1] / "compare.md"
+        md = compare_lines(load_records(dirs[0]), load_records(dirs[1]), args.planner, labels,
+                           figure=out.with_suffix(".png"))
     except ValueError as exc:
         print(f"himos compare: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else dirs[1] / "compare.md"
+    except OSError as exc:
+        print(f"himos compare: cannot write {out.with_suffix('.png')} ({exc.strerror or exc})", file=sys.stderr)
+        return 2
     try:
         out.write_text("\n".join(md))
     except OSError as exc:

@@ -58,6 +58,13 @@ def _figure(w: float, h: float, dpi: int = 100):
     return fig
 
 
+def _two_panels(h: float, top: float, bottom: float):
+    """A 12-inch-wide figure with panels (a) and (b) side by side: (fig, ax, bx)."""
+    fig = _figure(12.0, h)
+    gs = fig.add_gridspec(1, 2, left=0.07, right=0.98, top=top, bottom=bottom, wspace=0.22)
+    return fig, fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])
+
+
 def _empty(ax, text: str) -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=10,
             color="#555555", wrap=True)
@@ -218,9 +225,7 @@ def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Pa
     if len(budgets) > 1:
         notes.append(f"The ablation runs have budgets of {', '.join(f'{b:g}' for b in budgets)} s; "
                      f"(a) is drawn up to the longest.")
-    fig = _figure(12.0, 4.8)
-    gs = fig.add_gridspec(1, 2, left=0.07, right=0.98, top=0.92, bottom=0.24, wspace=0.22)
-    ax, bx = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])
+    fig, ax, bx = _two_panels(4.8, top=0.92, bottom=0.24)
     _ratio_time_axes(ax, f"(a) ablations: ratio vs time, {budget_s:g} s budget", budget_s)
     bx.set_title("(b) final ratio per map (mean over its runs)", fontsize=11)
     bx.set_ylabel("final confirmation ratio")
@@ -250,6 +255,64 @@ def ablation_curves(pairs: dict[str, Sequence[tuple[dict, dict]]], png: str | Pa
     bx.set_xticks(range(len(maps)))
     bx.set_xticklabels(maps)
     bx.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=8, frameon=False)
+    return _save(fig, Path(png)), notes
+
+
+# --------------------------------------------------------------------------------------------
+# An option against its reference (himos tune, himos compare): not a figure of the paper
+# --------------------------------------------------------------------------------------------
+def difference_band(pairs: Sequence[tuple[dict, dict]], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over ``pairs`` (run, its twin) of d(t) = ratio of run − ratio of twin at the times
+    ``grid``, and the 95 % t band of that mean (stats.mean_ci_band; NaN for one pair)."""
+    from himos_sim.experiments.stats import mean_ci_band
+
+    return mean_ci_band(np.stack([ratio_curve(p, grid) - ratio_curve(q, grid) for p, q in pairs]))
+
+
+def candidate_curves(rows: Sequence[dict], labels: Sequence[str], candidate_of, budget_s: float,
+                     png: str | Path, title: str, checkpoints: Sequence[float] = ()) -> tuple[Path, list[str]]:
+    """Candidates 1.. against candidate 0 on the same missions.  (a) Ratio vs mission time: mean
+    and 95 % t band over the runs paired with candidate 0 (map, start, budget, seed).  (b) The paired
+    difference d(t) = candidate k − candidate 0 at every time, its mean and 95 % t band; d > 0
+    favours candidate k.  ``candidate_of(run)`` gives a run's candidate index, ``labels[k]`` its
+    name; ``checkpoints``: fractions of the budget marked in (b)."""
+    from himos_sim.experiments import stats as S
+
+    grid = time_grid(budget_s)
+    ref = [dict(r, planner="c0") for r in rows if candidate_of(r) == 0]
+    fig, ax, bx = _two_panels(4.6, top=0.9, bottom=0.12)
+    _ratio_time_axes(ax, f"(a) {title}: ratio vs time", budget_s)
+    bx.set_title("(b) paired difference d(t) = candidate − candidate 0", fontsize=11)
+    bx.set_xlabel("mission time [s]")
+    bx.set_ylabel("d (confirmation ratio)")
+    bx.set_xlim(0, budget_s)
+    bx.grid(alpha=0.3)
+    bx.axhline(0.0, color="#333333", lw=0.8)
+    for f in checkpoints:
+        bx.axvline(f * budget_s, color="#999999", lw=0.6, ls=":")
+    notes, paired_refs, drawn = [], {}, []
+    for k in range(1, len(labels)):
+        mine = [dict(r, planner=f"c{k}") for r in rows if candidate_of(r) == k]
+        pairs = S.pair_runs(mine + ref, f"c{k}", "c0").pairs
+        if not pairs:
+            notes.append(f"Candidate {k} ({labels[k]}) has no run paired with candidate 0.")
+            continue
+        paired_refs.update({q["key"]: q for _, q in pairs})
+        drawn.append((k, pairs))
+    if not drawn:
+        for x in (ax, bx):
+            _empty(x, "no pairs with candidate 0")
+        return _save(fig, Path(png)), notes
+    _mean_band(ax, list(paired_refs.values()), grid, "#333333", f"0: {labels[0]}")
+    for k, pairs in drawn:
+        colour = _CYCLE[(k - 1) % len(_CYCLE)]
+        _mean_band(ax, [p for p, _ in pairs], grid, colour, f"{k}: {labels[k]}")
+        m, lo, hi = difference_band(pairs, grid)
+        bx.plot(grid, m, color=colour, lw=1.8, label=f"{k} − 0 ({len(pairs)} pairs)")
+        if len(pairs) > 1:
+            bx.fill_between(grid, lo, hi, color=colour, alpha=0.18, lw=0)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    bx.legend(loc="best", fontsize=8, framealpha=0.85)
     return _save(fig, Path(png)), notes
 
 

@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from himos_sim.experiments import bench, coverage as COV, stats as S
+from himos_sim.experiments import bench, coverage as COV, figures as F, stats as S
 from himos_sim.experiments.claims import commits_text
 
 TUNING_OUT = "results/tuning"
@@ -122,9 +122,16 @@ def _candidate(rec: dict) -> int:
     return int(v[4:]) if v.startswith("tune") else 0
 
 
-def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
+def candidate_label(overrides) -> str:
+    """A candidate's overrides as text: 'field = value, ...', or '(parameter file)'."""
+    return ", ".join(f"{f} = {v}" for f, v in overrides) or "(parameter file)"
+
+
+def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None = None) -> list[str]:
     """Markdown: per planner, each candidate's mean final ratio and its paired difference to
-    candidate 0 (95 % t interval, wins/ties/losses); the winner is the highest mean."""
+    candidate 0 (95 % t interval, wins/ties/losses); the winner is the highest mean.  With
+    ``figure_dir``, a planner with several candidates also gets ``curves_<planner>.png`` there
+    (figures.candidate_curves: ratio and paired difference over the mission)."""
     ok = [r for r in records if not r.get("error") and float(r["budget_s"]) == plan.budget_s
           and r["map"] in plan.maps]
     lines = ["# Tuning summary", "",
@@ -145,12 +152,18 @@ def summarise(records: Sequence[dict], plan: TuningPlan) -> list[str]:
             d = S.pair_runs(mine + ref, f"c{k}", "c0").diffs() if k else []
             st = S.paired_stats(d) if len(d) else None
             ci = "-" if st is None or st.ci_t is None else f"[{st.ci_t[0]:+.3f}, {st.ci_t[1]:+.3f}]"
-            lines.append(f"| {k} | {', '.join(f'{f} = {v}' for f, v in ov) or '(parameter file)'} | {len(mine)} | "
+            lines.append(f"| {k} | {candidate_label(ov)} | {len(mine)} | "
                          + (f"{means[k]:.3f}" if k in means else "-") + " | "
                          + ("-" if st is None else f"{st.mean:+.3f}") + f" | {ci} | "
                          + ("-" if st is None else f"{st.wins}/{st.ties}/{st.losses}") + " |")
         if len(cands) > 1:
             lines += [""] + mission_lines(rows, cands, plan.budget_s)
+            if figure_dir is not None and rows:
+                png, notes = F.candidate_curves(rows, [candidate_label(ov) for ov in cands], _candidate,
+                                                plan.budget_s, Path(figure_dir) / f"curves_{planner}.png",
+                                                planner, CHECKPOINTS)
+                lines += ["", f"![{planner}: ratio and paired difference over the mission]({png.name})"] + (
+                    ["", " ".join(notes)] if notes else [])
         expected = len(plan.maps) * len(plan.starts)
         done = all(sum(_candidate(r) == k for r in rows) == expected for k in range(len(cands)))
         if len(cands) == 1:
@@ -310,6 +323,6 @@ def main(args: argparse.Namespace) -> int:
             return 130
     out.mkdir(parents=True, exist_ok=True)
     path = out / SUMMARY_NAME
-    path.write_text("\n".join(summarise(bench.load_records(out), plan)))
+    path.write_text("\n".join(summarise(bench.load_records(out), plan, figure_dir=out)))
     print(f"wrote {path}")
     return 0
