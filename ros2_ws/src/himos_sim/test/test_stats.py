@@ -287,6 +287,13 @@ def test_claim_steady():
     c = S.claim_steady(_budgets(beaten))
     assert c.verdict == "refuted" and [p.verdict for p in c.parts] == ["confirmed"] * 4 + ["refuted"]
     assert "With Prior" in c.parts[-1].label
+    # The MCTS check's settings, flown at one budget and one better than HIMoS, are not the paper's rivals.
+    sweep = _budgets({b: rivals for b in budgets})
+    check = [run(p, r["map"], r["start_index"], r["ratio"] + d, 2000.0, seed=r["seed"])
+             for r in sweep if r["planner"] == "himos" and r["budget_s"] == 2000.0
+             for p, d in (("mcts_deep", 0.05), ("mcts_cheap", -0.01))]
+    assert S.claim_steady(sweep + check).verdict == "confirmed"
+    assert all("closest of 3" in p.label for p in S.claim_steady(sweep + check).parts)
     assert S.claim_steady(_budgets({2000.0: rivals})).verdict == "undecided (one budget)"
     one_missing = [r for r in _budgets({b: rivals for b in budgets})
                    if not (r["planner"] == "mcts" and r["budget_s"] == 2500.0)]

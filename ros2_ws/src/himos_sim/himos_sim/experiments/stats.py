@@ -541,12 +541,15 @@ def claim_plateau(sweep: Sequence[dict], t0: float = PLATEAU_FROM_S, t1: float =
 
 
 def claim_steady(sweep: Sequence[dict]) -> Claim:
-    """(c) HIMoS is at least as good as every other planner at every sweep budget: "HIMoS >= P" for
-    each planner P and budget; refuted if one is refuted, confirmed if all are confirmed.  One
-    part per budget, with the numbers of the closest rival (smallest mean HIMoS - P) and the
-    verdict over all planners at that budget."""
+    """(c) HIMoS is at least as good as every rival at every sweep budget: "HIMoS >= P" for each
+    rival P and budget; refuted if one is refuted, confirmed if all are confirmed.  The rivals are
+    the paper's: With Prior, MCTS (:func:`mcts_name`, as in (a) and (d)) and Boustrophedon, those
+    of them that were flown.  The MCTS check's other settings fly one budget only; as rivals they
+    would leave every other budget "without runs".  One part per budget, with the numbers of the
+    closest rival (smallest mean HIMoS - P) and the verdict over all rivals at that budget."""
     budgets = sorted({float(r["budget_s"]) for r in sweep})
-    others = sorted({r["planner"] for r in sweep} - {REFERENCE})
+    present = {r["planner"] for r in sweep}
+    others = [p for p in ("with_prior", mcts_name(sweep), "boustrophedon") if p in present]
     parts = []
     for b in budgets:                      # one part per budget: the closest rival's numbers
         at = [r for r in sweep if float(r["budget_s"]) == b]
@@ -565,7 +568,7 @@ def claim_steady(sweep: Sequence[dict]) -> Claim:
     if not any(r["planner"] == REFERENCE for r in sweep):
         verdict = NO_RUNS
     return Claim("(c) steady", "HIMoS stays at least as good as the best other planner at every budget (sweep maps)",
-                 f"HIMoS ≥ P for every other planner P at every sweep budget, each x = HIMoS − P against "
+                 f"HIMoS ≥ P for each of the paper's rivals P at every sweep budget, each x = HIMoS − P against "
                  f"−{TIE_TOL:g}", verdict, tuple(parts), notes)
 
 
