@@ -132,6 +132,8 @@ def test_the_summary_pairs_the_mission_at_checkpoints_and_reports_directives_and
     text = "\n".join(tuning.summarise(recs, plan))
     assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
     assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
+    # the step curves 0 / 0.2 / 0.4 / 0.6 and 0 / 0.1 / 0.5 / 0.7, 500 s each: areas 600 and 650 target-s per target
+    assert "| mean over the mission | 1 | 2 | 0.300 | 0.325 | +0.025 |" in text
     rows = {line.split("|")[1].strip(): line for line in text.splitlines()
             if line.startswith(("| 0 ", "| 1 ")) and " ms |" in line}          # the per-mission table
     assert "| 2 | 4.0 | 75.0 % (6 / 8) | 4.0 | 40.0 ms |" in rows["0"] and "0.200 s" in rows["0"]

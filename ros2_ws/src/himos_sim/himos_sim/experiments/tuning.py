@@ -238,13 +238,15 @@ def directive_lines(rows: Sequence[dict], cands) -> list[str]:
 def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
     """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives, compute
     and path coverage."""
-    out = ["Paired over the mission (ratio at t; d = candidate - candidate 0):", "",
+    out = ["Paired over the mission (ratio at t, and the mean ratio over the mission = area under the "
+           "ratio-time curve / budget; d = candidate - candidate 0):", "",
            "| at | candidate | pairs | mean ratio c0 | mean ratio | d | 95 % CI | W/T/L |",
            "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
     ref = [dict(r, planner="c0") for r in rows if _candidate(r) == 0]
-    for frac in CHECKPOINTS:
-        t = frac * budget_s
-        at = lambda r, t=t: S.ratio_at(r, t)          # noqa: E731
+    measures = [(f"{frac * budget_s:g} s", lambda r, t=frac * budget_s: S.ratio_at(r, t)) for frac in CHECKPOINTS]
+    # how fast, in one number: the area under the ratio-time curve / budget, as in the report
+    measures.append(("mean over the mission", S.mean_ratio_over_mission))
+    for name, at in measures:
         for k in range(1, len(cands)):
             mine = [dict(r, planner=f"c{k}") for r in rows if _candidate(r) == k]
             pairing = S.pair_runs(mine + ref, f"c{k}", "c0")
@@ -255,7 +257,7 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
             ci = "-" if st.ci_t is None else f"[{st.ci_t[0]:+.3f}, {st.ci_t[1]:+.3f}]"
             m0 = float(np.mean([at(q) for _, q in pairing.pairs]))
             mk = float(np.mean([at(p) for p, _ in pairing.pairs]))
-            out.append(f"| {t:g} s | {k} | {st.n} | {m0:.3f} | {mk:.3f} | {st.mean:+.3f} | {ci} | "
+            out.append(f"| {name} | {k} | {st.n} | {m0:.3f} | {mk:.3f} | {st.mean:+.3f} | {ci} | "
                        f"{st.wins}/{st.ties}/{st.losses} |")
     out += ["", "Per mission (means over the candidate's runs; solve times are wall seconds):", "",
             "| candidate | runs | directives | timed out / ended | global calls | global call median | "
