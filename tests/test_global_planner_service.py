@@ -39,25 +39,32 @@ def _spin_until(ex, done, seconds: float) -> float:
     return time.monotonic() - t0
 
 
+def _easy_01_belief():
+    """The parameter file, easy_01's grid (the map both nodes load) and a prior belief on it."""
+    from himos_core.params import load_params
+    from himos_core.sensors import flc_model, fls_model
+    from himos_core.world.catalogue import resolve_map_path
+    from himos_core.world.map_io import load_map
+    from himos_planning.belief import Belief
+
+    params = load_params()
+    grid = load_map(resolve_map_path("easy_01")).grid
+    return params, grid, Belief(grid, params.belief, fls_model(params), flc_model(params))
+
+
 @pytest.mark.timeout(90)
 def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from himos_core.params import load_params
     from himos_core.ros.common import LATEST, RELIABLE
-    from himos_core.sensors import flc_model, fls_model
-    from himos_core.world.catalogue import resolve_map_path
-    from himos_core.world.map_io import load_map
     from himos_msgs.msg import BeliefState
     from himos_msgs.srv import PlanGlobal
-    from himos_planning.belief import Belief
     from himos_planning.nodes.convert import belief_to_msg
     from himos_planning.nodes.global_planner_node import GlobalPlannerNode
 
-    params = load_params()
-    grid = load_map(resolve_map_path("easy_01")).grid
+    params, grid, belief = _easy_01_belief()
     context = rclpy.context.Context()
     rclpy.init(context=context)
     nodes = []
@@ -71,7 +78,6 @@ def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
             ex.add_node(n)
         pub = client_node.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
         cli = client_node.create_client(PlanGlobal, T.PLAN_GLOBAL.name, qos_profile=RELIABLE)  # 21 replies
-        belief = Belief(grid, params.belief, fls_model(params), flc_model(params))
 
         def publish(t: float) -> None:
             belief.t = t
@@ -147,14 +153,9 @@ def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from himos_core.params import load_params
     from himos_core.ros.common import LATEST, RELIABLE, BackgroundSpin
-    from himos_core.sensors import flc_model, fls_model
-    from himos_core.world.catalogue import resolve_map_path
-    from himos_core.world.map_io import load_map
     from himos_msgs.msg import BeliefState
     from himos_msgs.srv import PlanGlobal
-    from himos_planning.belief import Belief
     from himos_planning.global_planner import GlobalPlanner
     from himos_planning.hierarchy import serve_plan
     from himos_planning.nodes.convert import belief_from_msg, belief_to_msg
@@ -171,8 +172,7 @@ def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice
                 time.sleep(RESEND_AFTER + 1.0)
             return super().on_request(request, response)
 
-    params = load_params()
-    grid = load_map(resolve_map_path("easy_01")).grid
+    params, grid, belief = _easy_01_belief()
     context = rclpy.context.Context()
     rclpy.init(context=context)
     spins = []
@@ -183,7 +183,6 @@ def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice
         spins.append(tester)
         pub = tester.node.create_publisher(BeliefState, T.BELIEF_STATE.name, LATEST)
         cli = tester.node.create_client(PlanGlobal, T.PLAN_GLOBAL.name, qos_profile=RELIABLE)
-        belief = Belief(grid, params.belief, fls_model(params), flc_model(params))
         belief.t = 4.5
         msg = belief_to_msg(belief)
         pub.publish(msg)

@@ -39,11 +39,12 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
     budget = Counter(float(r["budget_s"]) for r in cand).most_common(1)[0][0]
     ref = [r for r in ref if float(r["budget_s"]) == budget]
     cand = [r for r in cand if float(r["budget_s"]) == budget]
-    pairing = S.pair_runs([dict(r, planner="c1") for r in cand] + [dict(r, planner="c0") for r in ref], "c1", "c0")
-    keys = {S.pair_key(p) for p, _ in pairing.pairs}
     # candidate 0 / 1 as the tuning summary tags them (variant "" / "tune1"), paired runs only
-    rows = ([dict(r, variant="") for r in ref if S.pair_key(r) in keys]
-            + [dict(r, variant="tune1") for r in cand if S.pair_key(r) in keys])
+    tagged = [dict(r, variant="") for r in ref] + [dict(r, variant="tune1") for r in cand]
+    pairing = S.pair_candidates(tagged, 1, _candidate)
+    keys = {S.pair_key(p) for p, _ in pairing.pairs}
+    rows = [r for r in tagged if S.pair_key(r) in keys]
+
     def n(k, what):
         return f"{k} {what}{'' if k == 1 else 's'}"
 

@@ -279,7 +279,6 @@ def candidate_curves(rows: Sequence[dict], labels: Sequence[str], candidate_of, 
     from himos_sim.experiments import stats as S
 
     grid = time_grid(budget_s)
-    ref = [dict(r, planner="c0") for r in rows if candidate_of(r) == 0]
     fig, ax, bx = _two_panels(4.6, top=0.9, bottom=0.12)
     _ratio_time_axes(ax, f"(a) {title}: ratio vs time", budget_s)
     bx.set_title("(b) paired difference d(t) = candidate − candidate 0", fontsize=11)
@@ -292,8 +291,7 @@ def candidate_curves(rows: Sequence[dict], labels: Sequence[str], candidate_of, 
         bx.axvline(f * budget_s, color="#999999", lw=0.6, ls=":")
     notes, paired_refs, drawn = [], {}, []
     for k in range(1, len(labels)):
-        mine = [dict(r, planner=f"c{k}") for r in rows if candidate_of(r) == k]
-        pairs = S.pair_runs(mine + ref, f"c{k}", "c0").pairs
+        pairs = S.pair_candidates(rows, k, candidate_of).pairs
         if not pairs:
             notes.append(f"Candidate {k} ({labels[k]}) has no run paired with candidate 0.")
             continue

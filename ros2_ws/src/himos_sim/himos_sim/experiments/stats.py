@@ -159,6 +159,14 @@ class PairedStats:
         return self.ci_boot[0] > 0 or self.ci_boot[1] < 0
 
 
+def pair_candidates(rows: Iterable[dict], k: int, candidate_of: Callable[[dict], int]) -> Pairing:
+    """Candidate ``k``'s runs among ``rows`` paired with candidate 0's (``himos tune``'s
+    candidates, ``himos compare``'s two folders); ``candidate_of(run)`` is a run's index.  The
+    pairs hold the runs relabelled ``c<k>`` / ``c0``."""
+    tagged = [dict(r, planner=f"c{candidate_of(r)}") for r in rows if candidate_of(r) in (0, k)]
+    return pair_runs(tagged, f"c{k}", "c0")
+
+
 def t_interval(d: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float]:
     """Student-t interval of the mean: mean -+ t_{(1+c)/2, n-1} sd / sqrt(n) (n >= 2)."""
     d = np.asarray(d, dtype=float)

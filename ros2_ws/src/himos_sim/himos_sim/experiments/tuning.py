@@ -145,11 +145,10 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
                   "|---|---|:---:|:---:|:---:|:---:|:---:|"]
         means = {}
         for k, ov in enumerate(cands):
-            mine = [dict(r, planner=f"c{k}") for r in rows if _candidate(r) == k]
-            ref = [dict(r, planner="c0") for r in rows if _candidate(r) == 0]
+            mine = [r for r in rows if _candidate(r) == k]
             if mine:
                 means[k] = sum(r["ratio"] for r in mine) / len(mine)
-            d = S.pair_runs(mine + ref, f"c{k}", "c0").diffs() if k else []
+            d = S.pair_candidates(rows, k, _candidate).diffs() if k else []
             st = S.paired_stats(d) if len(d) else None
             ci = "-" if st is None or st.ci_t is None else f"[{st.ci_t[0]:+.3f}, {st.ci_t[1]:+.3f}]"
             lines.append(f"| {k} | {candidate_label(ov)} | {len(mine)} | "
@@ -242,14 +241,12 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
            "ratio-time curve / budget; d = candidate - candidate 0):", "",
            "| at | candidate | pairs | mean ratio c0 | mean ratio | d | 95 % CI | W/T/L |",
            "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
-    ref = [dict(r, planner="c0") for r in rows if _candidate(r) == 0]
+    pairings = {k: S.pair_candidates(rows, k, _candidate) for k in range(1, len(cands))}
     measures = [(f"{frac * budget_s:g} s", lambda r, t=frac * budget_s: S.ratio_at(r, t)) for frac in CHECKPOINTS]
     # how fast, in one number: the area under the ratio-time curve / budget, as in the report
     measures.append(("mean over the mission", S.mean_ratio_over_mission))
     for name, at in measures:
-        for k in range(1, len(cands)):
-            mine = [dict(r, planner=f"c{k}") for r in rows if _candidate(r) == k]
-            pairing = S.pair_runs(mine + ref, f"c{k}", "c0")
+        for k, pairing in pairings.items():
             d = pairing.diffs(at)
             if not len(d):
                 continue
