@@ -51,3 +51,10 @@ python3-pyogrio-pip:
   ubuntu:
     pip:
       packages: [pyogrio]
+python3-threadpoolctl-pip:
+  debian:
+    pip:
+      packages: [threadpoolctl]
+  ubuntu:
+    pip:
+      packages: [threadpoolctl]

@@ -19,6 +19,7 @@ ROS_PACKAGES = {"rclpy", "launch", "launch_ros", "ament_index_python", "builtin_
 PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "PIL": "python3-pil",
                "matplotlib": "python3-matplotlib", "casadi": "python3-casadi-pip", "mcap": "python3-mcap-pip",
                "rosbags": "python3-rosbags-pip", "ortools": "python3-ortools-pip", "numba": "python3-numba-pip",
+               "llvmlite": "python3-numba-pip", "threadpoolctl": "python3-threadpoolctl-pip",
                "distributed": "python3-dask-distributed-pip", "dask": "python3-dask-distributed-pip",
                "rasterio": "python3-rasterio", "pyproj": "python3-pyproj", "pyogrio": "python3-pyogrio-pip"}
 

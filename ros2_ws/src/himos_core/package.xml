@@ -15,6 +15,10 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-casadi-pip</exec_depend>
+  <exec_depend>python3-numba-pip</exec_depend>
+  <exec_depend>python3-threadpoolctl-pip</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -30,6 +30,9 @@ class MissionResult:
     # [t, H, iterations, solve_time, solver_status]
     directives: list[dict] | None = None
     local_solves: list[list] | None = None
+    # What decided the floating point (himos_core.numerics.state): mode, CPU, numpy's SIMD, each
+    # BLAS copy's core, numba's target, library versions.  When two runs differ, it says why.
+    numerics: dict | None = None
 
     def to_json(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(asdict(self)))

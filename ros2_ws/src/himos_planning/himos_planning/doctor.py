@@ -85,6 +85,15 @@ def _round_trip(rclpy, node, client, srv, i: int, timeout: float) -> float | boo
 def run(calls: int = 20) -> int:
     """Run the check and print one line per step; return a process exit code."""
     apply_discovery_defaults()
+    from himos_core import numerics
+
+    st = numerics.state(load_all=True)
+    print(f"doctor: {numerics.summary(st)}")
+    v = st["versions"]
+    print("doctor: " + ", ".join(f"{k} {v[k]}" for k in ("numpy", "scipy", "casadi", "numba", "llvmlite", "glibc") if v.get(k)))
+    if st["problems"]:
+        print("doctor: the numerics asked for are not in force; runs will not repeat elsewhere", file=sys.stderr)
+        return 1
     t0 = time.monotonic()
     try:
         import rclpy

@@ -311,24 +311,6 @@ def test_compiled_ils_takes_the_numpy_searchs_path(seed):
         assert a.route.size > 0
 
 
-def test_compiled_op_moves_contain_no_fused_multiply_add():
-    """(a + b) - c contracted into an FMA would round differently from numpy's operations."""
-    import numba
-
-    from himos_planning.global_planner import op_kernels
-
-    op_kernels.warm_up()
-    names = [n for n in dir(op_kernels) if isinstance(getattr(op_kernels, n), numba.core.registry.CPUDispatcher)]
-    assert len(names) >= 5
-    for name in names:
-        cached = getattr(op_kernels, name)
-        fresh = numba.njit(error_model="numpy")(cached.py_func)
-        for sig in cached.signatures:
-            fresh.compile(sig)
-            asm = fresh.inspect_asm(sig).lower()
-            assert not any(op in asm for op in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")), name
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_ils_takes_the_numpy_searchs_path_with_end_costs_and_candidate_lists(seed):
     """The compiled local search (one call per descent) and the compiled GRASP construction (the

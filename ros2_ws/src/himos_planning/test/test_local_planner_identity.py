@@ -1,27 +1,24 @@
-"""Issue 23, item 4: the local planner's speed-ups keep the arithmetic, so missions stay bit-identical.
+"""Missions repeat to the last bit: on every x86-64 machine in portable numerics (issue 34), and
+across the local planner's speed-ups (issue 23, item 4).
 
-The reference digests in ``data/mission_digests.json`` were recorded by the committed code *before*
-the speed-ups (commit 3558536) with ``python test_local_planner_identity.py --record``: short HIMoS
-missions (simulator, belief, global and local planner together), hashed over every trajectory
-sample, every plan's controls and cost, and listing every solve's IPOPT iterations and counted
-work.  The speed-ups (a memoised value pass, fused derivative kernels, split CasADi callbacks) must
-reproduce them to the last bit.
+The digests in ``data/mission_digests.json`` hash short HIMoS missions (simulator, belief, global
+and local planner together) over every trajectory sample, every plan's controls and cost, and
+list every solve's IPOPT iterations and counted work.  They were recorded in portable numerics
+(``python test_local_planner_identity.py --record``), which pins numpy's SIMD dispatch, the
+OpenBLAS kernels and numba's target to x86-64-v3, so any x86-64 CPU with AVX2 must reproduce
+them: AVX2 or AVX-512, Intel or AMD.  They depend on the library versions too, which the
+constraints file pins; a different version fails here with the versions named (re-record when
+an upgrade is deliberate, and say so in the commit message).
 
-Floating-point results depend on the machine's vector units (numpy dispatches exp/log/tanh to
-AVX-512 kernels where the CPU has them) and on the library versions, so the digests are checked
-only where those match the recording machine; elsewhere the test is skipped with the reason.  The
-machine-independent check is ``test_objective_equals_the_reference_implementation`` in
-test_local_planner.py, which compares the production objective with the pre-change formulation on
-the same machine.
+The test skips only where portable numerics are not in force: ``HIMOS_NUMERICS=native`` (then
+the bits are this CPU's own), or a CPU that cannot run x86-64-v3 code (aarch64, pre-AVX2 x86).
 
-When a deliberate change alters missions, re-record on the reference machine and say so in the
-commit message.
+When a deliberate change alters missions, re-record and say so in the commit message.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import platform
 import sys
 from pathlib import Path
 
@@ -36,17 +33,15 @@ MISSIONS = (("paper_hard_01", 0, 120.0), ("hard_02", 1, 60.0))
 
 
 def platform_signature() -> dict:
-    """What the floating-point results depend on besides the code: library versions, the CPU's
-    vector extensions numpy dispatches to, the BLAS build."""
-    import casadi
-    import numpy
-    from numpy._core._multiarray_umath import __cpu_features__
+    """What the floating-point results depend on besides the code: the numerics mode and the
+    versions of the libraries that compute (the CPU model is pinned away by portable numerics)."""
+    from himos_core import numerics
 
-    blas = numpy.show_config(mode="dicts")["Build Dependencies"]["blas"]
-    return {"machine": platform.machine(), "numpy": numpy.__version__, "casadi": casadi.__version__,
-            "blas": f"{blas.get('name')} {blas.get('version')}",
-            "avx512_skx": bool(__cpu_features__.get("AVX512_SKX")), "avx2": bool(__cpu_features__.get("AVX2")),
-            "fma3": bool(__cpu_features__.get("FMA3"))}
+    st = numerics.state(load_all=True)
+    return {"machine": "x86_64" if st["cpu"]["machine"].lower() in ("x86_64", "amd64") else st["cpu"]["machine"],
+            "numerics": st["mode"],
+            **{k: st["versions"][k] for k in ("numpy", "scipy", "casadi", "numba", "llvmlite")},
+            "blas": sorted(f"{b['copy']} {b['version']} {b['core']}" for b in st["blas"])}
 
 
 def _digest(arrays) -> str:
@@ -83,14 +78,35 @@ def _reference() -> dict:
     return json.loads(DATA.read_text())
 
 
+def _skip_unless_portable() -> None:
+    from himos_core import numerics
+
+    if numerics.requested() != "portable":
+        pytest.skip(f"{numerics.ENV_KEY}={numerics.requested()}: the digests hold in portable numerics only")
+    why = numerics.portable_unavailable()
+    if why:
+        pytest.skip(f"{why}, so this machine runs native numerics and cannot reproduce the digests")
+
+
+def test_portable_numerics_are_in_force_here():
+    """The pins really hold in this process (the digests below rely on them)."""
+    from himos_core import numerics
+
+    _skip_unless_portable()
+    st = numerics.state(load_all=True)
+    assert st["problems"] == []
+    assert st["mode"] == "portable"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mission", MISSIONS, ids=[f"{m}-start{s}-{b:.0f}s" for m, s, b in MISSIONS])
 def test_mission_is_bit_identical_to_the_recorded_reference(mission):
+    _skip_unless_portable()
     ref = _reference()
     here = platform_signature()
-    if here != ref["platform"]:
-        diff = {k: (ref["platform"].get(k), v) for k, v in here.items() if ref["platform"].get(k) != v}
-        pytest.skip(f"floating point differs from the recording machine's: {diff}")
+    diff = {k: (ref["platform"].get(k), v) for k, v in here.items() if ref["platform"].get(k) != v}
+    assert not diff, (f"libraries differ from the recording's (recorded, here): {diff}; the digests hold for "
+                      f"the pinned versions (requirements/constraints.txt) - re-record if the change is deliberate")
     want = next(d for d in ref["missions"] if (d["map"], d["start"], d["budget_s"]) == mission)
     got = mission_digest(*mission)
     # Compare the per-solve lists first: they say where a mission departs.
@@ -106,7 +122,11 @@ if __name__ == "__main__":
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).parent).stdout.strip()
-    record = {"recorded_by_commit": commit, "platform": platform_signature(),
+    from himos_core import numerics
+
+    if numerics.effective() != "portable":
+        sys.exit("record in portable numerics (unset HIMOS_NUMERICS)")
+    record = {"recorded_by_commit": commit, "recorded_on": numerics.cpu_model(), "platform": platform_signature(),
               "missions": [mission_digest(*m) for m in MISSIONS]}
     DATA.parent.mkdir(parents=True, exist_ok=True)
     DATA.write_text(json.dumps(record, indent=1) + "\n")

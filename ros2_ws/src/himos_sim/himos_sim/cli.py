@@ -69,6 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from himos_core import numerics
+
+    try:   # before the sub-commands' modules load numpy (see himos_core.numerics)
+        numerics.select_from_argv(sys.argv[1:] if argv is None else argv)
+    except (numerics.NumericsError, RuntimeError) as exc:
+        print(f"himos: {exc}", file=sys.stderr)
+        return 2
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

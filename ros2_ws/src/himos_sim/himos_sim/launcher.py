@@ -29,6 +29,7 @@ import sys
 import time
 from pathlib import Path
 
+from himos_core import numerics
 from himos_core.ros.common import StopRequest, install_stop_handlers
 from himos_sim.mission_control import (FOLLOWER, MAX_RESTARTS, RESTARTABLE, STOP_ORDER, Mission,  # noqa: F401
                                        MissionControl, MissionSpec, Outcome, exit_code)
@@ -97,6 +98,7 @@ def add_subcommand(sub) -> None:
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
                    "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
+    numerics.add_argument(p)
     p.set_defaults(func=main)
 
 

@@ -266,6 +266,9 @@ def run_node(factory, name: str, args=None, executor_factory=None) -> int:
         print(f"{name}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    from himos_core import numerics
+
+    node.get_logger().info(numerics.summary(numerics.state()))
     executor = executor_factory() if executor_factory is not None else None
     if executor is None:
         from rclpy.executors import SingleThreadedExecutor

@@ -170,12 +170,14 @@ def rollout_step(x, y, th, actions, dt, ext, p_forward, rng):
     return next_pose(x, y, th, actions, a, dt)
 
 
-@nb.njit(cache=True, fastmath=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def log_array(x, out, n, e_buf, m_buf):
     """out[:n] = ln(x[:n]) for positive normal float64 x, to ~3e-16 relative (test): exponent and
     mantissa from the bits, then the atanh series of the mantissa in [sqrt(1/2), sqrt(2)) to
     s^21.  A loop of plain arithmetic, so the compiler vectorises it, where libm's log is one call
-    per value: the binary entropies of the sector cells were 3/4 of a decision's time."""
+    per value: the binary entropies of the sector cells were 3/4 of a decision's time.  No
+    ``fastmath``: it let LLVM fuse the Horner steps into FMAs where the target CPU has them, so the
+    bits followed the machine (issue 34); the loop vectorises without it."""
     xi = x.view(np.int64)
     mi = m_buf.view(np.int64)
     for i in range(n):

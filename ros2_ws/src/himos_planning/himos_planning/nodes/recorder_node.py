@@ -20,6 +20,7 @@ the last message while the mission runs, write errors (himos_core/health.py).
 """
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 import time
@@ -28,6 +29,7 @@ import yaml
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from himos_core import numerics
 from himos_core.health import ERROR, Health
 from himos_core.param_keys import flatten
 from himos_core.ros import topics as T
@@ -87,7 +89,10 @@ class RecorderNode(HimosNode):
                                 custom_data={"planner": self.get_parameter("planner").value,
                                              "map": self.get_parameter("map").value,
                                              "namespace": self.get_namespace(),
-                                             "params": yaml.safe_dump(flatten(params), sort_keys=False)})
+                                             "params": yaml.safe_dump(flatten(params), sort_keys=False),
+                                             # the graph's nodes inherit the launcher's environment,
+                                             # so the recorder's numerics are theirs
+                                             "numerics": json.dumps(numerics.state())})
         self.epoch_ns = time.time_ns()
         self.mission_ns = 0
         self._known = known

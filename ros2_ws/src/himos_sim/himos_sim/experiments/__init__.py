@@ -7,15 +7,17 @@
   claims (:mod:`.stats` computes, :mod:`.claims` writes the markdown).
 * :mod:`.tuning`  ``himos tune``: one tuning procedure for every planner, on the tuning maps only.
 * :mod:`.compare` ``himos compare``: one planner's runs in two folders (an option against a reference).
+* :mod:`.verify`  ``himos verify``: re-fly runs of a folder here and compare them bit for bit.
 """
 
 
 def add_subcommands(sub) -> None:
-    """Register ``himos bench``, ``himos report``, ``himos tune`` and ``himos compare`` (called by
-    :mod:`himos_sim.cli`)."""
-    from himos_sim.experiments import bench, compare, report, tuning
+    """Register ``himos bench``, ``himos report``, ``himos tune``, ``himos compare`` and ``himos
+    verify`` (called by :mod:`himos_sim.cli`)."""
+    from himos_sim.experiments import bench, compare, report, tuning, verify
 
     bench.add_subcommand(sub)
     report.add_subcommand(sub)
     tuning.add_subcommand(sub)
     compare.add_subcommand(sub)
+    verify.add_subcommand(sub)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Sequence, TextIO
 
 # The protocol, the records and the executors, re-exported: ``bench.X`` keeps working.
+from himos_core import numerics
 from himos_sim.experiments.executors import Progress, _iter_dask, _iter_inline, _iter_processes  # noqa: F401
 from himos_sim.experiments.protocol import (ABLATION_PLANNERS, BENCH_SUITES, DEFAULT_OUT, DEFAULT_SUITE,
                                             PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, QUICK_OUT, RECORD_VERSION,
@@ -281,6 +282,7 @@ def add_subcommand(sub) -> None:
                    help="add runs to a results folder that holds runs of another commit (default: refuse, "
                         "so that a set names one commit)")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
+    numerics.add_argument(p)
     p.set_defaults(func=main)
 
 

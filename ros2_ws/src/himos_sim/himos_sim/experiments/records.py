@@ -4,7 +4,8 @@
 every :data:`TIMELINE_DT_S` and the trajectory to every :data:`TRAJECTORY_DT_S` (or every update),
 the last sample always kept - plus the run's key, planner (registry name), map reference,
 difficulty, start index, machine, code version (git commit, dirty), load, run wall time,
-parameter overrides and, for planners with directives (HIMoS, With Prior), the global-planner
+parameter overrides, the numerics in force (:mod:`himos_core.numerics`) and, for planners
+with directives (HIMoS, With Prior), the global-planner
 calls, the directive records and the local solves.
 
 **Files and resume.**  Each finished run is written at once by the process that collects the
@@ -170,6 +171,7 @@ def execute_run(spec: RunSpec) -> dict:
             directives=result.directives,
             local_solves=result.local_solves,
             wall_time_cuts=_wall_time_cuts(planner),
+            numerics=result.numerics,
             machine=machine_info(),
             code=code_version(),
             load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],
@@ -202,7 +204,7 @@ def prefix_record(carrier: dict, spec: RunSpec) -> dict | None:
         trajectory=[row for row in carrier["trajectory"] if row[0] <= b + 1e-9],
         trajectory_dt_s=carrier["trajectory_dt_s"], local_solve_s=[], global_solve_s=[],
         clipped_commands=None, boundary_hits=None, wall_s=0.0, global_calls=None, directives=None,
-        local_solves=None, wall_time_cuts=None, machine=carrier.get("machine"), code=carrier.get("code"),
+        local_solves=None, wall_time_cuts=None, machine=carrier.get("machine"), code=carrier.get("code"), numerics=carrier.get("numerics"),
         load_avg_1_5_15=None, run_wall_s=0.0, derived_from=carrier["key"],
         finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     )

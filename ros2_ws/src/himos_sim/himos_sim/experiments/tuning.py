@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
+from himos_core import numerics
 from himos_sim.experiments import bench, coverage as COV, figures as F, stats as S
 from himos_sim.experiments.claims import commits_text
 
@@ -296,6 +297,7 @@ def add_subcommand(sub) -> None:
     p.add_argument("--dask", default=None, metavar="ADDRESS", help="run on this Dask scheduler")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
     p.add_argument("--summary-only", action="store_true", help="only write summary.md from the runs in --out")
+    numerics.add_argument(p)
     p.set_defaults(func=main)
 
 

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from himos_core import numerics
 from himos_core.params import Params
 from himos_core.planner_api import HierarchicalPlanner, MissionContext, Planner
 from himos_core.results import MissionResult
@@ -88,4 +89,5 @@ def run_mission(
         wall_s=time.perf_counter() - wall0,
         directives=(planner.directive_log() or None) if isinstance(planner, HierarchicalPlanner) else None,
         local_solves=planner.local_solve_log() if isinstance(planner, HierarchicalPlanner) else None,
+        numerics=numerics.state(),
     )

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from himos_core import numerics
 from himos_core.params import ParamError, load_params
 from himos_core.world.map_io import MapError, load_map
 from himos_planning.planners import PLANNERS, make_planner
@@ -54,6 +55,7 @@ def add_subcommand(sub) -> None:
     p.add_argument("--out", default="result.json", help="where to write the result")
     p.add_argument("--plot", default=None, metavar="PNG", help="also draw the mission to this PNG")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    numerics.add_argument(p)
     p.set_defaults(func=main)
 
 
