@@ -329,6 +329,13 @@ class WithPriorParams:
     ``ortools_solution_limit`` 0 (the paper's literal rule) ``time_limit_s`` (the paper: a
     generous 100 s) is the compute limit instead: the ILS may use up to ``ils_share`` of it,
     the GLS the rest.
+
+    ``route_c`` (issue 35) is the route's own time-allocation factor: the route is solved under
+    D = T_total / route_c and each directive gets T_local = route_c ||e_next||.  The paper gives
+    With Prior no value; ``with_prior_paper`` flies the literal reading, route_c = c.
+    ``resolve_ahead_s`` > 0 re-solves the route on the true prior from the current pose, with the
+    time left and without the regions already left, when the route is exhausted or the vehicle
+    is more than that many seconds ahead of the route's schedule (0: never, the paper).
     """
 
     time_limit_s: float = 100.0
@@ -339,9 +346,14 @@ class WithPriorParams:
     ils_work_budget: float = 10000.0
     ortools_solution_limit: int = 0
     safety_limit_s: float = 1000.0
+    route_c: float = 6.0
+    resolve_ahead_s: float = 0.0
 
     def check(self) -> None:
         _positive("with_prior.time_limit_s", self.time_limit_s)
+        _positive("with_prior.route_c", self.route_c)
+        if not (math.isfinite(self.resolve_ahead_s) and self.resolve_ahead_s >= 0.0):
+            raise ParamError(f"with_prior.resolve_ahead_s must be a number of seconds >= 0, got {self.resolve_ahead_s}")
         _positive("with_prior.safety_limit_s", self.safety_limit_s)
         _positive("with_prior.ils_work_budget", self.ils_work_budget)
         if not 0.0 < self.ils_share < 1.0:

@@ -42,6 +42,12 @@ def _with_prior() -> Planner:
     return WithPriorPlanner()
 
 
+def _with_prior_paper() -> Planner:
+    from himos_planning.baselines.with_prior import WithPriorPlanner
+
+    return WithPriorPlanner(literal=True)  # route_c = c, no re-solve: the paper's literal reading (issue 35)
+
+
 def _ablation(variant: str) -> Callable[[], Planner]:
     def make() -> Planner:
         from himos_planning.hierarchy import HimosAblation
@@ -58,6 +64,7 @@ PLANNERS: dict[str, Callable[[], Planner]] = {
     "mcts_cheap": _mcts_cheap,
     "mcts_deep": _mcts_deep,
     "with_prior": _with_prior,
+    "with_prior_paper": _with_prior_paper,
     # Ablations of the report (hierarchy.HimosAblation): no J_scout, no J_samp, fixed short horizon.
     "himos_no_scout": _ablation("himos_no_scout"),
     "himos_no_samp": _ablation("himos_no_samp"),

@@ -300,7 +300,7 @@ def test_route_cache_round_trip(_route_cache, capsys):
     assert planner.prior.cached and planner.prior.ids.tolist() == fresh.ids.tolist()
 
 
-def test_route_key_names_what_the_route_depends_on():
+def test_route_key_names_what_the_route_depends_on(monkeypatch, tmp_path):
     world = _reef(24.0, seed=3)
     params = _counted()
     graph = prior_graph(world.grid, params)
@@ -308,19 +308,38 @@ def test_route_key_names_what_the_route_depends_on():
     assert route_key(graph, world, params, _START + [0.0, 0.0, 1.0], 300.0) == base       # yaw is not used
     assert route_key(graph, world, _counted(safety=30.0), _START, 300.0) == base             # the safety net
     assert route_key(graph, world, _counted(time_limit_s=20.0, ils_share=0.3), _START, 300.0) == base
+    assert route_key(graph, world, _counted(resolve_ahead_s=60.0), _START, 300.0) == base    # when, not what
     other = _reef(24.0, seed=4)
     changed = [route_key(graph, world, params, _START + [0.5, 0.0, 0.0], 300.0),
                route_key(graph, world, params, _START, 301.0),
                route_key(graph, other, params, _START, 300.0),
                route_key(graph, world, _counted(limit=301), _START, 300.0),
                route_key(graph, world, _counted(ils_patience=51), _START, 300.0),
+               route_key(graph, world, _counted(route_c=3.0), _START, 300.0),
+               route_key(graph, world, params, _START, 300.0, exclude=(5,)),
                route_key(graph, world, dataclasses.replace(params, global_planner=dataclasses.replace(
                    params.global_planner, beta=0.7)), _START, 300.0)]
-    assert len(set(changed + [base])) == 7
+    assert len(set(changed + [base])) == 9
+    assert route_key(graph, world, params, _START, 300.0, exclude=(7, 5)) == route_key(
+        graph, world, params, _START, 300.0, exclude=(5, 7))                                # a set, not a list
     # the code that computes the route keys it too: this module and the whole global planner package
     names = {f.name for f in with_prior.route_sources()}
     assert {"with_prior.py", "op_solver.py", "op_kernels.py", "graph.py", "reward.py", "node_stats.py"} <= names
-    assert with_prior.route_key_inputs(graph, world, params, _START, 300.0)["code_sha256"] == with_prior._code_sha256()
+    # ... so an edit to one of them changes the key: key the route by a copy, then edit the copy
+    copy = tmp_path / "reward.py"
+    copy.write_text(next(f for f in with_prior.route_sources() if f.name == "reward.py").read_text())
+    sources = [f for f in with_prior.route_sources() if f.name != "reward.py"] + [copy]
+    monkeypatch.setattr(with_prior, "route_sources", lambda: sources)
+    with_prior._code_sha256.cache_clear()
+    try:
+        same = route_key(graph, world, params, _START, 300.0)
+        copy.write_text(copy.read_text() + "\n# an edit\n")
+        with_prior._code_sha256.cache_clear()
+        edited = route_key(graph, world, params, _START, 300.0)
+    finally:
+        monkeypatch.undo()
+        with_prior._code_sha256.cache_clear()
+    assert same == base and edited != base
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "other_ids", "wrong_key"])
@@ -355,7 +374,10 @@ def test_a_bound_safety_net_is_reported_and_not_cached(_route_cache, capsys):
     world = _reef(24.0, seed=3)
     route = _solve(world, _counted(limit=10 ** 9, safety=0.3), cache=True)
     err = capsys.readouterr().err.splitlines()
-    assert route.clock_bound and route.mode == "counted" and route.ortools_solutions < 10 ** 9
+    # what the net did: it let the solve run its 0.3 s, then ended the search, with a route in hand
+    assert route.clock_bound and route.mode == "counted"
+    assert route.ils_s + route.ortools_s >= 0.95 * 0.3 and route.ortools_solutions >= 1
+    assert route.ids.size > 0 and route.length <= route.d_rem + 1e-6
     assert len(err) == 1 and "safety net bound the counted solve" in err[0]
     assert not _route_cache.exists() or not list(_route_cache.glob("*.json"))
     # wall-clock mode (the paper's literal rule) always ends on the clock, says so, and is never cached
@@ -374,3 +396,95 @@ def test_cache_can_be_switched_off(monkeypatch, tmp_path):
     monkeypatch.delenv("HIMOS_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert route_cache_dir() == tmp_path / "xdg" / "himos" / "with_prior"
+
+
+# -- With Prior: the route budget route_c and the re-solve (issue 35) ---------------------------
+def test_route_c_sets_the_route_budget_and_each_directives_t_local():
+    world = _reef(24.0, seed=3)
+    routes = {c: _solve(world, _counted(route_c=c), budget=300.0) for c in (6.0, 3.0)}
+    for c, route in routes.items():
+        assert route.d_rem == pytest.approx(300.0 / c) and route.length <= route.d_rem + 1e-6
+    assert routes[3.0].length > routes[6.0].length and routes[3.0].reward > routes[6.0].reward
+    params = _counted(route_c=3.0)
+    follower = RouteFollower(prior_graph(world.grid, params), routes[3.0], params)
+    d = follower.plan(_START, None, 300.0)
+    e = float(np.hypot(*(d.v_next - _START[:2])))
+    assert d.t_local == pytest.approx(max(3.0 * e, params.global_planner.t_local_min))
+
+
+def test_with_prior_paper_flies_the_literal_rule_whatever_the_file_says():
+    world = _reef(24.0, seed=3)
+    params = _counted(route_c=2.5, resolve_ahead_s=30.0)
+    planner, paper = make_planner("with_prior"), make_planner("with_prior_paper")
+    assert paper.name == "with_prior_paper" and paper.needs_ground_truth
+    ctx = MissionContext(world.grid, params, _START, 300.0, 0, truth=world)
+    f, fp = planner.make_global(ctx), paper.make_global(ctx)
+    assert f.route_c == 2.5 and f.resolver is not None
+    assert fp.route_c == params.global_planner.c == 6.0 and fp.resolver is None
+    assert paper.prior.d_rem == pytest.approx(300.0 / 6.0) and planner.prior.d_rem == pytest.approx(300.0 / 2.5)
+
+
+def test_a_route_param_out_of_range_is_one_clear_error():
+    for key, bad, message in (("route_c", 0.0, "with_prior.route_c must be a positive finite number, got 0.0"),
+                              ("resolve_ahead_s", -1.0, "with_prior.resolve_ahead_s must be a number of seconds >= 0")):
+        with pytest.raises(ParamError, match=message):
+            dataclasses.replace(PARAMS.with_prior, **{key: bad}).check()
+
+
+class _Resolver:
+    """Stands in for the offline solve: records its calls, answers with the given routes in turn."""
+
+    def __init__(self, routes):
+        self.routes, self.calls = list(routes), []
+
+    def __call__(self, xy, t_remaining, exclude):
+        self.calls.append((tuple(np.round(xy, 3)), t_remaining, tuple(exclude)))
+        return self.routes.pop(0)
+
+
+def _route(graph, ids):
+    """A route solved at its first node (no first leg)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    pts = graph.centre[ids]
+    length = path_length(pts[0], pts, np.arange(ids.size)) if ids.size else 0.0
+    return with_prior.PriorRoute(ids=ids, points=pts, reward=float(ids.size), length=length, d_rem=100.0, n_nodes=int(ids.size),
+                                 solve_s=0.0, solver="ils", ils_reward=float(ids.size), ortools_reward=-1.0)
+
+
+def test_the_follower_re_solves_when_ahead_of_schedule_or_exhausted_and_stops_when_nothing_is_left():
+    world = _reef(24.0, seed=3)
+    params = _counted(route_c=4.0)
+    graph = prior_graph(world.grid, params)
+    ids = graph.micro_ids()
+    first = _route(graph, ids[[0, 1, 2]])
+    leg = float(np.hypot(*(graph.centre[ids[1]] - graph.centre[ids[0]])))
+    assert leg == pytest.approx(2.0)                           # neighbours: the schedule leaves node 1 at 8 s
+    resolver = _Resolver([_route(graph, ids[[5]]), _route(graph, ids[:0])])
+    f = RouteFollower(graph, first, params, resolver=resolver, ahead_s=5.0, t_total=100.0)
+    assert f.plan(graph.centre[ids[0]], None, 100.0).v_next_id == int(ids[0])   # t = 0: on schedule
+    f.mark_visited(int(ids[0]))
+    assert f.plan(graph.centre[ids[0]], None, 99.0).v_next_id == int(ids[1])    # left node 0 at 1 s, planned 0
+    assert resolver.calls == []
+    f.mark_visited(int(ids[1]))
+    d = f.plan(graph.centre[ids[1]], None, 98.0)                # left node 1 at 2 s, planned 8: 6 s ahead
+    assert d.v_next_id == int(ids[5]) and f.routes[-1][0] == pytest.approx(2.0)
+    assert resolver.calls == [(tuple(np.round(graph.centre[ids[1]], 3)), 98.0, (int(ids[0]), int(ids[1])))]
+    f.mark_visited(int(ids[5]))
+    assert f.plan(graph.centre[ids[5]], None, 50.0).exhausted     # exhausted: asked, nothing left
+    assert len(resolver.calls) == 2 and resolver.calls[1][2] == (int(ids[0]), int(ids[1]), int(ids[5]))
+    assert f.resolver is None and f.plan(graph.centre[ids[5]], None, 30.0).exhausted   # and not asked again
+
+
+def test_a_re_solving_mission_records_its_routes_and_leaves_out_the_regions_left():
+    world = _reef(20.0, seed=2)
+    params = _counted(route_c=12.0, resolve_ahead_s=10.0)      # a short route, soon exhausted
+    planner = WithPriorPlanner()
+    res = run_mission(world, planner, np.array([3.0, 3.0, 0.0]), 90.0, 0, params)
+    info = planner.record_extra()
+    assert info["route_c"] == 12.0 and info["resolve_ahead_s"] == 10.0
+    assert len(info["routes"]) >= 2 and info["routes"][0]["t"] == 0.0
+    assert all(r["length_m"] <= r["d_m"] + 1e-6 for r in info["routes"])
+    assert len(res.global_solve_s) == len(info["routes"])       # the first solve and every re-solve
+    for t_route, route in planner.follower.routes[1:]:
+        left_before = {node for t, node, _ in planner.reached if t <= t_route}
+        assert left_before and not left_before & set(route.ids.tolist())

@@ -173,3 +173,26 @@ def test_the_t_local_pairing_file_pairs_paper_against_dynamics_on_24_runs():
     assert {m.split("_")[2] for m in plan.maps} == {"medium", "hard"}
     specs = tuning.tuning_specs(plan)
     assert len(specs) == 48 and len({(s.map_label, s.start_index, s.seed) for s in specs}) == 24
+
+
+def test_the_with_prior_route_round_is_on_tuning_maps_with_the_issues_candidates():
+    """Issue 35's round: route_c 6 (the file), 4, 3, 2.5, 2 and the re-solve variant, at 2000 s."""
+    plan = tuning.load_tuning(tuning.default_path().with_name("tuning_with_prior_route.yaml"))
+    assert set(plan.maps) <= {m.name for m in TUNING_SET} and plan.budget_s == 2000.0
+    assert list(plan.candidates) == ["with_prior"]
+    cands = [dict(c) for c in plan.candidates["with_prior"]]
+    assert cands[0] == {} and [c.get("with_prior.route_c") for c in cands[1:5]] == [4.0, 3.0, 2.5, 2.0]
+    assert cands[5] == {"with_prior.resolve_ahead_s": 100.0}
+
+
+def test_the_summary_shows_with_priors_routes_against_what_was_flown():
+    def rec(k, route_c, lengths, flown):
+        traj = [[0.0, 0.0, 0.0, 0.0], [1000.0, flown, 0.0, 0.0]]
+        return {"variant": f"tune{k}" if k else "", "trajectory": traj,
+                "planner_info": {"route_c": route_c, "routes": [
+                    {"t": 0.0, "length_m": L, "d_m": 2000.0 / route_c, "solve_s": 10.0, "ortools_solutions": 750}
+                    for L in lengths]}}
+    rows = [rec(0, 6.0, [330.0], 800.0), rec(0, 6.0, [320.0], 840.0), rec(1, 3.0, [660.0, 100.0], 760.0)]
+    lines = tuning.route_lines(rows, [(), (("with_prior.route_c", 3.0),)])
+    assert lines[-2] == "| 0 | 6 | 325 | 333 | 1.0 | 325 | 820 | 0.40 | 10.0 | 750 |"
+    assert lines[-1] == "| 1 | 3 | 660 | 667 | 2.0 | 760 | 760 | 1.00 | 10.0 | 750 |"

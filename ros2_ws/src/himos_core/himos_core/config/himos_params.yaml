@@ -211,3 +211,13 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   # 100 s count, so the 100 s search is a prefix of the counted one.  0 = GLS until time_limit_s.
   ortools_solution_limit: 750
   safety_limit_s: 1000.0    # chosen: wall-clock net of the counted solve, ~6x its slowest tuning solve (~175 s niced at load 5)
+  # Open (issue 35): the route's time-allocation factor.  D = T_total / route_c is the route's
+  # length budget and T_local = route_c ||e_next|| each directive's.  The paper's c = 6 is HIMoS's
+  # factor for a route re-planned at every arrival; solved once, offline, under 2000 / 6 = 333 m,
+  # the route is 40 % of what the vehicle flies (820 m median in the first reference set).
+  # Tuning (with_prior_route.yaml, results/tuning_with_prior_route) is under way; until it ends the
+  # value is the paper's, so with_prior flies what with_prior_paper flies.
+  route_c: 6.0
+  # Open (issue 35): re-solve the route on the true prior from the current pose with the time
+  # left when it is exhausted or the vehicle is this many seconds ahead of its schedule; 0 = never.
+  resolve_ahead_s: 0.0

@@ -5,9 +5,9 @@
 the *true* hard-substrate fraction of its region in place of the GP mean and zero sigma
 (``calc_info_reward(rho_true, 0, area, ...)`` = rho_true x lambda^area), so it is on the same
 scale as HIMoS's rewards.  One budgeted orienteering problem is solved from the start position
-under D_rem = T_total / c (c from ``global_planner.c``): an open path through the nodes with
-reward > 0 within D_rem of the start, maximising the collected reward, Euclidean length
-<= D_rem.
+under D_rem = T_total / route_c (``with_prior.route_c``, issue 35; ``with_prior_paper`` takes
+route_c = c, the paper's literal reading): an open path through the nodes with reward > 0
+within D_rem of the start, maximising the collected reward, Euclidean length <= D_rem.
 
 **Solver** (:func:`plan_prior_route`):
 
@@ -63,12 +63,19 @@ solved again (and the file rewritten); a file that cannot be written prints one 
 **Execution.**  The same receding-horizon Local Planner as HIMoS (same parameters, same
 directives), through :class:`HimosPlanner` with :meth:`make_global` returning a
 :class:`RouteFollower` (in-process in batch runs and behind the local planner node alike): it walks the fixed route in order - v_next = the next route node,
-T_local = max(c ||e_next||, t_local_min) capped at T_rem as in Alg. 1 - and reports
+T_local = max(route_c ||e_next||, t_local_min) capped at T_rem as in Alg. 1 - and reports
 ``exhausted`` when the route is done (the local planner then continues on information only).
 This is Alg. 1's rule in both ``global_planner.t_local_mode`` settings (issue 26): the route is the
-paper's offline OP under D_rem = T_total / c, and directives that priced time with the vehicle model
-along a route priced by c would set the two levels against each other; the option is HIMoS's global
-planner's, and With Prior stays the paper's baseline.
+offline OP under D_rem = T_total / route_c, and directives that priced time with the vehicle model
+along a route priced by route_c would set the two levels against each other; the option is HIMoS's
+global planner's, and With Prior stays the paper's baseline.
+
+**Re-solve** (``with_prior.resolve_ahead_s`` > 0, issue 35's variant): when the route is
+exhausted, or the vehicle leaves a node more than that many seconds before the route's schedule
+(the solve time plus route_c x the route length up to it), the route is solved again on the true
+prior from the current position with the time left, D = T_rem / route_c, the regions already
+left excluded.  Still offline knowledge and the same solver, with no belief in it; a re-solve
+that finds no route ends the re-solving.
 HasReached is the global planner's (reach radius 1 m for a micro region); a node whose
 T_local runs out is skipped (HimosPlanner marks it visited), never revisited.  The offline
 compute of the run (the solve, or reading the cached route) is the one entry of
@@ -84,7 +91,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -101,11 +108,11 @@ from himos_planning.hierarchy import HimosPlanner
 DIST_SCALE = 1000.0          # OR-Tools integer distances: millimetres
 REWARD_SCALE = 1.0e6         # drop penalty per unit of reward (= 1000 m of travel)
 #: Version of the cache files' layout and key; bump it when either changes.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 #: The with_prior / global_planner values a counted route depends on (module docstring).
 ROUTE_WITH_PRIOR_KEYS = ("ortools_solution_limit", "ils_grasp_starts", "ils_max_iterations", "ils_patience",
-                         "ils_work_budget")
-ROUTE_GLOBAL_KEYS = ("macro_size", "micro_size", "split_threshold", "beta", "c", "seed", "grasp_rcl_size",
+                         "ils_work_budget", "route_c")
+ROUTE_GLOBAL_KEYS = ("macro_size", "micro_size", "split_threshold", "beta", "seed", "grasp_rcl_size",
                      "perturb_max")
 #: Source whose text keys the cache (an edit invalidates it): this module and every module of the
 #: global planner package (graph, node statistics, reward, ILS and its compiled moves, and any added).
@@ -346,7 +353,7 @@ def _sha256_bits(a: np.ndarray) -> str:
 
 
 def route_key_inputs(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
-                     budget: float) -> dict:
+                     budget: float, exclude=()) -> dict:
     """Everything a counted route is a function of (module docstring), as a JSON-able mapping."""
     import ortools
 
@@ -359,6 +366,7 @@ def route_key_inputs(graph: MultiResolutionGraph, truth: SeabedWorld, params: Pa
         "split_sha256": _sha256_bits(graph.split),
         "start_xy": [float(xy[0]), float(xy[1])],
         "budget_s": float(budget),
+        "exclude": sorted(int(i) for i in exclude),
         "with_prior": {k: getattr(params.with_prior, k) for k in ROUTE_WITH_PRIOR_KEYS},
         "global_planner": {k: getattr(params.global_planner, k) for k in ROUTE_GLOBAL_KEYS},
         "code_sha256": _code_sha256(),
@@ -373,9 +381,9 @@ def _digest(obj) -> str:
 
 
 def route_key(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
-              budget: float) -> str:
+              budget: float, exclude=()) -> str:
     """The cache key of a counted route: SHA-256 of :func:`route_key_inputs`."""
-    return _digest(route_key_inputs(graph, truth, params, start, budget))
+    return _digest(route_key_inputs(graph, truth, params, start, budget, exclude))
 
 
 _STORED = ("reward", "length", "d_rem", "n_nodes", "solver", "ils_reward", "ortools_reward", "mode", "clock_bound",
@@ -443,8 +451,9 @@ def _load(path: Path, key: str, ids: np.ndarray, r: np.ndarray, xy: np.ndarray, 
 # -- the solve ---------------------------------------------------------------------------------
 def plan_prior_route(graph: MultiResolutionGraph, truth: SeabedWorld, params: Params, start: np.ndarray,
                      budget: float, time_limit_s: float | None = None, cache: bool = False,
-                     trace: list | None = None) -> PriorRoute:
-    """The offline route from ``start`` for a mission of ``budget`` seconds (module docstring).
+                     trace: list | None = None, exclude=()) -> PriorRoute:
+    """The offline route from ``start`` for a mission of ``budget`` seconds (module docstring):
+    D_rem = budget / ``with_prior.route_c``; the regions ``exclude`` (node ids) get no reward.
 
     ``time_limit_s``: the solve's wall-clock limit.  With ``with_prior.ortools_solution_limit`` > 0
     (counted work) the safety net of the whole solve, default ``with_prior.safety_limit_s``; with
@@ -462,14 +471,16 @@ def plan_prior_route(graph: MultiResolutionGraph, truth: SeabedWorld, params: Pa
     t0 = time.perf_counter()
     gp = params.global_planner
     ids, r = prior_rewards(graph, truth, params)
-    d_rem = budget / gp.c
+    if len(exclude):
+        r = np.where(np.isin(ids, np.asarray(list(exclude), dtype=np.int64)), 0.0, r)
+    d_rem = budget / wp.route_c
     xy = np.asarray(start, dtype=float).reshape(-1)[:2]
     pts = graph.centre[ids]
     key, inputs, path = "", None, None
     if cache and counted and trace is None:
         folder = route_cache_dir()
         if folder is not None:
-            inputs = route_key_inputs(graph, truth, params, start, budget)
+            inputs = route_key_inputs(graph, truth, params, start, budget, exclude)
             key = _digest(inputs)
             path = folder / f"{key}.json"
             hit = _load(path, key, ids, r, xy, pts, d_rem)
@@ -516,21 +527,66 @@ def plan_prior_route(graph: MultiResolutionGraph, truth: SeabedWorld, params: Pa
 
 
 class RouteFollower:
-    """GlobalPlanner's interface (plan / has_reached / mark_visited) over a fixed route."""
+    """GlobalPlanner's interface (plan / has_reached / mark_visited) over a fixed route.
 
-    def __init__(self, graph: MultiResolutionGraph, route: PriorRoute, params: Params):
+    ``route_c`` prices each directive, T_local = route_c ||e_next|| (:func:`t_local_of` with it in
+    place of c).  ``resolver(xy, t_remaining, exclude) -> PriorRoute``, when given, is called when
+    the route is exhausted or the vehicle is more than ``ahead_s`` ahead of the route's schedule
+    (module docstring, Re-solve); ``t_total`` is the mission budget, to read the clock from T_rem.
+    """
+
+    def __init__(self, graph: MultiResolutionGraph, route: PriorRoute, params: Params, route_c: float | None = None,
+                 resolver=None, ahead_s: float = 0.0, t_total: float | None = None):
         self.graph = graph
-        self.route = route
         self.params = params.global_planner
-        self.i = 0                                # index of v_next in the route
+        self.route_c = float(params.with_prior.route_c if route_c is None else route_c)
+        self._gp_route = replace(self.params, c=self.route_c)       # t_local_of reads c
+        self.resolver = resolver
+        self.ahead_s = float(ahead_s)
+        self.t_total = t_total
         self.marked: list[int] = []               # node ids, in the order they were left
+        self.routes: list[tuple[float, PriorRoute]] = []    # (mission time, route) of each solve
+        self._start(route, 0.0)
+
+    def _start(self, route: PriorRoute, t: float) -> None:
+        self.route = route
+        self.i = 0                                # index of v_next in the route
+        self.routes.append((t, route))
+        # The route's schedule: it plans to leave node k at t + route_c x (its length up to k), the
+        # sum of the directives' T_local; the first leg, from the solve's position, is the route's
+        # length less its legs between nodes.
+        pts = np.asarray(route.points, dtype=float).reshape(-1, 2)
+        legs = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+        self._t0 = t
+        self._cum = max(float(route.length) - float(legs.sum()), 0.0) + np.concatenate([[0.0], np.cumsum(legs)])
+
+    def _ahead_of_schedule_s(self, t: float) -> float:
+        """How long before the route's planned time the vehicle left node i - 1 (0 before any)."""
+        if self.i == 0 or len(self.route.ids) == 0:
+            return 0.0
+        return self._t0 + self.route_c * float(self._cum[self.i - 1]) - t
+
+    def _maybe_resolve(self, xy: np.ndarray, t_remaining: float) -> None:
+        if self.resolver is None or self.t_total is None:
+            return
+        t = self.t_total - t_remaining
+        exhausted = self.i >= len(self.route.ids)
+        if not (exhausted or self._ahead_of_schedule_s(t) > self.ahead_s):
+            return
+        route = self.resolver(xy, t_remaining, tuple(self.marked))
+        if len(route.ids) == 0:
+            self.resolver = None                  # nothing left to route to: stop asking
+            if not exhausted:
+                return
+        self._start(route, t)
 
     def reach_radius(self, half_size: float) -> float:
         return reach_radius(self.params, half_size)
 
     def plan(self, pose: np.ndarray, belief, t_remaining: float) -> Directive:
         xy = np.asarray(pose, dtype=float)[:2]
-        p = self.params
+        p = self._gp_route
+        self._maybe_resolve(xy, t_remaining)
         if self.i >= len(self.route.ids):
             return Directive.none_left(xy, PlanStats.unsolved(t_remaining / p.c))
         v = int(self.route.ids[self.i])
@@ -552,24 +608,58 @@ class RouteFollower:
 
 
 class WithPriorPlanner(HimosPlanner):
-    """HIMoS's hierarchy with the global planner replaced by one offline route on the truth."""
+    """HIMoS's hierarchy with the global planner replaced by one offline route on the truth.
+
+    ``literal``: the paper's reading (``with_prior_paper``): route_c = the global planner's c, and
+    no re-solve, whatever the parameter file says."""
 
     name = "with_prior"
     needs_ground_truth = True
 
-    def __init__(self, time_limit_s: float | None = None, cache: bool = True) -> None:
+    def __init__(self, time_limit_s: float | None = None, cache: bool = True, literal: bool = False) -> None:
         super().__init__()
         self._time_limit = time_limit_s
         self._cache = cache                      # the route cache (module docstring)
+        self.literal = bool(literal)
+        if self.literal:
+            self.name = "with_prior_paper"
         self.prior: PriorRoute | None = None
+
+    def route_params(self, params: Params) -> Params:
+        """The parameters the route is solved and followed with (``literal``: route_c = c, no re-solve)."""
+        if not self.literal:
+            return params
+        return replace(params, with_prior=replace(params.with_prior, route_c=params.global_planner.c,
+                                                  resolve_ahead_s=0.0))
 
     def make_global(self, ctx: MissionContext) -> RouteFollower:
         if ctx.truth is None:
             raise ValueError("With Prior needs the ground truth (needs_ground_truth = True)")
-        graph = prior_graph(ctx.grid, ctx.params)
-        self.prior = plan_prior_route(graph, ctx.truth, ctx.params, ctx.start, ctx.budget, self._time_limit,
+        params = self.route_params(ctx.params)
+        graph = prior_graph(ctx.grid, params)
+        self.prior = plan_prior_route(graph, ctx.truth, params, ctx.start, ctx.budget, self._time_limit,
                                       cache=self._cache)
-        return RouteFollower(graph, self.prior, ctx.params)
+        resolver, self._resolve_s, self._resolve_ahead = None, [], params.with_prior.resolve_ahead_s
+        if params.with_prior.resolve_ahead_s > 0:
+            def resolver(xy, t_remaining, exclude):
+                t0 = time.perf_counter()
+                route = plan_prior_route(graph, ctx.truth, params, xy, t_remaining, self._time_limit,
+                                         cache=self._cache, exclude=exclude)
+                self._resolve_s.append(time.perf_counter() - t0)
+                return route
+        return RouteFollower(graph, self.prior, params, resolver=resolver,
+                             ahead_s=params.with_prior.resolve_ahead_s, t_total=ctx.budget)
+
+    def record_extra(self) -> dict:
+        """What a run record keeps of the offline routes (``planner_info``): each solve's time,
+        length, budget D, reward and solve cost, and the share of the flown route's length."""
+        f = self.follower
+        return {"route_c": f.route_c, "resolve_ahead_s": self._resolve_ahead,
+                "routes": [{"t": round(float(t), 3), "length_m": round(float(r.length), 3), "d_m": round(float(r.d_rem), 3),
+                            "nodes": int(len(r.ids)), "reward": round(float(r.reward), 6), "solver": r.solver,
+                            "solve_s": round(float(r.first_solve_s), 3), "cached": bool(r.cached),
+                            "ortools_solutions": int(r.ortools_solutions)} for t, r in f.routes],
+                "left": len(f.marked)}
 
     @property
     def follower(self) -> RouteFollower:
@@ -588,6 +678,7 @@ class WithPriorPlanner(HimosPlanner):
         return need
 
     def _ask_global(self, t: float, pose: np.ndarray, belief) -> None:
-        n = len(self.timings.global_solve_s)
+        n, k = len(self.timings.global_solve_s), len(self._resolve_s)
         super()._ask_global(t, pose, belief)
-        del self.timings.global_solve_s[n:]     # walking the fixed route is not a solve
+        del self.timings.global_solve_s[n:]     # walking the fixed route is not a solve; a re-solve is
+        self.timings.global_solve_s.extend(self._resolve_s[k:])

@@ -172,6 +172,7 @@ def execute_run(spec: RunSpec) -> dict:
             local_solves=result.local_solves,
             wall_time_cuts=_wall_time_cuts(planner),
             numerics=result.numerics,
+            planner_info=planner.record_extra() if hasattr(planner, "record_extra") else None,
             machine=machine_info(),
             code=code_version(),
             load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],

@@ -283,7 +283,37 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
                    f"{cell(mean('local_s'), '.0f')} | {cell(mean('run_wall_s'), '.0f')} |")
     if any(r.get("directives") for r in rows):
         out += directive_lines(rows, cands)
+    if any((r.get("planner_info") or {}).get("routes") for r in rows):
+        out += route_lines(rows, cands)
     return out + COV.candidate_lines(rows, len(cands), _candidate)
+
+
+def _path_length(rec: dict) -> float:
+    tr = np.asarray(rec.get("trajectory") or [], dtype=float)
+    return float(np.hypot(*np.diff(tr[:, 1:3], axis=0).T).sum()) if len(tr) > 1 else 0.0
+
+
+def route_lines(rows: Sequence[dict], cands) -> list[str]:
+    """Markdown: With Prior's offline routes per candidate (issue 35): the first route's length and
+    budget D, the routes solved per mission (1 + re-solves), the length routed in all, against what
+    the vehicle flew (the recorded trajectory), and the solve's cost (first solves, as computed)."""
+    out = ["", "Offline routes (means over the candidate's runs; lengths in m; solve s = wall seconds of "
+           "the counted solve when it was computed, cached or not):", "",
+           "| candidate | route_c | first route | D | routes per mission | routed in all | flown | routed / flown | "
+           "first solve s | OR-Tools solutions |",
+           "|---|:---:|:---:|:---:|:---:|:---:|:---:|:---:|:---:|:---:|"]
+    for k in range(len(cands)):
+        infos = [(r, r["planner_info"]) for r in rows if _candidate(r) == k and (r.get("planner_info") or {}).get("routes")]
+        if not infos:
+            continue
+        first = [i["routes"][0] for _, i in infos]
+        routed = [sum(x["length_m"] for x in i["routes"]) for _, i in infos]
+        flown = [_path_length(r) for r, _ in infos]
+        out.append(f"| {k} | {infos[0][1]['route_c']:g} | {np.mean([f['length_m'] for f in first]):.0f} | "
+                   f"{np.mean([f['d_m'] for f in first]):.0f} | {np.mean([len(i['routes']) for _, i in infos]):.1f} | "
+                   f"{np.mean(routed):.0f} | {np.mean(flown):.0f} | {np.mean(routed) / max(np.mean(flown), 1e-9):.2f} | "
+                   f"{np.mean([f['solve_s'] for f in first]):.1f} | {np.mean([f['ortools_solutions'] for f in first]):.0f} |")
+    return out
 
 
 def add_subcommand(sub) -> None:
