@@ -293,6 +293,8 @@ def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
     assert "(match)" in ev.stdout and "bag complete" in ev.stdout
     doc = json.loads((tmp_path / "ev.json").read_text())
     assert doc["sampled"] == batch.sampled and doc["timeline"] == batch.timeline
+    # the bag says which numerics flew it, as the batch record does (issue 34)
+    assert doc["numerics"]["mode"] == batch.numerics["mode"] and doc["numerics"]["cpu"] == batch.numerics["cpu"]
     _no_leftovers(bag.parent / "bag.logs")
 
 

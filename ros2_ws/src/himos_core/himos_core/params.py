@@ -152,6 +152,10 @@ _GP_PREFIX = "global_planner"
 #: ``global_planner.t_local_mode``: Alg. 1's c-rule (the paper, the default) or the vehicle-model rule
 #: of issue 26 (the paper's Sec. VII future work).
 T_LOCAL_MODES = ("paper", "dynamics")
+#: Beyond the paper (issue 36, HIMoS+; himos_planning/global_planner/unsampled.py).
+REWARD_MODES = ("paper", "unsampled")
+GP_PRIOR_MODES = ("fixed", "empirical")
+TIMEOUT_MODES = ("drop", "keep")
 
 
 @dataclass(frozen=True)
@@ -176,6 +180,13 @@ class GlobalPlannerParams:
         ``t_local_min``; the default) or ``"dynamics"`` (T_local = the vehicle's reach time to
         v_next's region + the dwell its expected unsampled targets need, and the OP's route cost
         in seconds under the budget T_rem; ``global_planner/time_budget.py``).
+    Beyond the paper (issue 36; the ``himos_plus`` section picks them, ``himos`` keeps the paper's)
+        ``reward_mode``: ``"paper"`` (Eq. 5) or ``"unsampled"`` (a region's expected targets not
+        yet under the DLC, plus beta sigma in the same unit).  ``gp_prior_mode``: ``"fixed"``
+        (``gp_prior_mean``) or ``"empirical"`` (the mean observed substrate density).
+        ``timeout_mode``: ``"drop"`` (Alg. 1 as the paper flies it: a region whose T_local ran out is
+        visited) or ``"keep"`` (it stays in the OP, its reward scaled by the share of it the DLC has
+        not seen, until its second timeout).
     HasReached
         The vehicle has reached v_next when it enters its region: ``max(|dx|, |dy|) <=
         max(reach_radius_factor * half_size, reach_min_radius)`` (dx, dy = p - v_next).
@@ -207,6 +218,9 @@ class GlobalPlannerParams:
     c: float = 6.0
     t_local_min: float = 12.0
     t_local_mode: str = "paper"
+    reward_mode: str = "paper"
+    gp_prior_mode: str = "fixed"
+    timeout_mode: str = "drop"
     # HasReached
     reach_radius_factor: float = 1.0
     reach_min_radius: float = 0.5
@@ -230,6 +244,11 @@ class GlobalPlannerParams:
         if self.t_local_mode not in T_LOCAL_MODES:
             raise ParamError(f"{_GP_PREFIX}.t_local_mode must be one of {', '.join(map(repr, T_LOCAL_MODES))}, "
                              f"got {self.t_local_mode!r}")
+        for name, modes in (("reward_mode", REWARD_MODES), ("gp_prior_mode", GP_PRIOR_MODES),
+                            ("timeout_mode", TIMEOUT_MODES)):
+            if getattr(self, name) not in modes:
+                raise ParamError(f"{_GP_PREFIX}.{name} must be one of {', '.join(map(repr, modes))}, "
+                                 f"got {getattr(self, name)!r}")
         if abs(self.macro_size - 2.0 * self.micro_size) > 1e-9 * self.macro_size:
             raise ParamError(
                 f"{_GP_PREFIX}.macro_size must be twice micro_size (a macro region splits into 2 x 2 micro "
@@ -366,6 +385,30 @@ class WithPriorParams:
 
 
 @dataclass(frozen=True)
+class HimosPlusParams:
+    """HIMoS+ (issue 36, beyond the paper): which of the global planner's modes and which local
+    horizon the ``himos_plus`` planner flies (hierarchy.HimosPlus).  The fields mirror
+    :class:`GlobalPlannerParams`' ``reward_mode``, ``gp_prior_mode``, ``t_local_mode`` and
+    ``timeout_mode``; ``h_fixed`` > 0 flies H = h_fixed steps every cycle (0: the paper's
+    adaptive H = T_local / dt within [h_min, h_max])."""
+
+    reward_mode: str = "unsampled"
+    gp_prior_mode: str = "empirical"
+    t_local_mode: str = "dynamics"
+    timeout_mode: str = "keep"
+    h_fixed: int = 8
+
+    def check(self) -> None:
+        for name, modes in (("reward_mode", REWARD_MODES), ("gp_prior_mode", GP_PRIOR_MODES),
+                            ("t_local_mode", T_LOCAL_MODES), ("timeout_mode", TIMEOUT_MODES)):
+            if getattr(self, name) not in modes:
+                raise ParamError(f"himos_plus.{name} must be one of {', '.join(map(repr, modes))}, "
+                                 f"got {getattr(self, name)!r}")
+        if isinstance(self.h_fixed, bool) or not isinstance(self.h_fixed, int) or self.h_fixed < 0:
+            raise ParamError(f"himos_plus.h_fixed must be an integer >= 0, got {self.h_fixed!r}")
+
+
+@dataclass(frozen=True)
 class MountParams:
     """A sensor's mount on base_link (REP-103: x forward, y left, z up) [m, rad]: the static
     base_link -> sensor transform."""
@@ -408,6 +451,7 @@ class Params:
     local_planner: LocalPlannerParams = LocalPlannerParams()
     mcts: MctsParams = MctsParams()
     with_prior: WithPriorParams = WithPriorParams()
+    himos_plus: HimosPlusParams = HimosPlusParams()
 
     def check(self) -> None:
         for f in fields(self):

@@ -86,6 +86,7 @@ class HimosPlanner:
         self.directives = []
         self.plans = []
         self._endings: list[tuple[str, float]] = []    # (outcome, t) of each ended directive, in order
+        self._timeouts: dict[int, int] = {}               # node id -> directives to it that timed out
 
     # -- global layer ----------------------------------------------------------------------
     def _ask_global(self, t: float, pose: np.ndarray, belief) -> None:
@@ -131,7 +132,12 @@ class HimosPlanner:
             return True
         if t - self.t_directive >= d.t_local:
             self.local_timeouts += 1
-            self.visits.append((int(d.v_next_id), np.array(pose[:2], dtype=float)))
+            node = int(d.v_next_id)
+            self._timeouts[node] = self._timeouts.get(node, 0) + 1
+            # Alg. 1 as the paper flies it drops the region; timeout_mode 'keep' (issue 36) keeps it
+            # once, its reward scaled by what the DLC has not yet seen there (global_planner/unsampled.py)
+            if self.ctx.params.global_planner.timeout_mode != "keep" or self._timeouts[node] >= 2:
+                self.visits.append((node, np.array(pose[:2], dtype=float)))
             self._end_directive(t, "timeout")
             return True
         return False
@@ -160,6 +166,36 @@ class HimosPlanner:
         u = self._buffer.popleft()
         self._u_prev = u
         return u
+
+
+class HimosPlus(HimosPlanner):
+    """HIMoS+ (issue 36): HIMoS with the changes the evidence supports, beyond the paper.
+
+    The ``himos_plus`` section of the parameter file says which: the global planner's
+    ``reward_mode``, ``gp_prior_mode``, ``t_local_mode`` and ``timeout_mode``, and the local
+    planner's horizon (``h_fixed`` > 0: H = h_fixed every cycle, as ``himos_fixed_horizon``).
+    ``himos`` itself stays the paper's algorithm.  The global planner runs in-process (in the
+    local planner node in a graph), as for the ablations."""
+
+    name = "himos_plus"
+
+    @staticmethod
+    def plus_params(params):
+        """``params`` with the ``himos_plus`` section applied to the sections it overrides."""
+        import dataclasses
+
+        hp = params.himos_plus
+        gp = dataclasses.replace(params.global_planner, reward_mode=hp.reward_mode, gp_prior_mode=hp.gp_prior_mode,
+                                 t_local_mode=hp.t_local_mode, timeout_mode=hp.timeout_mode)
+        lp = params.local_planner
+        if hp.h_fixed > 0:
+            lp = dataclasses.replace(lp, h_min=hp.h_fixed, h_max=hp.h_fixed)
+        return dataclasses.replace(params, global_planner=gp, local_planner=lp)
+
+    def reset(self, ctx: MissionContext) -> None:
+        import dataclasses
+
+        super().reset(dataclasses.replace(ctx, params=self.plus_params(ctx.params)))
 
 
 class HimosAblation(HimosPlanner):

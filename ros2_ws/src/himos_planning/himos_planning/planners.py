@@ -18,6 +18,12 @@ def _himos() -> Planner:
     return HimosPlanner()
 
 
+def _himos_plus() -> Planner:
+    from himos_planning.hierarchy import HimosPlus
+
+    return HimosPlus()                  # issue 36: beyond the paper (the himos_plus section)
+
+
 def _mcts() -> Planner:
     from himos_planning.baselines.mcts import MctsPlanner
 
@@ -60,6 +66,7 @@ def _ablation(variant: str) -> Callable[[], Planner]:
 PLANNERS: dict[str, Callable[[], Planner]] = {
     "boustrophedon": _boustrophedon,
     "himos": _himos,
+    "himos_plus": _himos_plus,
     "mcts": _mcts,
     "mcts_cheap": _mcts_cheap,
     "mcts_deep": _mcts_deep,

@@ -196,3 +196,25 @@ def test_the_summary_shows_with_priors_routes_against_what_was_flown():
     lines = tuning.route_lines(rows, [(), (("with_prior.route_c", 3.0),)])
     assert lines[-2] == "| 0 | 6 | 325 | 333 | 1.0 | 325 | 820 | 0.40 | 10.0 | 750 |"
     assert lines[-1] == "| 1 | 3 | 660 | 667 | 2.0 | 760 | 760 | 1.00 | 10.0 | 750 |"
+
+
+def test_seeds_multiply_the_runs_and_the_tail_names_the_worst_run(tmp_path):
+    path = _write(tmp_path, """
+        runs: {maps: [paper_tune_hard_01], starts: [0, 1], seeds: [0, 5, 7], budget_s: 60}
+        planners:
+          himos: [{}, {global_planner.reward_mode: unsampled}]
+    """)
+    plan = tuning.load_tuning(path)
+    specs = tuning.tuning_specs(plan)
+    assert plan.seeds == (0, 5, 7) and len(specs) == 2 * 2 * 3
+    assert sorted({s.seed for s in specs}) == [0, 5, 7]
+    rows = [{"variant": "", "ratio": r, "key": f"k{i}", "map": "m", "start_index": i, "seed": 0}
+            for i, r in enumerate([0.9, 0.5, 0.8, 0.7, 0.95])]
+    lines = tuning.tail_lines(rows, [()])
+    # p10 of [0.5, 0.7, 0.8, 0.9, 0.95] (linear): 0.5 + 0.4 x 0.2 = 0.58
+    assert lines[-1] == "| 0 | 5 | 0.500 | m start 1 seed 0 | 0.580 | 1 |"
+    with pytest.raises(tuning.TuningError, match="runs.seeds must be non-negative"):
+        tuning.load_tuning(_write(tmp_path, """
+            runs: {maps: [paper_tune_hard_01], starts: [0], seeds: [-1], budget_s: 60}
+            planners: {himos: [{}]}
+        """))

@@ -58,6 +58,10 @@ global_planner:
   # the region) and the OP's route cost in seconds under T_rem (global_planner/time_budget.py).  No new
   # value: all from Tab. I.  With Prior keeps the paper's rule in both modes (its route is the paper's OP).
   t_local_mode: paper
+  # Beyond the paper (issue 36): the paper's modes here; the himos_plus section below picks its own.
+  reward_mode: paper        # paper: Eq. (5); unsampled: expected targets not yet under the DLC (global_planner/unsampled.py)
+  gp_prior_mode: fixed      # fixed: gp_prior_mean; empirical: the mean observed substrate density
+  timeout_mode: drop        # drop: a timed-out region is visited (Alg. 1); keep: it stays, scaled by what the DLC has not seen
   reach_radius_factor: 1.0  # HasReached = entering the region (Sec. III): max(|dx|, |dy|) <= 1.0 x half-size, the region's square
   reach_min_radius: 0.5     # chosen: reach radius floor = half the DLC footprint, keeps thin edge regions reachable
   grasp_starts: 2           # chosen: randomised greedy constructions (first pure greedy); more rarely improves after ILS
@@ -221,3 +225,12 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   # Open (issue 35): re-solve the route on the true prior from the current pose with the time
   # left when it is exhausted or the vehicle is this many seconds ahead of its schedule; 0 = never.
   resolve_ahead_s: 0.0
+
+himos_plus:                 # HIMoS+ (issue 36, beyond the paper; hierarchy.HimosPlus): what `himos_plus` flies
+  # Untuned: the issue's hypothesis, each change with evidence from the first reference set.  The
+  # tuning round (tuning_himos_plus.yaml) measures each on its own against himos, then combined.
+  reward_mode: unsampled    # a sampled-out patch loses its pull (the demo collapse; paper_easy_03 start 3 at 0.500)
+  gp_prior_mode: empirical  # unobserved ground at the reef's observed base rate, not at 0
+  t_local_mode: dynamics    # issue 26: +0.061 [+0.028, +0.095] at 1000 s on the tuning maps ...
+  timeout_mode: keep        # ... but 40 % of its directives timed out and were dropped for good
+  h_fixed: 8                # the ablation's fixed horizon: +0.026 [+0.005, +0.047] over the mission (0 = adaptive)

@@ -6,6 +6,7 @@ One :meth:`GlobalPlanner.plan` call is Alg. 1:
 2. line 6     ``AggregateNodeStats`` over V_micro                                 (node_stats.py)
 3. line 7     ``TrainGP`` and the posterior (mu_i, sigma_i^2) over V_opt          (gp.py)
 4. lines 8-9  ``CalcInfoReward``, Eq. (5)                                          (reward.py)
+              (``reward_mode: unsampled``, issue 36: the expected unsampled targets   (unsampled.py))
 5. lines 10-11 D_rem = T_rem / c and ``SolveOP`` from the vehicle position         (op_solver.py)
 6. lines 12-13 v_next = first node of pi*, T_local = c ||e_next||
 
@@ -80,6 +81,7 @@ from himos_planning.global_planner.params import GlobalPlannerParams, global_par
 from himos_planning.global_planner.reward import calc_info_reward
 from himos_planning.global_planner.time_budget import (dwell_time, expected_unsampled_targets, op_costs, reach_time,
                                                        t_local_dynamics, vehicle_model_of)
+from himos_planning.global_planner.unsampled import empirical_prior_mean, gathered_share, unsampled_reward
 
 __all__ = ["GlobalPlanner"]
 
@@ -217,8 +219,9 @@ class GlobalPlanner:
         stats = aggregate_node_stats(g, prob, var)
         micro = stats.ids
         gram = self._kernel(micro, micro) if micro.size else None
+        m0 = empirical_prior_mean(stats.rho, p.gp_prior_mean) if p.gp_prior_mode == "empirical" else p.gp_prior_mean
         gp = train_gp(stats.points, stats.rho, stats.nu2, p.gp_length_scale, p.gp_signal_variance,
-                      p.gp_prior_mean, p.gp_jitter, gram=gram, overwrite_gram=True)   # gram: a fresh gather
+                      m0, p.gp_jitter, gram=gram, overwrite_gram=True)   # gram: a fresh gather
         cross = self._kernel(micro, ids) if micro.size else None
         mu, s2 = gp.predict(g.centre[ids], cross=cross, overwrite_cross=True)     # cross: a fresh gather
         return ids, mu, s2
@@ -254,7 +257,12 @@ class GlobalPlanner:
         # 2. reward field (lines 6-9)
         ids, mu, s2 = self.posterior(prob, layers=(prob, var))
         visited = self.visited[ids]
-        reward = calc_info_reward(mu, s2, g.area[ids], visited, p.beta, p.micro_size)
+        if p.reward_mode == "unsampled":       # issue 36: what is left to find (unsampled.py)
+            reward, _ = unsampled_reward(g, ids, mu, s2, visited, belief, prob, p.beta)
+        else:
+            reward = calc_info_reward(mu, s2, g.area[ids], visited, p.beta, p.micro_size)
+            if p.timeout_mode == "keep":       # a kept region is worth what its DLC has not yet seen
+                reward = reward * (1.0 - gathered_share(g, ids, belief))
         t2 = time.perf_counter()
 
         # 3. OP (lines 10-11)

@@ -29,6 +29,16 @@ def _t(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def _numerics_of(custom: dict) -> dict | None:
+    """The numerics the recorder wrote into the bag's custom_data (issue 34), or None (older bags)."""
+    import json
+
+    try:
+        return json.loads(custom["numerics"])
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
 def _grid(msg) -> tuple[GridSpec, np.ndarray]:
     info = msg.info
     g = GridSpec(width=int(info.width), height=int(info.height), resolution=float(info.resolution),
@@ -84,8 +94,10 @@ def evaluate_bag(bag: str | Path, plot: str | Path | None = None, json_out: str 
         planner=custom.get("planner", "(unknown planner)"), map=map_name, seed=-1, budget_s=float(status.budget) if status else timeline[-1][0],
         start=odom[min(odom)][1:] if odom else [], total_targets=total or 0, sampled=recomputed,
         ratio=recomputed / total if total else 0.0, timeline=timeline, trajectory=sorted(odom.values()),
-        local_solve_s=[], global_solve_s=[], clipped_commands=0, boundary_hits=0, wall_s=0.0)
+        local_solve_s=[], global_solve_s=[], clipped_commands=0, boundary_hits=0, wall_s=0.0,
+        numerics=_numerics_of(custom))
     summary = {"bag": str(bag), "messages": counts, "sampled": recomputed, "reported_sampled": reported,
+               "numerics": (result.numerics or {}).get("mode"),
                "total_targets": total, "ratio": result.ratio,
                "reported_ratio": float(status.confirmation_ratio) if status is not None else None,
                "matches_live_run": reported == recomputed, "final_time_s": timeline[-1][0],

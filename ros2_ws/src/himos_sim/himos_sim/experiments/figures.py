@@ -16,6 +16,7 @@ import numpy as np
 #: Display name and colour of the planners the paper compares; others get a colour from a cycle.
 PLANNER_STYLE = {
     "himos": ("HIMoS", "#d7191c"),
+    "himos_plus": ("HIMoS+", "#7b3294"),
     "with_prior": ("With Prior", "#1a9641"),
     "with_prior_paper": ("With Prior (route_c = c)", "#a6d96a"),
     "mcts": ("MCTS", "#2c7bb6"),
@@ -29,7 +30,7 @@ PLANNER_STYLE = {
 }
 _CYCLE = ["#984ea3", "#ff7f00", "#a65628", "#f781bf", "#4daf4a", "#e6ab02", "#1b9e77", "#7570b3"]
 CLASS_ORDER = ("easy", "medium", "hard")
-PLANNER_ORDER = ("himos", "with_prior", "with_prior_paper", "mcts", "mcts_cheap", "mcts_deep", "boustrophedon",
+PLANNER_ORDER = ("himos", "himos_plus", "with_prior", "with_prior_paper", "mcts", "mcts_cheap", "mcts_deep", "boustrophedon",
                  "himos_no_scout", "himos_no_samp", "himos_fixed_horizon")
 
 

@@ -46,6 +46,7 @@ class TuningPlan:
     starts: tuple[int, ...]
     budget_s: float
     candidates: dict[str, tuple[tuple[tuple[str, float], ...], ...]]   # planner -> candidates
+    seeds: tuple[int, ...] = ()       # empty: each map/start's derived seed (as himos bench)
 
 
 def default_path() -> Path:
@@ -76,8 +77,11 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
     try:
         starts = tuple(int(i) for i in runs.get("starts", [0]))
         budget = float(runs["budget_s"])
+        seeds = tuple(int(i) for i in runs.get("seeds") or ())
     except (KeyError, TypeError, ValueError):
-        raise TuningError(f"{path}: runs.starts must be integers and runs.budget_s a number") from None
+        raise TuningError(f"{path}: runs.starts and runs.seeds must be integers and runs.budget_s a number") from None
+    if any(s < 0 for s in seeds):
+        raise TuningError(f"{path}: runs.seeds must be non-negative, got {list(seeds)}")
     if not budget > 0:
         raise TuningError(f"{path}: runs.budget_s must be positive, got {budget}")
     base = load_params()
@@ -100,7 +104,7 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
     if len(set(sizes.values())) > 1:
         raise TuningError(f"{path}: every planner with open values needs the same number of candidates "
                           f"(the same tuning budget); got {sizes}")
-    return TuningPlan(maps, starts, budget, cands)
+    return TuningPlan(maps, starts, budget, cands, seeds)
 
 
 def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> list[bench.RunSpec]:
@@ -113,7 +117,7 @@ def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> lis
     for planner, cands in plan.candidates.items():
         if planners and planner not in planners:
             continue
-        for s in bench.plan_runs([planner], list(plan.maps), list(plan.starts), [plan.budget_s]):
+        for s in bench.plan_runs([planner], list(plan.maps), list(plan.starts), [plan.budget_s], list(plan.seeds) or None):
             specs += [replace(s, overrides=ov, variant=f"tune{k}" if k else "") for k, ov in enumerate(cands)]
     return specs
 
@@ -136,7 +140,8 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
     ok = [r for r in records if not r.get("error") and float(r["budget_s"]) == plan.budget_s
           and r["map"] in plan.maps]
     lines = ["# Tuning summary", "",
-             f"Runs: {', '.join(plan.maps)}; starts {', '.join(map(str, plan.starts))}; {plan.budget_s:g} s. "
+             f"Runs: {', '.join(plan.maps)}; starts {', '.join(map(str, plan.starts))}; "
+             + (f"seeds {', '.join(map(str, plan.seeds))}; " if plan.seeds else "") + f"{plan.budget_s:g} s. "
              "Candidate 0 is the parameter file; d = candidate - candidate 0 on the same map/start/seed; "
              "significant = the 95 % t interval excludes 0.", ""]
     for planner, cands in plan.candidates.items():
@@ -164,7 +169,7 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
                                                 planner, CHECKPOINTS)
                 lines += ["", f"![{planner}: ratio and paired difference over the mission]({png.name})"] + (
                     ["", " ".join(notes)] if notes else [])
-        expected = len(plan.maps) * len(plan.starts)
+        expected = len(plan.maps) * len(plan.starts) * max(len(plan.seeds), 1)
         done = all(sum(_candidate(r) == k for r in rows) == expected for k in range(len(cands)))
         if len(cands) == 1:
             lines += ["", "No open value: nothing to choose."]
@@ -257,6 +262,7 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
             mk = float(np.mean([at(p) for p, _ in pairing.pairs]))
             out.append(f"| {name} | {k} | {st.n} | {m0:.3f} | {mk:.3f} | {st.mean:+.3f} | {ci} | "
                        f"{st.wins}/{st.ties}/{st.losses} |")
+    out += tail_lines(rows, cands)
     out += ["", "Per mission (means over the candidate's runs; solve times are wall seconds):", "",
             "| candidate | runs | directives | timed out / ended | global calls | global call median | "
             "global s | local solve median | local s | run wall s |",
@@ -286,6 +292,22 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
     if any((r.get("planner_info") or {}).get("routes") for r in rows):
         out += route_lines(rows, cands)
     return out + COV.candidate_lines(rows, len(cands), _candidate)
+
+
+def tail_lines(rows: Sequence[dict], cands) -> list[str]:
+    """Markdown: each candidate's lower tail of the final ratio (issue 36): the worst run (which),
+    the 10th percentile (numpy's linear interpolation) and the runs below 0.6."""
+    out = ["", "Lower tail of the final ratio:", "", "| candidate | runs | worst | worst run | p10 | below 0.6 |",
+           "|---|:---:|:---:|---|:---:|:---:|"]
+    for k in range(len(cands)):
+        mine = sorted((r for r in rows if _candidate(r) == k), key=lambda r: (r["ratio"], r["key"]))
+        if not mine:
+            continue
+        ratios = np.array([r["ratio"] for r in mine])
+        worst = mine[0]
+        out.append(f"| {k} | {len(mine)} | {worst['ratio']:.3f} | {worst['map']} start {worst['start_index']} "
+                   f"seed {worst['seed']} | {np.percentile(ratios, 10):.3f} | {int(np.sum(ratios < 0.6))} |")
+    return out
 
 
 def _path_length(rec: dict) -> float:
