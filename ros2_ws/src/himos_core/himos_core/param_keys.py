@@ -23,6 +23,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "belief.prior": (0.0, 1.0), "local_planner.delta": (0.0, 1.0),
     "global_planner.split_threshold": (0.0, 0.25), "global_planner.gp_prior_mean": (0.0, 1.0),
     "mcts.discount": (0.0, 1.0), "mcts.rollout_forward": (0.0, 1.0), "with_prior.ils_share": (0.0, 1.0),
+    "fleet.route_discount": (0.0, 1.0),
 }
 
 

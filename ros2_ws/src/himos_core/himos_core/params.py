@@ -409,6 +409,24 @@ class HimosPlusParams:
 
 
 @dataclass(frozen=True)
+class FleetParams:
+    """Several vehicles over one belief (issue 38; himos_planning/fleet.py, himos_sim/runner/fleet.py).
+
+    ``d_sep`` [m]: the least distance two vehicles may come to each other (start poses closer than
+    it are refused; the result records ``min_separation_m``).  ``route_discount``: the reward
+    factor of a region on another vehicle's planned route beyond its v_next (that vehicle may
+    re-plan before it gets there); another vehicle's v_next itself is taken (factor 0)."""
+
+    d_sep: float = 3.0
+    route_discount: float = 0.5
+
+    def check(self) -> None:
+        _positive("fleet.d_sep", self.d_sep)
+        if not (math.isfinite(self.route_discount) and 0.0 <= self.route_discount <= 1.0):
+            raise ParamError(f"fleet.route_discount must be in [0, 1], got {self.route_discount!r}")
+
+
+@dataclass(frozen=True)
 class MountParams:
     """A sensor's mount on base_link (REP-103: x forward, y left, z up) [m, rad]: the static
     base_link -> sensor transform."""
@@ -452,6 +470,7 @@ class Params:
     mcts: MctsParams = MctsParams()
     with_prior: WithPriorParams = WithPriorParams()
     himos_plus: HimosPlusParams = HimosPlusParams()
+    fleet: FleetParams = FleetParams()
 
     def check(self) -> None:
         for f in fields(self):

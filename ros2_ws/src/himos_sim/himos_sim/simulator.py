@@ -19,10 +19,14 @@ from himos_core.world.grid import SeabedWorld
 class Simulator:
     """Ground-truth side of a mission; the planners see only the :class:`SensorUpdate`s."""
 
-    def __init__(self, world: SeabedWorld, start: np.ndarray, params: Params, seed: int):
+    def __init__(self, world: SeabedWorld, start: np.ndarray, params: Params, seed: int,
+                 rng: np.random.Generator | None = None, sampled_mask: np.ndarray | None = None):
+        """``rng`` and ``sampled_mask``: a fleet's vehicles share one generator (drawn vehicle by
+        vehicle in a fixed order) and one history mask xi, so a target counts once for the team
+        (runner/fleet.py); a lone vehicle makes its own from ``seed``."""
         self.world = world
         self.params = params
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(seed) if rng is None else rng
         self.vehicle = Vehicle(np.asarray(start, dtype=float), params.vehicle, world.grid.extent)
         grid = world.grid
         self.fls: ScoutingSensor = fls_model(params)
@@ -32,8 +36,9 @@ class Simulator:
         self._dlc = SquareFootprint(grid, params.sensors.dlc.side)
         self._substrate = world.substrate.ravel()
         self._targets = world.targets.ravel()
-        self.sampled_mask = np.zeros(grid.size, dtype=bool)  # history mask xi (Eq. 4)
-        self.sampled = 0
+        # history mask xi (Eq. 4); shared by a fleet
+        self.sampled_mask = np.zeros(grid.size, dtype=bool) if sampled_mask is None else sampled_mask
+        self.sampled = 0                                      # this vehicle's own count
         self.t = 0.0
         self.steps = 0
 

@@ -234,3 +234,11 @@ himos_plus:                 # HIMoS+ (issue 36, beyond the paper; hierarchy.Himo
   t_local_mode: dynamics    # issue 26: +0.061 [+0.028, +0.095] at 1000 s on the tuning maps ...
   timeout_mode: keep        # ... but 40 % of its directives timed out and were dropped for good
   h_fixed: 8                # the ablation's fixed horizon: +0.026 [+0.005, +0.047] over the mission (0 = adaptive)
+
+fleet:                      # several vehicles over one belief (issue 38; himos_planning/fleet.py)
+  # chosen: 3 m = 6 vehicle lengths of a 0.5 m/s AUV, one FLS range in half: two vehicles this close
+  # look at the same sector, and at 0.5 m/s each has 3 s to turn away.
+  d_sep: 3.0
+  # chosen: a region on another vehicle's route beyond its v_next is worth half (it may re-plan before
+  # it gets there); its v_next is taken outright (the visit will gather most of that region).
+  route_discount: 0.5

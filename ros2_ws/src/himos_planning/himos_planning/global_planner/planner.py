@@ -132,6 +132,9 @@ class GlobalPlanner:
                                  lambda pa, pb: sq_exp_kernel(pa, pb, self.params.gp_length_scale, self.params.gp_signal_variance),
                                  self.graph.CACHE_LIMIT)   # k(p_a, p_b) between node centroids (ids)
         self.calls = 0
+        #: fleet allocation (issue 38): ``taken() -> (node ids, reward factors)`` of the regions
+        #: other vehicles have chosen; None for a lone vehicle (himos_planning/fleet.py)
+        self.taken = None
         op_kernels.warm_up()      # the compiled OP moves, once per process (not in the first call)
 
     # -- visited set ----------------------------------------------------------------------
@@ -263,6 +266,12 @@ class GlobalPlanner:
             reward = calc_info_reward(mu, s2, g.area[ids], visited, p.beta, p.micro_size)
             if p.timeout_mode == "keep":       # a kept region is worth what its DLC has not yet seen
                 reward = reward * (1.0 - gathered_share(g, ids, belief))
+        if self.taken is not None:             # sequential allocation: what the others will gather
+            taken_ids, factors = self.taken()
+            if len(taken_ids):
+                fac = np.ones(g.n_all)
+                np.minimum.at(fac, np.asarray(taken_ids, dtype=np.int64), np.asarray(factors, dtype=np.float64))
+                reward = reward * fac[ids]
         t2 = time.perf_counter()
 
         # 3. OP (lines 10-11)

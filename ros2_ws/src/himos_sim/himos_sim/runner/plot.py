@@ -11,7 +11,8 @@ from himos_sim.world.preview import COLOURS, draw_seabed
 
 
 def render_mission(world: SeabedWorld, result: MissionResult, png_path: str | Path) -> Path:
-    """Left: map, trajectory (colour = time) and which targets were sampled; right: ratio vs time."""
+    """Left: map, trajectory (colour = time) and which targets were sampled; right: ratio vs time.
+    A fleet's result (runner/fleet.py, ``per_vehicle``) draws every vehicle's trajectory and start."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -22,11 +23,13 @@ def render_mission(world: SeabedWorld, result: MissionResult, png_path: str | Pa
     FigureCanvasAgg(fig)
     ax, ax2 = fig.add_axes((0.04, 0.1, 0.5, 0.8)), fig.add_axes((0.70, 0.14, 0.27, 0.72))
     draw_seabed(ax, world)
-    traj = np.asarray(result.trajectory)
+    trajs = ([np.asarray(v["trajectory"]) for v in result.per_vehicle] if hasattr(result, "per_vehicle")
+             else [np.asarray(result.trajectory)])
+    traj = np.concatenate(trajs)
     from matplotlib.collections import LineCollection
 
-    segments = np.stack([traj[:-1, 1:3], traj[1:, 1:3]], axis=1)
-    sc = LineCollection(segments, array=traj[1:, 0], cmap="viridis", linewidths=1.0)
+    segments = np.concatenate([np.stack([t[:-1, 1:3], t[1:, 1:3]], axis=1) for t in trajs])
+    sc = LineCollection(segments, array=np.concatenate([t[1:, 0] for t in trajs]), cmap="viridis", linewidths=1.0)
     ax.add_collection(sc)
     fig.colorbar(sc, ax=ax, fraction=0.04, pad=0.02, label="mission time [s]")
     # Which targets a footprint passed over, recomputed from the trajectory.
@@ -41,14 +44,17 @@ def render_mission(world: SeabedWorld, result: MissionResult, png_path: str | Pa
     hit = covered[rows * g.width + cols]
     ax.scatter(xs[~hit], ys[~hit], s=5, c=COLOURS["target"], marker="o", linewidths=0, label="target missed")
     ax.scatter(xs[hit], ys[hit], s=9, c="#d7191c", marker="x", linewidths=0.8, label="target sampled")
-    ax.plot(traj[0, 1], traj[0, 2], marker="*", ms=12, color="k", linestyle="none", label="start")
+    starts = np.array([t[0, 1:3] for t in trajs])
+    ax.plot(starts[:, 0], starts[:, 1], marker="*", ms=12, color="k", linestyle="none",
+            label="start" if len(trajs) == 1 else f"starts ({len(trajs)} vehicles)")
     ax.set_xlim(g.extent[0], g.extent[1])
     ax.set_ylim(g.extent[2], g.extent[3])
     ax.set_aspect("equal")
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")
     ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
-    ax.set_title(f"{result.planner} on {result.map}: {result.sampled}/{result.total_targets} sampled "
+    fleet = f"{len(trajs)} x " if len(trajs) > 1 else ""
+    ax.set_title(f"{fleet}{result.planner} on {result.map}: {result.sampled}/{result.total_targets} sampled "
                  f"(ratio {result.ratio:.2f}) in {result.budget_s:.0f} s", fontsize=10)
     tl = np.asarray(result.timeline)
     total = max(result.total_targets, 1)

@@ -29,6 +29,14 @@ def parse_pose(text: str) -> np.ndarray:
     return np.array(values)
 
 
+def parse_poses(text: str) -> list[np.ndarray]:
+    """'X,Y,YAW;X,Y,YAW;...' -> one pose per vehicle."""
+    parts = [p for p in text.split(";") if p.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError(f"starts must be 'X,Y,YAW;X,Y,YAW;...', got '{text}'")
+    return [parse_pose(p.strip()) for p in parts]
+
+
 def resolve_map(text: str) -> Path:
     """A map file path, or the name of a map of the shipped benchmark suite."""
     from himos_core.world.catalogue import resolve_map_path
@@ -49,6 +57,11 @@ def add_subcommand(sub) -> None:
     p.add_argument("--map", required=True, help="map file (YAML) or suite map name, e.g. hard_01")
     p.add_argument("--start", type=parse_pose, default=None,
                    help="start pose X,Y,YAW [m, m, rad] (default: 3 m inside the lower-left corner)")
+    p.add_argument("--vehicles", type=int, default=1,
+                   help="fleet size N (issue 38): N vehicles over one belief; the starts default to the map's "
+                        "corners (south-west, south-east, north-east, north-west)")
+    p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
+                   help="one start pose per vehicle (with --vehicles)")
     p.add_argument("--budget", type=float, default=2000.0, help="mission time budget T_total [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and planners")
     p.add_argument("--params", default=None, help="parameter file (default: the shipped Tab. I file)")
@@ -60,6 +73,8 @@ def add_subcommand(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.vehicles != 1 or args.starts is not None:
+        return fleet_main(args)
     try:
         params = load_params(args.params)
         world = load_map(resolve_map(args.map))
@@ -88,5 +103,50 @@ def main(args: argparse.Namespace) -> int:
         print(f"drew {render_mission(world, result, args.plot)}")
     print(f"{result.planner} on {result.map}: sampled {result.sampled} / {result.total_targets} "
           f"targets (ratio {result.ratio:.3f}) in {result.budget_s:.0f} s; wall {result.wall_s:.1f} s; "
+          f"wrote {out}")
+    return 0
+
+
+def fleet_main(args: argparse.Namespace) -> int:
+    """``himos run --vehicles N``: a fleet over one belief (runner/fleet.py)."""
+    from himos_sim.runner.fleet import default_starts, run_fleet
+
+    try:
+        if args.start is not None:
+            raise ValueError("--start is one vehicle's; a fleet takes --starts 'X,Y,YAW;X,Y,YAW;...'")
+        n = args.vehicles if args.starts is None else len(args.starts)
+        if args.starts is not None and args.vehicles not in (1, n):
+            raise ValueError(f"--vehicles {args.vehicles} but --starts gives {n} poses")
+        if n < 1:
+            raise ValueError(f"--vehicles must be at least 1, got {n}")
+        params = load_params(args.params)
+        world = load_map(resolve_map(args.map))
+        starts = [list(map(float, s)) for s in (args.starts or default_starts(world, n))]
+        planners = [make_planner(args.planner) for _ in range(n)]
+
+        def progress(t: float, sampled: int) -> None:
+            if not args.quiet:
+                print(f"  t = {t:7.1f} / {args.budget:.0f} s   team sampled {sampled} / {world.total_targets}",
+                      file=sys.stderr, flush=True)
+
+        result = run_fleet(world, planners, starts, args.budget, args.seed, params, progress=progress)
+    except (MapError, ParamError, ValueError) as exc:
+        print(f"himos run: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        result.to_json(out)
+    except OSError as exc:
+        print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
+        return 2
+    if args.plot:
+        from himos_sim.runner.plot import render_mission
+
+        print(f"drew {render_mission(world, result, args.plot)}")
+    each = ", ".join(str(v["sampled"]) for v in result.per_vehicle)
+    print(f"{n} x {args.planner} on {result.map}: team sampled {result.sampled} / {result.total_targets} targets "
+          f"(ratio {result.ratio:.3f}; each {each}) in {result.budget_s:.0f} s; min separation "
+          f"{result.min_separation_m if result.min_separation_m is not None else '-'} m; wall {result.wall_s:.1f} s; "
           f"wrote {out}")
     return 0

@@ -1,0 +1,133 @@
+"""A fleet over one belief (issue 38, batch part): one vehicle is the lone mission draw for draw,
+a target counts once for the team, the planners allocate, and bad fleets get one line."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from himos_core.params import load_params
+from himos_core.planner_api import PlannerTimings
+from himos_core.world.catalogue import suite_map_path, suite_start_poses
+from himos_core.world.grid import GridSpec, SeabedWorld
+from himos_core.world.map_io import load_map
+from himos_planning.fleet import link_fleet, taken_by_others
+from himos_planning.global_planner import GlobalPlanner
+from himos_planning.planners import make_planner
+from himos_sim.cli import main as himos
+from himos_sim.runner.fleet import run_fleet
+from himos_sim.runner.mission import run_mission
+
+P = load_params()
+
+
+class _Straight:
+    """A scripted vehicle: full speed ahead, nothing else."""
+
+    name = "straight"
+    needs_ground_truth = False
+
+    def __init__(self):
+        self.timings = PlannerTimings()
+
+    def reset(self, ctx):
+        pass
+
+    def control(self, t, pose, belief):
+        return np.array([P.vehicle.v_max, 0.0, 0.0])
+
+
+def test_one_vehicle_is_the_lone_mission_draw_for_draw():
+    world = load_map(suite_map_path("easy_01"))
+    start = suite_start_poses("easy_01")[0]
+    lone = run_mission(world, make_planner("himos"), np.array(start), 25.0, 4, P)
+    fleet = run_fleet(world, [make_planner("himos")], [start], 25.0, 4, P)
+    v = fleet.per_vehicle[0]
+    assert v["trajectory"] == lone.trajectory and fleet.timeline == lone.timeline
+    assert fleet.sampled == lone.sampled and v["directives"] == lone.directives
+    assert [s[:3] for s in v["local_solves"]] == [s[:3] for s in lone.local_solves]
+    assert fleet.min_separation_m is None and fleet.vehicles == 1
+
+
+def test_a_target_two_vehicles_pass_over_counts_once_for_the_team():
+    # two vehicles on one lane through a reef with targets everywhere, the second 2 m behind the first
+    grid = GridSpec(80, 40, 0.25)
+    hard = np.ones(grid.shape, dtype=bool)
+    world = SeabedWorld(grid, hard, hard.copy(), name="carpet")
+    params = dataclasses.replace(P, fleet=dataclasses.replace(P.fleet, d_sep=1.0))
+    res = run_fleet(world, [_Straight(), _Straight()], [(4.0, 5.0, 0.0), (2.0, 5.0, 0.0)], 20.0, 0, params)
+    lead, follow = res.per_vehicle
+    # the follower samples only the 2 m x 1 m strip behind the leader's start (16 cells per m^2, a
+    # target in each); everything else under its footprint the leader sampled first
+    assert follow["sampled"] == 2 * 1 * 16 and lead["sampled"] > 5 * follow["sampled"]
+    assert res.sampled == lead["sampled"] + follow["sampled"]
+    # the team's count is the number of distinct targets under either footprint
+    from himos_core.sensors import SquareFootprint
+
+    fp = SquareFootprint(grid, P.sensors.dlc.side)
+    covered = np.zeros(grid.size, dtype=bool)
+    for v in res.per_vehicle:
+        for row in v["trajectory"]:
+            covered[fp.cells(np.array(row[1:]))] = True
+    assert res.sampled == int((covered & world.targets.ravel()).sum())
+    assert res.min_separation_m == pytest.approx(2.0)
+    assert res.timeline[-1][1] == res.sampled
+
+
+def test_another_vehicles_v_next_is_taken_and_its_route_discounted():
+    from himos_planning.belief import Belief
+    from himos_core.sensors import flc_model, fls_model
+
+    world = load_map(suite_map_path("paper_tune_hard_01"))
+    belief = Belief(world.grid, P.belief, fls_model(P), flc_model(P))
+    pose = np.array([25.0, 25.0, 0.0])
+    gp = GlobalPlanner(world.grid, P)
+    first = gp.plan(pose, belief, 1000.0)
+
+    class _Other:
+        directive = first
+
+    ids, factors = taken_by_others([object(), _Other()], 0, 0.5)
+    assert ids[0] == first.v_next_id and factors[0] == 0.0
+    assert ids[1:].tolist() == first.route_ids.tolist() and set(factors[1:].tolist()) <= {0.5}
+    gp2 = GlobalPlanner(world.grid, P)
+    gp2.taken = lambda: (ids, factors)
+    second = gp2.plan(pose, belief, 1000.0)
+    assert second.v_next_id != first.v_next_id
+    assert taken_by_others([_Other()], 0, 0.5)[0].size == 0        # a vehicle never takes from itself
+
+
+def test_linked_himos_vehicles_share_one_visited_set_and_fly_apart():
+    world = load_map(suite_map_path("paper_tune_hard_01"))
+    planners = [make_planner("himos"), make_planner("himos"), make_planner("boustrophedon")]
+    res = run_fleet(world, planners, suite_start_poses("paper_tune_hard_01")[:3], 40.0, 1, P)
+    assert planners[0].visits is planners[1].visits
+    assert link_fleet(planners, 0.5) == 2                           # boustrophedon flies on its own
+    v0 = [d["v_next_id"] for d in res.per_vehicle[0]["directives"]]
+    v1 = [d["v_next_id"] for d in res.per_vehicle[1]["directives"]]
+    assert v0 and v1 and v0[0] != v1[0]
+    assert res.min_separation_m > P.fleet.d_sep
+    again = run_fleet(world, [make_planner("himos"), make_planner("himos"), make_planner("boustrophedon")],
+                      suite_start_poses("paper_tune_hard_01")[:3], 40.0, 1, P)
+    assert again.timeline == res.timeline and again.per_vehicle[1]["trajectory"] == res.per_vehicle[1]["trajectory"]
+
+
+def test_the_cli_flies_a_fleet_and_refuses_bad_ones_in_one_line(tmp_path, capsys):
+    out = tmp_path / "team.json"
+    assert himos(["run", "--planner", "boustrophedon", "--map", "easy_01", "--vehicles", "2", "--budget", "30",
+                  "--out", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["vehicles"] == 2 and len(doc["per_vehicle"]) == 2 and doc["starts"][1][:2] == [47.0, 3.0]
+    assert "team sampled" in capsys.readouterr().out
+    for argv, message in (
+            (["--vehicles", "5"], "5 vehicles but the map has 4 corner start poses"),
+            (["--starts", "3,3,0;4,4,0"], "starts 0 and 1 are 1.41 m apart, closer than fleet.d_sep = 3 m"),
+            (["--vehicles", "3", "--starts", "3,3,0;40,40,0"], "--vehicles 3 but --starts gives 2 poses"),
+            (["--starts", "3,3,0;80,3,0"], "start 1 (80, 3) is outside the map"),
+            (["--vehicles", "2", "--start", "3,3,0"], "a fleet takes --starts")):
+        assert himos(["run", "--planner", "boustrophedon", "--map", "easy_01", "--budget", "10", "--out",
+                      str(tmp_path / "x.json"), "--quiet", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
