@@ -131,3 +131,38 @@ def test_the_cli_flies_a_fleet_and_refuses_bad_ones_in_one_line(tmp_path, capsys
                       str(tmp_path / "x.json"), "--quiet", *argv]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0], err
+
+
+class _Seer(_Straight):
+    """Records which belief object it is given."""
+
+    def __init__(self):
+        super().__init__()
+        self.seen = set()
+
+    def control(self, t, pose, belief):
+        self.seen.add(id(belief))
+        return super().control(t, pose, belief)
+
+
+@pytest.mark.parametrize("mode", ["shared", "independent"])
+def test_shared_vehicles_plan_on_one_belief_and_independent_ones_on_their_own(mode):
+    world = load_map(suite_map_path("easy_01"))
+    seers = [_Seer(), _Seer()]
+    res = run_fleet(world, seers, suite_start_poses("easy_01")[:2], 5.0, 0, P, mode=mode)
+    assert all(len(s.seen) == 1 for s in seers) and res.mode == mode
+    assert (seers[0].seen == seers[1].seen) == (mode == "shared")
+
+
+def test_split_lawnmowers_sweep_their_own_strip_and_refuse_other_planners():
+    world = load_map(suite_map_path("easy_01"))
+    starts = suite_start_poses("easy_01")[:2]                       # south-west, south-east
+    res = run_fleet(world, [make_planner("boustrophedon"), make_planner("boustrophedon")], starts, 300.0, 0, P,
+                    mode="split")
+    west, east = (np.array(v["trajectory"])[:, 1] for v in res.per_vehicle)
+    assert west.max() <= 25.0 + 1e-6 and east.min() >= 25.0 - 1e-6
+    assert res.per_vehicle[0]["sampled"] > 0 and res.per_vehicle[1]["sampled"] > 0
+    with pytest.raises(ValueError, match="Boustrophedon vehicles only"):
+        run_fleet(world, [make_planner("boustrophedon"), make_planner("himos")], starts, 5.0, 0, P, mode="split")
+    with pytest.raises(ValueError, match="fleet mode must be one of"):
+        run_fleet(world, [make_planner("boustrophedon")], starts[:1], 5.0, 0, P, mode="both")

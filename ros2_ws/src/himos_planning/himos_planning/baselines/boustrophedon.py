@@ -45,16 +45,19 @@ class Boustrophedon:
     needs_ground_truth = False
     uses_budget = False     # its controls never read the mission budget (see Planner.uses_budget)
 
-    def __init__(self) -> None:
+    def __init__(self, area: tuple[float, float, float, float] | None = None) -> None:
+        """``area`` (x_min, x_max, y_min, y_max): sweep only this part of the map (a fleet's split
+        map, issue 38); None: the whole map."""
         self.timings = PlannerTimings()
         self._points = np.zeros((0, 2))
         self._i = 0
+        self.area = None if area is None else tuple(float(v) for v in area)
 
     def reset(self, ctx: MissionContext) -> None:
         self._v_max = ctx.params.vehicle.v_max
         self._omega_max = ctx.params.vehicle.omega_max
         self._dt = ctx.params.vehicle.dt
-        self._points = lane_waypoints(ctx.grid.extent, ctx.params.sensors.dlc.side, ctx.start)
+        self._points = lane_waypoints(self.area or ctx.grid.extent, ctx.params.sensors.dlc.side, ctx.start)
         self._i = 0
         self.timings = PlannerTimings()
 

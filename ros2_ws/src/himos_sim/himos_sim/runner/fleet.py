@@ -13,6 +13,12 @@ fixed order (vehicle 0 first)::
 All sensor noise comes from one generator seeded with the mission seed and drawn vehicle by
 vehicle, so a fleet mission is a function of (world, planners, starts, seed).  With one vehicle
 the loop is :func:`run_mission`'s, draw for draw (a test checks).
+
+**Modes** (:data:`FLEET_MODES`), for the fleet baselines: ``shared`` (above); ``independent`` -
+each vehicle fuses only its own observations into a belief of its own and plans alone (N lone
+vehicles, scored as a team: what sharing buys is shared against independent); ``split`` - the
+map is cut into N strips side by side (west to east, vehicles by their start's x) and each
+vehicle sweeps its own (Boustrophedon only: N lawnmowers on a split map).
 """
 from __future__ import annotations
 
@@ -36,7 +42,9 @@ from himos_planning.belief import Belief
 from himos_planning.fleet import link_fleet
 from himos_sim.simulator import Simulator
 
-__all__ = ["FleetResult", "run_fleet", "check_starts", "default_starts"]
+__all__ = ["FLEET_MODES", "FleetResult", "run_fleet", "check_starts", "default_starts", "split_areas"]
+
+FLEET_MODES = ("shared", "independent", "split")
 
 
 @dataclass
@@ -48,6 +56,7 @@ class FleetResult:
     seed: int
     budget_s: float
     vehicles: int
+    mode: str                         # FLEET_MODES
     starts: list[list[float]]
     total_targets: int
     sampled: int                      # the team's: each target once
@@ -87,6 +96,18 @@ def check_starts(starts: Sequence[Sequence[float]], world: SeabedWorld, d_sep: f
             raise ValueError(f"starts {a} and {b} are {d:.2f} m apart, closer than fleet.d_sep = {d_sep:g} m")
 
 
+def split_areas(world: SeabedWorld, starts: Sequence[Sequence[float]]) -> list[tuple[float, float, float, float]]:
+    """N strips side by side, west to east, one per vehicle in the order of its start's x."""
+    x0, x1, y0, y1 = world.grid.extent
+    n = len(starts)
+    edges = np.linspace(x0, x1, n + 1)
+    order = np.argsort([float(s[0]) for s in starts], kind="stable")
+    areas: list = [None] * n
+    for strip, k in enumerate(order):
+        areas[int(k)] = (float(edges[strip]), float(edges[strip + 1]), float(y0), float(y1))
+    return areas
+
+
 def _vehicle_record(sim: Simulator, planner: Planner, trajectory: list) -> dict:
     hier = isinstance(planner, HierarchicalPlanner)
     return {"planner": planner.name, "sampled": sim.sampled, "trajectory": trajectory,
@@ -97,8 +118,16 @@ def _vehicle_record(sim: Simulator, planner: Planner, trajectory: list) -> dict:
 
 
 def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[Sequence[float]], budget: float,
-              seed: int, params: Params, progress: Callable[[float, int], None] | None = None) -> FleetResult:
-    """Fly one fleet mission and score the team (module docstring)."""
+              seed: int, params: Params, progress: Callable[[float, int], None] | None = None,
+              mode: str = "shared") -> FleetResult:
+    """Fly one fleet mission and score the team (module docstring, Modes)."""
+    if mode not in FLEET_MODES:
+        raise ValueError(f"fleet mode must be one of {', '.join(FLEET_MODES)}, got '{mode}'")
+    if mode == "split":
+        if any(p.name != "boustrophedon" for p in planners):
+            raise ValueError("fleet mode 'split' sweeps a strip per vehicle: Boustrophedon vehicles only")
+        for p, area in zip(planners, split_areas(world, starts)):
+            p.area = area
     if not (math.isfinite(budget) and budget > 0):
         raise ValueError(f"budget must be a positive number of seconds, got {budget}")
     if len(planners) != len(starts) or not planners:
@@ -111,11 +140,14 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     rng = np.random.default_rng(seed)
     xi = np.zeros(world.grid.size, dtype=bool)
     sims = [Simulator(world, np.asarray(s, dtype=float), params, seed, rng=rng, sampled_mask=xi) for s in starts]
-    belief = Belief(world.grid, params.belief, fls_model(params), flc_model(params))
+    n_beliefs = len(sims) if mode == "independent" else 1
+    beliefs = [Belief(world.grid, params.belief, fls_model(params), flc_model(params)) for _ in range(n_beliefs)]
+    mine = [beliefs[k if mode == "independent" else 0] for k in range(len(sims))]
     for p, sim in zip(planners, sims):
         p.reset(MissionContext(world.grid, params, sim.pose, float(budget), seed,
                                truth=world if p.needs_ground_truth else None))
-    link_fleet(planners, params.fleet.route_discount)
+    if mode == "shared":
+        link_fleet(planners, params.fleet.route_discount)
     dt = params.vehicle.dt
     n_steps = int(math.floor(budget / dt + 1e-9))
     timeline: list[list[float]] = []
@@ -124,7 +156,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
 
     def sense_and_record() -> None:
         nonlocal min_sep
-        for sim, traj in zip(sims, trajectories):
+        for sim, traj, belief in zip(sims, trajectories, mine):
             update = sim.sense()
             belief.update(update)
             p = update.dlc.pose
@@ -137,7 +169,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     report_every = max(1, n_steps // 20)
     for k in range(n_steps):
         t = sims[0].t
-        us = [p.control(t, wire_pose(sim.pose), belief) for p, sim in zip(planners, sims)]
+        us = [p.control(t, wire_pose(sim.pose), belief) for p, sim, belief in zip(planners, sims, mine)]
         for sim, u in zip(sims, us):
             sim.step(u)
         sense_and_record()
@@ -147,7 +179,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     team = timeline[-1][1]
     names = sorted({p.name for p in planners})
     return FleetResult(
-        planner="+".join(names), map=world.name, seed=seed, budget_s=float(budget), vehicles=len(sims),
+        planner="+".join(names), map=world.name, seed=seed, budget_s=float(budget), vehicles=len(sims), mode=mode,
         starts=[[float(v) for v in s] for s in starts], total_targets=total, sampled=int(team),
         ratio=team / total if total else 0.0, timeline=timeline,
         per_vehicle=[_vehicle_record(s, p, tr) for s, p, tr in zip(sims, planners, trajectories)],

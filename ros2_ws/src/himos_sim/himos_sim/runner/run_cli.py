@@ -62,6 +62,9 @@ def add_subcommand(sub) -> None:
                         "corners (south-west, south-east, north-east, north-west)")
     p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
                    help="one start pose per vehicle (with --vehicles)")
+    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split"),
+                   help="with --vehicles: one shared belief with allocation (default), a belief per vehicle "
+                        "planning alone, or Boustrophedon strips of a split map")
     p.add_argument("--budget", type=float, default=2000.0, help="mission time budget T_total [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and planners")
     p.add_argument("--params", default=None, help="parameter file (default: the shipped Tab. I file)")
@@ -129,7 +132,8 @@ def fleet_main(args: argparse.Namespace) -> int:
                 print(f"  t = {t:7.1f} / {args.budget:.0f} s   team sampled {sampled} / {world.total_targets}",
                       file=sys.stderr, flush=True)
 
-        result = run_fleet(world, planners, starts, args.budget, args.seed, params, progress=progress)
+        result = run_fleet(world, planners, starts, args.budget, args.seed, params, progress=progress,
+                           mode=args.fleet_mode)
     except (MapError, ParamError, ValueError) as exc:
         print(f"himos run: {exc}", file=sys.stderr)
         return 2
@@ -145,7 +149,7 @@ def fleet_main(args: argparse.Namespace) -> int:
 
         print(f"drew {render_mission(world, result, args.plot)}")
     each = ", ".join(str(v["sampled"]) for v in result.per_vehicle)
-    print(f"{n} x {args.planner} on {result.map}: team sampled {result.sampled} / {result.total_targets} targets "
+    print(f"{n} x {args.planner} ({result.mode}) on {result.map}: team sampled {result.sampled} / {result.total_targets} targets "
           f"(ratio {result.ratio:.3f}; each {each}) in {result.budget_s:.0f} s; min separation "
           f"{result.min_separation_m if result.min_separation_m is not None else '-'} m; wall {result.wall_s:.1f} s; "
           f"wrote {out}")
