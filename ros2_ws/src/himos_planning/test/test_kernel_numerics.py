@@ -80,11 +80,13 @@ def test_production_kernels_have_no_fastmath_and_no_fused_multiply_add(load):
 
 def test_the_inspection_sees_an_fma_where_fastmath_allows_one():
     """The check above can fail: the same inspection finds the FMA that fastmath makes of a * b + c
-    (on the x86-64-v3 target, which has FMA units), and none without it."""
-    from himos_core import numerics
+    (on a target with FMA units: x86-64-v3 in portable numerics, the host in native), and none without it."""
+    import llvmlite.binding as ll
+    from numba.core import config
 
-    if numerics.effective() != "portable":
-        pytest.skip("needs the x86-64-v3 target of portable numerics (FMA units)")
+    features = config.CPU_FEATURES if config.CPU_FEATURES is not None else ll.get_host_cpu_features().flatten()
+    if "+fma" not in features.split(","):
+        pytest.skip(f"numba's target ({config.CPU_NAME or ll.get_host_cpu_name()}) has no FMA units to fuse into")
 
     def axpy(a, x, y):
         out = np.empty_like(x)
