@@ -177,10 +177,19 @@ def _casadi_openblas() -> list[dict]:
             lib.openblas_get_corename.restype = ctypes.c_char_p
             lib.openblas_get_config.restype = ctypes.c_char_p
             lib.openblas_get_num_threads.restype = ctypes.c_int
-            out.append({"copy": "casadi", "file": os.path.basename(path),
-                        "version": lib.openblas_get_config().decode().split()[1],
-                        "core": lib.openblas_get_corename().decode(),
-                        "threads": int(lib.openblas_get_num_threads()), "dynamic_arch": False})
+            entry = {"copy": "casadi", "file": os.path.basename(path),
+                     "version": lib.openblas_get_config().decode().split()[1],
+                     "core": lib.openblas_get_corename().decode(),
+                     "threads": int(lib.openblas_get_num_threads()), "dynamic_arch": False}
+            # A one-core build still sizes its GEMM blocks from the L2 cache it finds; recorded
+            # (not pinned: no variable sets it) so that two runs that differ can say whether it did.
+            try:
+                lib.get_L2_size.restype = ctypes.c_int
+                entry["l2_kb"] = int(lib.get_L2_size())
+                entry["dgemm_pqr"] = [int(ctypes.c_long.in_dll(lib, n).value) for n in ("dgemm_p", "dgemm_q", "dgemm_r")]
+            except (AttributeError, ValueError):
+                pass
+            out.append(entry)
         except (OSError, AttributeError, IndexError):
             continue
     return out

@@ -74,6 +74,10 @@ def mission_digest(map_name: str, start: int, budget: float) -> dict:
             "work": [int(p.work) for p in plans]}
 
 
+def recorded_on(ref: dict) -> str:
+    return f"recorded on {ref.get('recorded_on', '?')} at {ref.get('recorded_by_commit', '?')}"
+
+
 def _reference() -> dict:
     return json.loads(DATA.read_text())
 
@@ -109,10 +113,13 @@ def test_mission_is_bit_identical_to_the_recorded_reference(mission):
                       f"the pinned versions (requirements/constraints.txt) - re-record if the change is deliberate")
     want = next(d for d in ref["missions"] if (d["map"], d["start"], d["budget_s"]) == mission)
     got = mission_digest(*mission)
+    from himos_core import numerics
+
+    here_blas = numerics.state(load_all=True)["blas"]        # on a failure: what this machine ran
     # Compare the per-solve lists first: they say where a mission departs.
-    assert got["iterations"] == want["iterations"]
-    assert got["work"] == want["work"]
-    assert got == want
+    assert got["iterations"] == want["iterations"], (recorded_on(ref), here_blas)
+    assert got["work"] == want["work"], here_blas
+    assert got == want, here_blas
 
 
 if __name__ == "__main__":
