@@ -328,7 +328,7 @@ def test_route_key_names_what_the_route_depends_on(monkeypatch, tmp_path):
     # ... so an edit to one of them changes the key: key the route by a copy, then edit the copy
     copy = tmp_path / "reward.py"
     copy.write_text(next(f for f in with_prior.route_sources() if f.name == "reward.py").read_text())
-    sources = [f for f in with_prior.route_sources() if f.name != "reward.py"] + [copy]
+    sources = [copy if f.name == "reward.py" else f for f in with_prior.route_sources()]
     monkeypatch.setattr(with_prior, "route_sources", lambda: sources)
     with_prior._code_sha256.cache_clear()
     try:
