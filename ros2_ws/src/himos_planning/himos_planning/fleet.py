@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["link_fleet", "taken_by_others"]
+__all__ = ["link_fleet", "predicted_positions", "taken_by_others"]
 
 
 def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
@@ -32,12 +32,32 @@ def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[
     return np.asarray(ids, dtype=np.int64), np.asarray(factors, dtype=np.float64)
 
 
-def link_fleet(planners: Sequence, route_discount: float) -> int:
-    """Give every HIMoS-type planner of the fleet the others' intents and one shared visited set;
-    return how many were linked.  Call after each planner's ``reset``."""
+def predicted_positions(planner, t: float, horizon: int, dt: float, pose) -> np.ndarray:
+    """Where vehicle ``planner`` will be at t + dt .. t + H dt (H x 2): its latest local plan's
+    states from where it is in that plan now, then its plan's last position held; without a plan
+    (or one that ran out), its current position ``pose``."""
+    plans = getattr(planner, "plans", None)
+    if not plans:
+        return np.repeat(np.asarray(pose, dtype=float)[None, :2], horizon, axis=0)
+    t_plan, plan = plans[-1]
+    x = np.asarray(plan.x, dtype=float)[:, :2]
+    m = int(round((t - float(t_plan)) / dt))
+    idx = np.minimum(m + np.arange(1, horizon + 1), x.shape[0] - 1)
+    return x[idx]
+
+
+def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float | None = None) -> int:
+    """Give every HIMoS-type planner of the fleet the others' intents and one shared visited set,
+    and - with ``poses()`` (every vehicle's current pose) and ``dt`` - the others' predicted
+    positions for the separation constraint; return how many were linked.  Call after each
+    planner's ``reset``."""
     shared: list = []
     linked = 0
     for k, p in enumerate(planners):
+        if poses is not None and hasattr(p, "others"):
+            p.others = (lambda t, H, k=k: np.stack(
+                [predicted_positions(q, t, H, dt, poses()[j]) for j, q in enumerate(planners) if j != k])
+                if len(planners) > 1 else np.zeros((0, H, 2)))
         gp = getattr(getattr(p, "backend", None), "global_planner", None)
         if gp is None or not hasattr(gp, "taken"):
             continue

@@ -66,6 +66,9 @@ class HimosPlanner:
         self.local = None
         self._backend_factory = backend_factory
         self.deadline: float | None = None
+        #: a fleet (issue 38): ``others(t, H) -> (n, H, 2)``, the other vehicles' predicted positions
+        #: at t + dt .. t + H dt, which the local plan keeps fleet.d_sep from (himos_planning/fleet.py)
+        self.others = None
 
     def make_global(self, ctx: MissionContext):
         return GlobalPlanner(ctx.grid, ctx.params, seed=ctx.seed)
@@ -159,7 +162,8 @@ class HimosPlanner:
                 v_next, t_local_rem = None, lp.local_planner.h_max * lp.vehicle.dt
             else:
                 v_next, t_local_rem = d.v_next, d.t_local - (t - self.t_directive)
-            plan = self.local.plan(pose, belief, v_next, t_local_rem, u_prev=self._u_prev, deadline=self.deadline)
+            plan = self.local.plan(pose, belief, v_next, t_local_rem, u_prev=self._u_prev, deadline=self.deadline,
+                                   others=None if self.others is None else (lambda H, t=t: self.others(t, H)))
             self.timings.local_solve_s.append(plan.solve_time)
             self.plans.append((t, plan))
             self._buffer.extend(plan.u[: self.local.params.local_planner.n_exec])

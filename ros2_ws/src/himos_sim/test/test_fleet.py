@@ -166,3 +166,36 @@ def test_split_lawnmowers_sweep_their_own_strip_and_refuse_other_planners():
         run_fleet(world, [make_planner("boustrophedon"), make_planner("himos")], starts, 5.0, 0, P, mode="split")
     with pytest.raises(ValueError, match="fleet mode must be one of"):
         run_fleet(world, [make_planner("boustrophedon")], starts[:1], 5.0, 0, P, mode="both")
+
+
+class _Toward:
+    """A global backend with one fixed target region (the local planner does the flying)."""
+
+    def __init__(self, target):
+        self.target = np.asarray(target, dtype=float)
+
+    def plan(self, pose, belief, t_remaining, visits):
+        from himos_core.planner_api import Directive, PlanStats
+
+        return Directive.to_region(P.global_planner, self.target, 1, "micro", 1.0, 60.0, np.zeros((0, 2)),
+                                   np.zeros(0, int), PlanStats.unsolved())
+
+
+@pytest.mark.parametrize("mode", ["shared", "independent"])
+def test_two_vehicles_flying_head_on_keep_d_sep_apart_only_when_they_plan_together(mode):
+    """Each is sent through the other's start: sharing intents, the local plans keep fleet.d_sep
+    (a constraint of the NLP against the other's latest plan); flying independently they close in."""
+    from himos_planning.hierarchy import HimosPlanner
+
+    grid = GridSpec(80, 80, 0.25)
+    world = SeabedWorld(grid, np.zeros(grid.shape, bool), np.zeros(grid.shape, bool), name="sand")
+    starts = [(4.0, 10.0, 0.0), (16.0, 10.0, np.pi)]
+    planners = [HimosPlanner(backend_factory=lambda ctx, g=(16.5, 10.0): _Toward(g)),
+                HimosPlanner(backend_factory=lambda ctx, g=(3.5, 10.0): _Toward(g))]
+    res = run_fleet(world, planners, starts, 40.0, 0, P, mode=mode)
+    ends = [v["trajectory"][-1][1] for v in res.per_vehicle]
+    if mode == "shared":
+        assert res.min_separation_m >= 0.97 * P.fleet.d_sep, res.min_separation_m
+        assert ends[0] > 10.0 and ends[1] < 10.0              # and they still got past each other
+    else:
+        assert res.min_separation_m < 0.5 * P.fleet.d_sep, res.min_separation_m

@@ -9,6 +9,7 @@ Structure, as one would write it in rockit::
                  x_{k+1} = f(x_k, u_k)                       (the vehicle's kinematics, vehicle.step)
                  v_x,k^2 + v_y,k^2 <= v_max^2,  |omega_k| <= omega_max      (Tab. I)
                  p_k inside the map
+                 ||p_k - q_jk||^2 >= d_sep^2   for each other vehicle j    (a fleet only, issue 38)
 
 J_reg = w_energy sum ||u_k||^2 + w_jerk sum ||u_{k+1} - 2 u_k + u_{k-1}||^2 (u_{-1} = last command)
         + w_terminal sum_k e_k ||p_k - v_next||^2,
@@ -46,10 +47,14 @@ from himos_core.params import Params
 from himos_planning.local_planner.callbacks import GradCallback, HessCallback, InfoState, ValueCallback, WorkStop
 from himos_planning.local_planner.objective import InfoObjective
 
-def parameter_slices(horizon: int) -> dict[str, slice]:
-    """Where each named NLP parameter sits in the parameter vector p (see :meth:`LocalNlp.parameters`)."""
-    return {"x_init": slice(0, 3), "v_next": slice(3, 5), "u_prev": slice(5, 8),
-            "e_terminal": slice(8, 8 + horizon)}
+def parameter_slices(horizon: int, n_others: int = 0) -> dict[str, slice]:
+    """Where each named NLP parameter sits in the parameter vector p (see :meth:`LocalNlp.parameters`);
+    ``others``: the other vehicles' predicted positions q_jk, k = 1..H (a fleet's NLP only)."""
+    e = slice(8, 8 + horizon)
+    out = {"x_init": slice(0, 3), "v_next": slice(3, 5), "u_prev": slice(5, 8), "e_terminal": e}
+    if n_others:
+        out["others"] = slice(e.stop, e.stop + 2 * horizon * n_others)
+    return out
 
 
 def dynamics(x, u, dt: float):
@@ -74,17 +79,20 @@ class LocalNlp:
     """The NLP for one horizon length H, built once (about 0.1 s) and solved every cycle."""
 
     def __init__(self, horizon: int, params: Params, extent: tuple[float, float, float, float],
-                 ipopt_overrides: dict | None = None, expand: bool = True):
+                 ipopt_overrides: dict | None = None, expand: bool = True, n_others: int = 0):
         """``expand``: evaluate the constraints' Jacobian and the rest of the Lagrangian's Hessian
         as SX functions expanded from the MX expressions (module docstring); False builds them
-        as MX, as before issue 23 (the reference the tests compare with)."""
+        as MX, as before issue 23 (the reference the tests compare with).  ``n_others`` > 0 adds
+        the separation constraints from that many other vehicles (a fleet; 0 builds the lone
+        vehicle's NLP, unchanged)."""
         self.horizon = H = horizon
         self.params = params
+        self.n_others = int(n_others)
         lp, veh = params.local_planner, params.vehicle
         X = ca.MX.sym("X", 3, H + 1)
         U = ca.MX.sym("U", 3, H)
-        self.slices = parameter_slices(H)
-        self.n_p = self.slices["e_terminal"].stop
+        self.slices = parameter_slices(H, self.n_others)
+        self.n_p = (self.slices["others"] if self.n_others else self.slices["e_terminal"]).stop
         p = ca.MX.sym("p", self.n_p)
         # x_init enters through the bounds on x_0 (cheaper than an equality constraint).
         v_next, u_prev, e_term = (p[self.slices[k]] for k in ("v_next", "u_prev", "e_terminal"))
@@ -93,9 +101,16 @@ class LocalNlp:
 
         g_dyn = [X[:, k + 1] - dynamics(X[:, k], U[:, k], veh.dt) for k in range(H)]
         g_speed = (U[0, :] ** 2 + U[1, :] ** 2).T
-        g = ca.vertcat(*g_dyn, g_speed)
-        self.lbg = np.concatenate([np.zeros(3 * H), np.full(H, -np.inf)])
-        self.ubg = np.concatenate([np.zeros(3 * H), np.full(H, veh.v_max ** 2)])
+        g_sep = []
+        if self.n_others:           # ||p_k - q_jk||^2, k = 1..H, vehicle by vehicle
+            q = ca.reshape(p[self.slices["others"]], 2, H * self.n_others)
+            for j in range(self.n_others):
+                qj = q[:, j * H:(j + 1) * H]
+                g_sep.append(ca.sum1((X[0:2, 1:] - qj) ** 2).T)
+        g = ca.vertcat(*g_dyn, g_speed, *g_sep)
+        self.n_sep = H * self.n_others
+        self.lbg = np.concatenate([np.zeros(3 * H), np.full(H, -np.inf), np.full(self.n_sep, -np.inf)])
+        self.ubg = np.concatenate([np.zeros(3 * H), np.full(H, veh.v_max ** 2), np.full(self.n_sep, np.inf)])
 
         prev = ca.horzcat(u_prev, U)
         jerk = prev[:, 2:] - 2 * prev[:, 1:-1] + prev[:, :-2] if H >= 2 else ca.MX.zeros(3, 0)
@@ -157,11 +172,17 @@ class LocalNlp:
         self.ubx = np.concatenate([ubx_x, ubx_u])
 
     def parameters(self, x_init: np.ndarray, v_next: np.ndarray | None, u_prev: np.ndarray,
-                   k_terminal: int) -> np.ndarray:
+                   k_terminal: int, others: np.ndarray | None = None) -> np.ndarray:
         """The parameter vector p by name: the pose the plan starts from, the target v_next
-        (None: no terminal cost), the last executed command, and the step 1..H at which the
-        terminal cost pulls towards v_next."""
+        (None: no terminal cost), the last executed command, the step 1..H at which the
+        terminal cost pulls towards v_next, and (a fleet's NLP) the other vehicles' predicted
+        positions, ``others`` of shape (n_others, H, 2)."""
         p = np.zeros(self.n_p)
+        if self.n_others:
+            q = np.asarray(others, dtype=float)
+            if q.shape != (self.n_others, self.horizon, 2) or not np.all(np.isfinite(q)):
+                raise ValueError(f"others must be {self.n_others} x {self.horizon} x 2 finite positions, got {q.shape}")
+            p[self.slices["others"]] = q.reshape(-1)
         p[self.slices["x_init"]] = x_init
         p[self.slices["u_prev"]] = u_prev
         if v_next is not None:
@@ -189,8 +210,10 @@ class LocalNlp:
         return objective.value(x[1:]) + float(self.j_reg(self.pack(x, u), p))
 
     def solve(self, objective: InfoObjective, p: np.ndarray, x_guess: np.ndarray, u_guess: np.ndarray,
-              deadline: float = math.inf) -> NlpSolution:
-        """One IPOPT solve from the guess; ``deadline`` (monotonic s) stops it early, real time only."""
+              deadline: float = math.inf, sep_lower: np.ndarray | None = None) -> NlpSolution:
+        """One IPOPT solve from the guess; ``deadline`` (monotonic s) stops it early, real time only;
+        ``sep_lower``: the separation constraints' lower bounds (d_sep^2 each, or less where the
+        vehicles are already closer; a fleet's NLP only)."""
         self.info.objective = objective
         self.info.reset()
         self.info.deadline = deadline
@@ -201,7 +224,11 @@ class LocalNlp:
         x_guess[:, :2] = np.clip(x_guess[:, :2], self.lbx[0:2], self.ubx[0:2])
         x_guess[0] = x_init
         t0 = time.perf_counter()
-        res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        lbg = self.lbg
+        if self.n_sep:
+            lbg = lbg.copy()
+            lbg[-self.n_sep:] = -np.inf if sep_lower is None else sep_lower
+        res = self.solver(x0=self.pack(x_guess, u_guess), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=self.ubg)
         elapsed = time.perf_counter() - t0
         stats = self.solver.stats()
         status = str(stats.get("return_status", "unknown"))

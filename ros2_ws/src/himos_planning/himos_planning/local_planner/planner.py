@@ -77,7 +77,7 @@ class LocalPlanner:
         self.last_snapshot = None
         kernels.warm_up()        # the compiled objective, once per process (not in the first cycle)
 
-    def nlp(self, horizon: int) -> LocalNlp:
+    def nlp(self, horizon: int, n_others: int = 0) -> LocalNlp:
         """The NLP for a horizon length, built on first use and cached (one per shape).
 
         The cache is per process, keyed by everything the NLP is built from (horizon, local
@@ -85,9 +85,9 @@ class LocalPlanner:
         with H in [8, 60] uses ~40 shapes, so a batch worker flying many missions builds them
         once.  A solve keeps no state between calls (nlp.py), so reuse does not change results.
         """
-        key = (horizon, self.params.local_planner, self.params.vehicle, tuple(self.grid.extent))
+        key = (horizon, self.params.local_planner, self.params.vehicle, tuple(self.grid.extent), int(n_others))
         if key not in _NLP_CACHE:
-            _NLP_CACHE[key] = LocalNlp(horizon, self.params, self.grid.extent)
+            _NLP_CACHE[key] = LocalNlp(horizon, self.params, self.grid.extent, n_others=n_others)
         return _NLP_CACHE[key]
 
     def horizon_for(self, t_local_remaining: float) -> int:
@@ -115,16 +115,28 @@ class LocalPlanner:
         return np.vstack([rest, fill[len(rest):horizon]])
 
     def plan(self, pose: np.ndarray, belief: Belief, v_next: np.ndarray | None, t_local_remaining: float,
-             u_prev: np.ndarray | None = None, deadline: float | None = None) -> LocalPlan:
+             u_prev: np.ndarray | None = None, deadline: float | None = None,
+             others=None) -> LocalPlan:
         """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget;
-        ``deadline``: monotonic time by which the plan is needed (real time only, module docstring)."""
+        ``deadline``: monotonic time by which the plan is needed (real time only, module docstring).
+        ``others(H) -> (n, H, 2)``: a fleet's other vehicles' predicted positions at steps 1..H; the
+        plan then keeps ``fleet.d_sep`` from them (a constraint of the NLP, and a candidate that
+        comes closer than the vehicles already are is not executed while another keeps clear)."""
         t_start = time.perf_counter()
         params, lp, veh = self.params, self.params.local_planner, self.params.vehicle
         x0 = np.asarray(pose, dtype=float)
         if x0.shape != (3,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"local planner: pose must be 3 finite numbers, got {pose!r}")
         H = self.horizon_for(t_local_remaining)
-        nlp = self.nlp(H)
+        q = None if others is None else np.asarray(others(H), dtype=float).reshape(-1, H, 2)
+        if q is not None and q.shape[0] == 0:
+            q = None
+        nlp = self.nlp(H, 0 if q is None else q.shape[0])
+        sep_lower = None
+        if q is not None:
+            # d_sep^2, or the squared distance now where the vehicles are already closer (never closer still)
+            now = np.sum((q - x0[None, None, :2]) ** 2, axis=2)
+            sep_lower = np.minimum(params.fleet.d_sep ** 2, now[:, :1] * 0.999).repeat(H, axis=1).reshape(-1)
         reach = veh.v_max * H * veh.dt + params.sensors.fls.range + lp.cull_sigmas / lp.gamma_d \
             + self.grid.resolution * lp.pool_factor
         snap = snapshot(belief, lp.delta, lp.pool_factor, centre=x0, radius=reach)
@@ -132,7 +144,7 @@ class LocalPlanner:
         objective = InfoObjective(snap, x0, H, params)
         u_prev = np.zeros(3) if u_prev is None else np.asarray(u_prev, dtype=float)
         p = nlp.parameters(x_init=x0, v_next=v_next, u_prev=u_prev,
-                           k_terminal=self.terminal_step(t_local_remaining, H))
+                           k_terminal=self.terminal_step(t_local_remaining, H), others=q)
 
         straight = straight_line(x0, v_next, H, veh.v_max, veh.omega_max, veh.dt)
         candidates = {"straight": straight}
@@ -143,8 +155,18 @@ class LocalPlanner:
                               params.sensors.dlc.side / 2.0)
         if tour is not None:
             candidates["tour"] = tour
+        if q is not None:             # a fleet: holding still is always a candidate
+            candidates["hold"] = np.zeros((H, 3))
+
+        def gap(u: np.ndarray) -> float:
+            """The least margin of a plan to the separation bound (>= 0: it keeps clear)."""
+            x = rollout(x0, u, veh.dt)
+            return float(np.min(np.sum((x[None, 1:, :2] - q) ** 2, axis=2).reshape(-1) - sep_lower))
         def cost(u: np.ndarray) -> float:
-            j = nlp.total_cost(objective, rollout(x0, u, veh.dt), u, p)
+            x = rollout(x0, u, veh.dt)
+            if q is not None and gap(u) < -1e-9:      # a fleet: too close to another vehicle loses
+                return math.inf
+            j = nlp.total_cost(objective, x, u, p)
             return j if math.isfinite(j) else math.inf  # a poisoned belief must not win a comparison
 
         costs = {name: cost(u) for name, u in candidates.items()}
@@ -159,7 +181,7 @@ class LocalPlanner:
                               success=False, iterations=0, solve_time=0.0, deadline_hit=True)
         else:
             sol = nlp.solve(objective, p, rollout(x0, u_guess, veh.dt), u_guess,
-                            deadline=math.inf if deadline is None else deadline)
+                            deadline=math.inf if deadline is None else deadline, sep_lower=sep_lower)
         self.stats.solves += 1
         self.stats.iterations.append(sol.iterations)
         if not sol.success:
@@ -170,13 +192,17 @@ class LocalPlanner:
             costs["optimised"] = cost(u_opt)
         # Ties go to the optimised plan if IPOPT succeeded, else to the straight line (so an
         # all-infinite comparison, i.e. a poisoned belief, executes the straight line).
-        rank = {"optimised": 0 if sol.success else 4, "straight": 1, "shifted": 2, "tour": 3}
+        rank = {"optimised": 0 if sol.success else 4, "straight": 1, "shifted": 2, "tour": 3, "hold": 5}
         chosen = min(costs, key=lambda k: (costs[k], rank[k]))
+        if q is not None and not math.isfinite(costs[chosen]):
+            # every plan comes too close (or none is finite): the one that keeps farthest from the others
+            chosen = max(candidates, key=lambda k: (gap(candidates[k]), -rank[k]))
         if chosen == "optimised":
             status = SOLVED if sol.status == "Solve_Succeeded" else ACCEPTABLE
         else:
             self.stats.fallbacks += 1
-            status = {"straight": FALLBACK_STRAIGHT, "shifted": FALLBACK_SHIFTED, "tour": FALLBACK_TOUR}[chosen]
+            status = {"straight": FALLBACK_STRAIGHT, "shifted": FALLBACK_SHIFTED, "tour": FALLBACK_TOUR,
+                      "hold": FALLBACK_STRAIGHT}[chosen]
         u = candidates[chosen]
         result = LocalPlan(u=u, x=rollout(x0, u, veh.dt), status=status, solver_status=sol.status,
                            solve_time=time.perf_counter() - t_start, iterations=sol.iterations,

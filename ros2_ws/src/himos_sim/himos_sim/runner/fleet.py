@@ -147,7 +147,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
         p.reset(MissionContext(world.grid, params, sim.pose, float(budget), seed,
                                truth=world if p.needs_ground_truth else None))
     if mode == "shared":
-        link_fleet(planners, params.fleet.route_discount)
+        link_fleet(planners, params.fleet.route_discount, poses=lambda: [s.pose for s in sims], dt=params.vehicle.dt)
     dt = params.vehicle.dt
     n_steps = int(math.floor(budget / dt + 1e-9))
     timeline: list[list[float]] = []
