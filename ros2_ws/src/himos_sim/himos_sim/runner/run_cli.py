@@ -75,6 +75,30 @@ def add_subcommand(sub) -> None:
     p.set_defaults(func=main)
 
 
+def _progress(args: argparse.Namespace, total: int, what: str = "sampled"):
+    def progress(t: float, sampled: int) -> None:
+        if not args.quiet:
+            print(f"  t = {t:7.1f} / {args.budget:.0f} s   {what} {sampled} / {total}", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _save_and_draw(args: argparse.Namespace, world, result) -> Path | None:
+    """Write the record (and the plot); the path, or None after one error line."""
+    out = Path(args.out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        result.to_json(out)
+    except OSError as exc:
+        print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
+        return None
+    if args.plot:
+        from himos_sim.runner.plot import render_mission
+
+        print(f"drew {render_mission(world, result, args.plot)}")
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     if args.vehicles != 1 or args.starts is not None:
         return fleet_main(args)
@@ -83,27 +107,14 @@ def main(args: argparse.Namespace) -> int:
         world = load_map(resolve_map(args.map))
         start = args.start if args.start is not None else default_start(world)
         planner = make_planner(args.planner)
-
-        def progress(t: float, sampled: int) -> None:
-            if not args.quiet:
-                print(f"  t = {t:7.1f} / {args.budget:.0f} s   sampled {sampled} / {world.total_targets}",
-                      file=sys.stderr, flush=True)
-
-        result = run_mission(world, planner, start, args.budget, args.seed, params, progress=progress)
+        result = run_mission(world, planner, start, args.budget, args.seed, params,
+                             progress=_progress(args, world.total_targets))
     except (MapError, ParamError, ValueError) as exc:
         print(f"himos run: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        result.to_json(out)
-    except OSError as exc:
-        print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
+    out = _save_and_draw(args, world, result)
+    if out is None:
         return 2
-    if args.plot:
-        from himos_sim.runner.plot import render_mission
-
-        print(f"drew {render_mission(world, result, args.plot)}")
     print(f"{result.planner} on {result.map}: sampled {result.sampled} / {result.total_targets} "
           f"targets (ratio {result.ratio:.3f}) in {result.budget_s:.0f} s; wall {result.wall_s:.1f} s; "
           f"wrote {out}")
@@ -126,31 +137,17 @@ def fleet_main(args: argparse.Namespace) -> int:
         world = load_map(resolve_map(args.map))
         starts = [list(map(float, s)) for s in (args.starts or default_starts(world, n))]
         planners = [make_planner(args.planner) for _ in range(n)]
-
-        def progress(t: float, sampled: int) -> None:
-            if not args.quiet:
-                print(f"  t = {t:7.1f} / {args.budget:.0f} s   team sampled {sampled} / {world.total_targets}",
-                      file=sys.stderr, flush=True)
-
-        result = run_fleet(world, planners, starts, args.budget, args.seed, params, progress=progress,
-                           mode=args.fleet_mode)
+        result = run_fleet(world, planners, starts, args.budget, args.seed, params,
+                           progress=_progress(args, world.total_targets, "team sampled"), mode=args.fleet_mode)
     except (MapError, ParamError, ValueError) as exc:
         print(f"himos run: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        result.to_json(out)
-    except OSError as exc:
-        print(f"himos run: cannot write {out} ({exc.strerror})", file=sys.stderr)
+    out = _save_and_draw(args, world, result)
+    if out is None:
         return 2
-    if args.plot:
-        from himos_sim.runner.plot import render_mission
-
-        print(f"drew {render_mission(world, result, args.plot)}")
     each = ", ".join(str(v["sampled"]) for v in result.per_vehicle)
-    print(f"{n} x {args.planner} ({result.mode}) on {result.map}: team sampled {result.sampled} / {result.total_targets} targets "
-          f"(ratio {result.ratio:.3f}; each {each}) in {result.budget_s:.0f} s; min separation "
-          f"{result.min_separation_m if result.min_separation_m is not None else '-'} m; wall {result.wall_s:.1f} s; "
-          f"wrote {out}")
+    sep = "-" if result.min_separation_m is None else f"{result.min_separation_m:.2f}"
+    print(f"{n} x {args.planner} ({result.mode}) on {result.map}: team sampled {result.sampled} / "
+          f"{result.total_targets} targets (ratio {result.ratio:.3f}; each {each}) in {result.budget_s:.0f} s; "
+          f"min separation {sep} m; wall {result.wall_s:.1f} s; wrote {out}")
     return 0
