@@ -32,7 +32,12 @@ def test_every_value_has_a_description_and_every_bound_is_what_check_enforces():
     assert params_from_dict(unflatten(defaults)) == Params()           # flatten/unflatten round trip
     ranges = param_ranges()
     named = {k for k in defaults if isinstance(defaults[k], str)}        # named choices have no range
-    assert named == {"global_planner.t_local_mode"} and not named & set(ranges)
+    modes = ("reward_mode", "gp_prior_mode", "t_local_mode", "timeout_mode")
+    assert named == ({f"global_planner.{m}" for m in modes} | {f"himos_plus.{m}" for m in modes}) \
+        and not named & set(ranges)
+    for key in named:                                                   # a name outside the choices: one line
+        with pytest.raises(ParamError, match=key.replace(".", r"\.") + " must be one of"):
+            params_from_dict(unflatten({**defaults, key: "nonsense"}))
     signed = {k for k in defaults if k not in ranges and k not in named}
     assert signed == {k for k in defaults if k.startswith("frames.")} | {"belief.l_min"}
     for key, (lo, _) in ranges.items():
