@@ -199,3 +199,28 @@ def test_two_vehicles_flying_head_on_keep_d_sep_apart_only_when_they_plan_togeth
         assert ends[0] > 10.0 and ends[1] < 10.0              # and they still got past each other
     else:
         assert res.min_separation_m < 0.5 * P.fleet.d_sep, res.min_separation_m
+
+
+def test_himos_bench_flies_fleets_into_run_files_that_himos_verify_re_flies(tmp_path, capsys):
+    from himos_sim.experiments import verify as V
+    from himos_sim.experiments.records import load_records
+
+    out = tmp_path / "fleet"
+    assert himos(["bench", "--planners", "himos", "--maps", "easy_01", "--starts", "3", "--budgets", "12",
+                  "--no-sweep", "--vehicles", "2", "--workers", "1", "--out", str(out)]) == 0
+    (rec,) = load_records(out)
+    assert rec["key"].endswith("__v2") and rec["vehicles"] == 2 and len(rec["per_vehicle"]) == 2
+    corners = suite_start_poses("easy_01")
+    assert rec["fleet_starts"] == [list(corners[3]), list(corners[0])]        # start set 3: corners 3, 0
+    assert rec["sampled"] == rec["timeline"][-1][1] and rec["min_separation_m"] > P.fleet.d_sep
+    assert rec["per_vehicle"][1]["directives"] and rec["trajectory"] == rec["per_vehicle"][0]["trajectory"]
+    capsys.readouterr()
+    assert V.verify(out, sample=None) == 0 and ": identical (" in capsys.readouterr().out
+    # a difference in the second vehicle's path is found and named
+    path = next(out.glob("*.json"))
+    edited = json.loads(path.read_text())
+    row = edited["per_vehicle"][1]["trajectory"][2]
+    edited["per_vehicle"][1]["trajectory"][2] = [row[0], row[1] + 0.01, row[2], row[3]]
+    path.write_text(json.dumps(edited))
+    assert V.verify(out, sample=None) == 1
+    assert f"vehicle 1 trajectory (row 2) at t = {row[0]:g} s" in capsys.readouterr().out

@@ -165,6 +165,8 @@ def _split_prefixes(specs: Sequence[RunSpec], todo: list[RunSpec], out_dir: Path
     for s in specs:
         if s.planner not in independent:
             independent[s.planner] = not uses_budget(s.planner)
+        if s.vehicles > 1:                         # a fleet record is not cut (its vehicles' records are its own)
+            continue
         if independent[s.planner] and (mission(s) not in longest or s.budget_s > longest[mission(s)].budget_s):
             longest[mission(s)] = s
     fly, derived = [], []
@@ -281,6 +283,10 @@ def add_subcommand(sub) -> None:
     p.add_argument("--allow-mixed-commits", action="store_true",
                    help="add runs to a results folder that holds runs of another commit (default: refuse, "
                         "so that a set names one commit)")
+    p.add_argument("--vehicles", type=int, default=1,
+                   help="fleet size N (issue 38): each start index is a start set, vehicle j at start (i + j) mod 4")
+    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split"),
+                   help="with --vehicles: one shared belief with allocation, a belief each, or Boustrophedon strips")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
     numerics.add_argument(p)
     p.set_defaults(func=main)
@@ -333,7 +339,7 @@ def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     budgets = args.budgets or (quick["budgets"] if quick else [PROTOCOL_BUDGET_S])
     overrides = quick["overrides"] if quick else []
     common = dict(seeds=args.seeds, params_path=args.params, overrides=overrides,
-                  keep_trajectories=args.keep_trajectories)
+                  keep_trajectories=args.keep_trajectories, vehicles=args.vehicles, fleet_mode=args.fleet_mode)
     sweep = not args.no_sweep and (not args.quick or args.sweep_only or args.sweep_maps is not None
                                    or args.sweep_budgets is not None)
     specs: list[RunSpec] = []

@@ -67,10 +67,16 @@ class RunSpec:
     trajectory_dt_s: float = TRAJECTORY_DT_S          # 0 = keep every update
     timeline_dt_s: float = TIMELINE_DT_S
     variant: str = ""                 # names a set of overrides in the key (himos tune: 'tune2')
+    # A fleet (issue 38): start set i puts vehicle j at the map's start pose (i + j) mod 4
+    vehicles: int = 1
+    fleet_mode: str = "shared"
+    fleet_starts: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def key(self) -> str:
         key = run_key(self.planner, self.map_label, self.start_index, self.budget_s, self.seed)
+        if self.vehicles > 1:
+            key += f"__v{self.vehicles}" + ("" if self.fleet_mode == "shared" else f"-{self.fleet_mode}")
         return f"{key}__{self.variant}" if self.variant else key
 
 
@@ -169,11 +175,19 @@ def expand_maps(text: str, suite: str = DEFAULT_SUITE) -> list[str]:
     return list(dict.fromkeys(out))
 
 
+def fleet_start_set(starts: Sequence[tuple[float, float, float]], index: int, vehicles: int) -> tuple:
+    """Start set ``index`` of a fleet: vehicle j at start pose (index + j) mod len(starts)."""
+    if vehicles > len(starts):
+        raise ValueError(f"{vehicles} vehicles but the map has {len(starts)} start poses")
+    return tuple(tuple(starts[(index + j) % len(starts)]) for j in range(vehicles))
+
+
 def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int] | None,
               budgets: Sequence[float], seeds: Sequence[int] | None = None,
               params_path: str | None = None, overrides: Sequence[tuple[str, float]] = (),
-              keep_trajectories: bool = False) -> list[RunSpec]:
-    """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all."""
+              keep_trajectories: bool = False, vehicles: int = 1, fleet_mode: str = "shared") -> list[RunSpec]:
+    """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all.
+    ``vehicles`` > 1: each start index is a fleet's start set (:func:`fleet_start_set`)."""
     specs = []
     for m in maps:
         info = map_info(m)
@@ -190,7 +204,9 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
                             difficulty=info.difficulty, start_index=int(i), start=info.starts[i],
                             budget_s=float(b), seed=int(seed), params_path=params_path,
                             overrides=tuple(overrides),
-                            trajectory_dt_s=0.0 if keep_trajectories else TRAJECTORY_DT_S))
+                            trajectory_dt_s=0.0 if keep_trajectories else TRAJECTORY_DT_S,
+                            vehicles=int(vehicles), fleet_mode=fleet_mode,
+                            fleet_starts=fleet_start_set(info.starts, i, vehicles) if vehicles > 1 else ()))
     return specs
 
 

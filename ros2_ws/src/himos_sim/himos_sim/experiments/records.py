@@ -118,6 +118,8 @@ def _base_record(spec: RunSpec) -> dict:
         "params_path": spec.params_path,
         "params_overrides": {k: v for k, v in spec.overrides},
         "variant": spec.variant,
+        **({"vehicles": spec.vehicles, "fleet_mode": spec.fleet_mode,
+            "fleet_starts": [list(s) for s in spec.fleet_starts]} if spec.vehicles > 1 else {}),
     }
 
 
@@ -148,6 +150,8 @@ def execute_run(spec: RunSpec) -> dict:
 
         params = _apply_overrides(load_params(spec.params_path), spec.overrides)
         world = load_map(resolve_map_path(spec.map_ref))
+        if spec.vehicles > 1:
+            return _execute_fleet(spec, params, world, t0)
         planner = make_planner(spec.planner)
         result = run_mission(world, planner, list(spec.start), spec.budget_s, spec.seed, params)
         rec = _base_record(spec)
@@ -182,6 +186,43 @@ def execute_run(spec: RunSpec) -> dict:
         return rec
     except Exception as exc:                      # recorded; the sweep goes on
         return error_record(spec, exc, run_wall_s=time.perf_counter() - t0)
+
+
+def _execute_fleet(spec: RunSpec, params, world, t0: float) -> dict:
+    """A fleet run's record (issue 38): the team's count and timeline where a lone run has its own,
+    vehicle 0's trajectory as ``trajectory`` and every vehicle's in ``per_vehicle``."""
+    from himos_planning.planners import make_planner
+    from himos_sim.runner.fleet import run_fleet
+
+    planners = [make_planner(spec.planner) for _ in spec.fleet_starts]
+    res = run_fleet(world, planners, [list(s) for s in spec.fleet_starts], spec.budget_s, spec.seed, params,
+                    mode=spec.fleet_mode)
+
+    def thin_traj(rows):
+        return [[float(t), round(x, 3), round(y, 3), round(yaw, 4)] for t, x, y, yaw in _thin(rows, spec.trajectory_dt_s)]
+
+    per_vehicle = [{"planner": v["planner"], "sampled": v["sampled"], "trajectory": thin_traj(v["trajectory"]),
+                    "directives": v["directives"], "local_solves": v["local_solves"],
+                    "local_solve_s": [round(float(x), 6) for x in v["local_solve_s"]],
+                    "global_solve_s": [round(float(x), 6) for x in v["global_solve_s"]],
+                    "clipped_commands": v["clipped_commands"], "boundary_hits": v["boundary_hits"]}
+                   for v in res.per_vehicle]
+    rec = _base_record(spec)
+    rec.update(
+        error=None, planner_name=res.planner, total_targets=res.total_targets, sampled=res.sampled, ratio=res.ratio,
+        timeline=[[float(t), int(s)] for t, s in _thin(res.timeline, spec.timeline_dt_s)],
+        timeline_dt_s=spec.timeline_dt_s, trajectory=per_vehicle[0]["trajectory"],
+        trajectory_dt_s=spec.trajectory_dt_s,
+        local_solve_s=[x for v in per_vehicle for x in v["local_solve_s"]],
+        global_solve_s=[x for v in per_vehicle for x in v["global_solve_s"]],
+        clipped_commands=sum(v["clipped_commands"] for v in per_vehicle),
+        boundary_hits=sum(v["boundary_hits"] for v in per_vehicle), wall_s=res.wall_s,
+        global_calls=None, directives=None, local_solves=None, wall_time_cuts=None,
+        per_vehicle=per_vehicle, min_separation_m=res.min_separation_m, numerics=res.numerics,
+        machine=machine_info(), code=code_version(), load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],
+        run_wall_s=time.perf_counter() - t0,
+        finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    return rec
 
 
 def prefix_record(carrier: dict, spec: RunSpec) -> dict | None:

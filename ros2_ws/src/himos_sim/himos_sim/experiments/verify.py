@@ -40,7 +40,9 @@ def spec_from_record(rec: dict) -> RunSpec:
         budget_s=float(rec["budget_s"]), seed=int(rec["seed"]), params_path=rec.get("params_path"),
         overrides=tuple((k, v) for k, v in (rec.get("params_overrides") or {}).items()),
         trajectory_dt_s=float(rec.get("trajectory_dt_s", 0.0)), timeline_dt_s=float(rec.get("timeline_dt_s", 0.0)),
-        variant=rec.get("variant") or "")
+        variant=rec.get("variant") or "", vehicles=int(rec.get("vehicles", 1)),
+        fleet_mode=rec.get("fleet_mode", "shared"),
+        fleet_starts=tuple(tuple(float(v) for v in s) for s in rec.get("fleet_starts") or ()))
 
 
 def select(records: list[dict], sample: int | None, pattern: str | None) -> list[dict]:
@@ -84,25 +86,29 @@ def first_divergence(recorded: dict, flown: dict) -> dict | None:
     ``{"quantity", "t", "index", "recorded", "flown"}``; ``t`` is the mission time of the row
     (None for the final count).  Ties in time go to the quantity that comes first in a cycle."""
     found = []
-    for q in QUANTITIES:
-        a, b = recorded.get(q), flown.get(q)
+    pairs = [(q, recorded.get(q), flown.get(q)) for q in QUANTITIES]
+    for k, (va, vb) in enumerate(zip(recorded.get("per_vehicle") or [], flown.get("per_vehicle") or [])):
+        pairs += [(f"vehicle {k} {q}", va.get(q), vb.get(q)) for q in ("trajectory", "directives", "local_solves")]
+    for q, a, b in pairs:
         if a is None and b is None:
             continue
         a, b = list(a or []), list(b or [])
         for i in range(max(len(a), len(b))):
-            ra = _strip(q, a[i]) if i < len(a) else "(none)"
-            rb = _strip(q, b[i]) if i < len(b) else "(none)"
+            base = q.split()[-1]
+            ra = _strip(base, a[i]) if i < len(a) else "(none)"
+            rb = _strip(base, b[i]) if i < len(b) else "(none)"
             if ra != rb:
-                t = _row_time(q, a[i] if i < len(a) else b[i])
+                t = _row_time(base, a[i] if i < len(a) else b[i])
                 found.append({"quantity": q, "t": t, "index": i, "recorded": ra, "flown": rb})
                 break
-    for q in ("sampled", "total_targets"):
+    for q in ("sampled", "total_targets", "min_separation_m"):
         if recorded.get(q) != flown.get(q):
             found.append({"quantity": q, "t": None, "index": None, "recorded": recorded.get(q), "flown": flown.get(q)})
     if not found:
         return None
     order = {q: i for i, q in enumerate(QUANTITIES)}
-    return min(found, key=lambda d: (float("inf") if d["t"] is None else d["t"], order.get(d["quantity"], 99)))
+    return min(found, key=lambda d: (float("inf") if d["t"] is None else d["t"],
+                                     order.get(d["quantity"].split()[-1], 99)))
 
 
 def _short(value, limit: int = 160) -> str:
