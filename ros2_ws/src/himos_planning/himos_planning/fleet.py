@@ -46,18 +46,23 @@ def predicted_positions(planner, t: float, horizon: int, dt: float, pose) -> np.
     return x[idx]
 
 
-def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float | None = None) -> int:
+def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float | None = None, alive=None) -> int:
     """Give every HIMoS-type planner of the fleet the others' intents and one shared visited set,
     and - with ``poses()`` (every vehicle's current pose) and ``dt`` - the others' predicted
-    positions for the separation constraint; return how many were linked.  Call after each
-    planner's ``reset``."""
+    positions for the separation constraint (``alive()``: which vehicles still fly; a lost one
+    leaves it); return how many were linked.  Call after each planner's ``reset``."""
+    up = alive if alive is not None else (lambda: [True] * len(planners))
     shared: list = []
     linked = 0
     for k, p in enumerate(planners):
         if poses is not None and hasattr(p, "others"):
-            p.others = (lambda t, H, k=k: np.stack(
-                [predicted_positions(q, t, H, dt, poses()[j]) for j, q in enumerate(planners) if j != k])
-                if len(planners) > 1 else np.zeros((0, H, 2)))
+            def others(t, H, k=k):
+                flying = [j for j, a in enumerate(up()) if a and j != k]
+                if not flying:
+                    return np.zeros((0, H, 2))
+                return np.stack([predicted_positions(planners[j], t, H, dt, poses()[j]) for j in flying])
+
+            p.others = others
         gp = getattr(getattr(p, "backend", None), "global_planner", None)
         if gp is None or not hasattr(gp, "taken"):
             continue

@@ -224,3 +224,21 @@ def test_himos_bench_flies_fleets_into_run_files_that_himos_verify_re_flies(tmp_
     path.write_text(json.dumps(edited))
     assert V.verify(out, sample=None) == 1
     assert f"vehicle 1 trajectory (row 2) at t = {row[0]:g} s" in capsys.readouterr().out
+
+
+def test_a_vehicle_lost_at_half_time_stops_and_leaves_the_allocation_to_the_others(tmp_path, capsys):
+    world = load_map(suite_map_path("paper_tune_hard_01"))
+    planners = [make_planner("himos"), make_planner("himos")]
+    res = run_fleet(world, planners, suite_start_poses("paper_tune_hard_01")[:2], 40.0, 1, P, lost={1: 20.0})
+    gone = res.per_vehicle[1]
+    assert gone["lost_at"] == 20.0 and gone["trajectory"][-1][0] == 20.0 and res.per_vehicle[0]["lost_at"] is None
+    assert res.per_vehicle[0]["trajectory"][-1][0] == 40.0 and res.timeline[-1][0] == 40.0
+    assert taken_by_others(planners, 0, 0.5)[0].size == 0            # nothing of vehicle 1 is taken any more
+    assert planners[0].others(40.0, 8).shape == (0, 8, 2)             # nor kept clear of
+    assert res.sampled == res.timeline[-1][1] == sum(v["sampled"] for v in res.per_vehicle)
+    with pytest.raises(ValueError, match="cannot lose vehicle 2: the fleet has vehicles 0..1"):
+        run_fleet(world, [make_planner("himos"), make_planner("himos")], suite_start_poses("paper_tune_hard_01")[:2],
+                  5.0, 1, P, lost={2: 1.0})
+    assert himos(["run", "--planner", "boustrophedon", "--map", "easy_01", "--vehicles", "2", "--lose", "one@3",
+                  "--budget", "5", "--out", str(tmp_path / "x.json"), "--quiet"]) == 2
+    assert "--lose takes VEHICLE@TIME" in capsys.readouterr().err

@@ -119,8 +119,13 @@ def _vehicle_record(sim: Simulator, planner: Planner, trajectory: list) -> dict:
 
 def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[Sequence[float]], budget: float,
               seed: int, params: Params, progress: Callable[[float, int], None] | None = None,
-              mode: str = "shared") -> FleetResult:
-    """Fly one fleet mission and score the team (module docstring, Modes)."""
+              mode: str = "shared", lost: dict[int, float] | None = None) -> FleetResult:
+    """Fly one fleet mission and score the team (module docstring, Modes; ``lost``: vehicle index ->
+    the time it is lost)."""
+    lost = dict(lost or {})
+    bad = [k for k in lost if not (isinstance(k, int) and 0 <= k < len(planners))]
+    if bad:
+        raise ValueError(f"cannot lose vehicle {bad[0]}: the fleet has vehicles 0..{len(planners) - 1}")
     if mode not in FLEET_MODES:
         raise ValueError(f"fleet mode must be one of {', '.join(FLEET_MODES)}, got '{mode}'")
     if mode == "split":
@@ -146,8 +151,10 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     for p, sim in zip(planners, sims):
         p.reset(MissionContext(world.grid, params, sim.pose, float(budget), seed,
                                truth=world if p.needs_ground_truth else None))
+    alive = [True] * len(sims)
     if mode == "shared":
-        link_fleet(planners, params.fleet.route_discount, poses=lambda: [s.pose for s in sims], dt=params.vehicle.dt)
+        link_fleet(planners, params.fleet.route_discount, poses=lambda: [s.pose for s in sims], dt=params.vehicle.dt,
+                   alive=lambda: alive)
     dt = params.vehicle.dt
     n_steps = int(math.floor(budget / dt + 1e-9))
     timeline: list[list[float]] = []
@@ -156,22 +163,34 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
 
     def sense_and_record() -> None:
         nonlocal min_sep
-        for sim, traj, belief in zip(sims, trajectories, mine):
+        for sim, traj, belief, up in zip(sims, trajectories, mine, alive):
+            if not up:
+                continue
             update = sim.sense()
             belief.update(update)
             p = update.dlc.pose
             traj.append([sim.t, float(p[0]), float(p[1]), float(p[2])])
         timeline.append([sims[0].t, sum(s.sampled for s in sims)])
-        for a, b in combinations(sims, 2):
+        for a, b in combinations([s for s, up in zip(sims, alive) if up], 2):
             min_sep = min(min_sep, float(np.hypot(*(a.vehicle.x[:2] - b.vehicle.x[:2]))))
 
     sense_and_record()
     report_every = max(1, n_steps // 20)
+    lost_at = {}
     for k in range(n_steps):
         t = sims[0].t
-        us = [p.control(t, wire_pose(sim.pose), belief) for p, sim, belief in zip(planners, sims, mine)]
+        for j, t_lost in lost.items():
+            if alive[j] and t >= t_lost - 1e-9:
+                alive[j] = False
+                lost_at[j] = t
+                planners[j].directive = None      # out of the others' allocation from now on
+        us = [p.control(t, wire_pose(sim.pose), belief) if up else None
+              for p, sim, belief, up in zip(planners, sims, mine, alive)]
         for sim, u in zip(sims, us):
-            sim.step(u)
+            if u is not None:
+                sim.step(u)
+            else:
+                sim.t, sim.steps = sim.t + dt, sim.steps + 1     # the clock goes on without it
         sense_and_record()
         if progress is not None and (k + 1) % report_every == 0:
             progress(sims[0].t, timeline[-1][1])
@@ -182,6 +201,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
         planner="+".join(names), map=world.name, seed=seed, budget_s=float(budget), vehicles=len(sims), mode=mode,
         starts=[[float(v) for v in s] for s in starts], total_targets=total, sampled=int(team),
         ratio=team / total if total else 0.0, timeline=timeline,
-        per_vehicle=[_vehicle_record(s, p, tr) for s, p, tr in zip(sims, planners, trajectories)],
+        per_vehicle=[{**_vehicle_record(s, p, tr), "lost_at": lost_at.get(j)}
+                     for j, (s, p, tr) in enumerate(zip(sims, planners, trajectories))],
         min_separation_m=None if len(sims) == 1 else round(min_sep, 6), wall_s=time.perf_counter() - wall0,
         numerics=numerics.state())

@@ -65,6 +65,8 @@ def add_subcommand(sub) -> None:
     p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split"),
                    help="with --vehicles: one shared belief with allocation (default), a belief per vehicle "
                         "planning alone, or Boustrophedon strips of a split map")
+    p.add_argument("--lose", action="append", default=[], metavar="K@T",
+                   help="with --vehicles: vehicle K is lost at mission time T [s] (repeatable)")
     p.add_argument("--budget", type=float, default=2000.0, help="mission time budget T_total [s]")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and planners")
     p.add_argument("--params", default=None, help="parameter file (default: the shipped Tab. I file)")
@@ -100,7 +102,7 @@ def _save_and_draw(args: argparse.Namespace, world, result) -> Path | None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.vehicles != 1 or args.starts is not None:
+    if args.vehicles != 1 or args.starts is not None or args.lose:
         return fleet_main(args)
     try:
         params = load_params(args.params)
@@ -137,8 +139,16 @@ def fleet_main(args: argparse.Namespace) -> int:
         world = load_map(resolve_map(args.map))
         starts = [list(map(float, s)) for s in (args.starts or default_starts(world, n))]
         planners = [make_planner(args.planner) for _ in range(n)]
+        lost = {}
+        for item in args.lose:
+            k, _, t = item.partition("@")
+            try:
+                lost[int(k)] = float(t)
+            except ValueError:
+                raise ValueError(f"--lose takes VEHICLE@TIME, e.g. 1@500, got '{item}'") from None
         result = run_fleet(world, planners, starts, args.budget, args.seed, params,
-                           progress=_progress(args, world.total_targets, "team sampled"), mode=args.fleet_mode)
+                           progress=_progress(args, world.total_targets, "team sampled"), mode=args.fleet_mode,
+                           lost=lost)
     except (MapError, ParamError, ValueError) as exc:
         print(f"himos run: {exc}", file=sys.stderr)
         return 2
