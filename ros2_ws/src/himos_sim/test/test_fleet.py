@@ -242,3 +242,36 @@ def test_a_vehicle_lost_at_half_time_stops_and_leaves_the_allocation_to_the_othe
     assert himos(["run", "--planner", "boustrophedon", "--map", "easy_01", "--vehicles", "2", "--lose", "one@3",
                   "--budget", "5", "--out", str(tmp_path / "x.json"), "--quiet"]) == 2
     assert "--lose takes VEHICLE@TIME" in capsys.readouterr().err
+
+
+def _run(planner, map_, start, seed, budget, ratio, vehicles=1, mode="shared", key=None):
+    rec = {"key": key or f"{planner}__{map_}__{start}__{budget}__{vehicles}", "planner": planner, "map": map_,
+           "start_index": start, "seed": seed, "budget_s": budget, "ratio": ratio, "total_targets": 100,
+           "timeline": [[0.0, 0], [budget, int(round(100 * ratio))]], "error": None}
+    if vehicles > 1:
+        rec.update(vehicles=vehicles, fleet_mode=mode)
+    return rec
+
+
+def test_the_fleet_report_pairs_a_team_with_one_vehicle_of_n_times_its_time(tmp_path, capsys):
+    from himos_sim.experiments import fleet_report as FR
+
+    fleet = [_run("himos", "m", i, 10 + i, 1000.0, r, vehicles=2) for i, r in enumerate([0.80, 0.85, 0.70, 0.90])]
+    fleet.append(_run("himos", "m", 0, 10, 1000.0, 0.5, vehicles=2, mode="independent", key="indep"))
+    single = ([_run("himos", "m", i, 10 + i, 2000.0, r) for i, r in enumerate([0.85, 0.85, 0.80, 0.88])]
+              + [_run("himos", "m", i, 10 + i, 1000.0, r) for i, r in enumerate([0.60, 0.62, 0.55, 0.70])]
+              + [_run("himos", "m", 1, 99, 2000.0, 0.1)])                  # another seed: not its pair
+    pairs = FR.pair_team_with_one(fleet, single, "himos")
+    assert list(pairs) == [2] and len(pairs[2]) == 4                      # the independent team is not paired
+    lines = FR.team_lines(pairs)
+    # team - one vehicle at 2000 s: -0.05, 0, -0.10, +0.02 -> mean -0.0325, W/T/L 1/1/2
+    assert lines[2].startswith("| 2 x 1000 s against 1 x 2000 s | 4 | -0.033 |") and lines[2].endswith("| 1/1/2 |")
+    assert lines[3].startswith("| 2 x 1000 s against 1 x 1000 s | 4 | +0.195 |")
+    for d, recs in (("fleet", fleet), ("single", single)):
+        (tmp_path / d).mkdir()
+        for r in recs:
+            (tmp_path / d / f"{r['key']}.json").write_text(json.dumps({**r, "record_version": 1}))
+    assert himos(["fleet-report", str(tmp_path / "fleet"), str(tmp_path / "single")]) == 0
+    assert (tmp_path / "fleet" / "fleet.png").stat().st_size > 5000 and "1 x 2000 s" in (tmp_path / "fleet" / "fleet.md").read_text()
+    assert himos(["fleet-report", str(tmp_path / "single"), str(tmp_path / "fleet")]) == 2
+    assert "no himos fleet run" in capsys.readouterr().err

@@ -8,16 +8,18 @@
 * :mod:`.tuning`  ``himos tune``: one tuning procedure for every planner, on the tuning maps only.
 * :mod:`.compare` ``himos compare``: one planner's runs in two folders (an option against a reference).
 * :mod:`.verify`  ``himos verify``: re-fly runs of a folder here and compare them bit for bit.
+* :mod:`.fleet_report` ``himos fleet-report``: a fleet's team against one vehicle with N times the time.
 """
 
 
 def add_subcommands(sub) -> None:
     """Register ``himos bench``, ``himos report``, ``himos tune``, ``himos compare`` and ``himos
     verify`` (called by :mod:`himos_sim.cli`)."""
-    from himos_sim.experiments import bench, compare, report, tuning, verify
+    from himos_sim.experiments import bench, compare, fleet_report, report, tuning, verify
 
     bench.add_subcommand(sub)
     report.add_subcommand(sub)
     tuning.add_subcommand(sub)
     compare.add_subcommand(sub)
     verify.add_subcommand(sub)
+    fleet_report.add_subcommand(sub)
