@@ -219,7 +219,7 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   # length budget and T_local = route_c ||e_next|| each directive's.  The paper's c = 6 is HIMoS's
   # factor for a route re-planned at every arrival; solved once, offline, under 2000 / 6 = 333 m,
   # the route is 40 % of what the vehicle flies (820 m median in the first reference set).
-  # Tuning (with_prior_route.yaml, results/tuning_with_prior_route) is under way; until it ends the
+  # Tuning (tuning_with_prior_route.yaml, results/tuning_with_prior_route) is under way; until it ends the
   # value is the paper's, so with_prior flies what with_prior_paper flies.
   route_c: 6.0
   # Open (issue 35): re-solve the route on the true prior from the current pose with the time
