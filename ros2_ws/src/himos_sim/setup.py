@@ -21,6 +21,7 @@ setup(
         "console_scripts": [
             "himos = himos_sim.cli:main",
             "himos_sim_node = himos_sim.nodes.sim_node:main",
+            "himos_fleet_sim_node = himos_sim.nodes.fleet_sim_node:main",
         ],
     },
 )

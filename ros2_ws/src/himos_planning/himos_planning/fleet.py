@@ -10,18 +10,24 @@ without an in-process global planner (With Prior's route, MCTS, Boustrophedon) f
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
-__all__ = ["link_fleet", "predicted_positions", "taken_by_others"]
+__all__ = ["Intent", "TeamView", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
 
 
 def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
     """(node ids, reward factors) of what the vehicles other than ``k`` are heading for now."""
+    return taken_from([getattr(p, "directive", None) for p in planners], k, route_discount)
+
+
+def taken_from(directives: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`taken_by_others` from each vehicle's current directive (None: none, or lost) - in
+    batch the planners' own, in the node graph what their intents said (:class:`TeamView`)."""
     ids, factors = [], []
-    for j, p in enumerate(planners):
-        d = getattr(p, "directive", None)
+    for j, d in enumerate(directives):
         if j == k or d is None or d.exhausted or d.v_next_id < 0:
             continue
         ids.append(int(d.v_next_id))
@@ -38,12 +44,20 @@ def predicted_positions(planner, t: float, horizon: int, dt: float, pose) -> np.
     (or one that ran out), its current position ``pose``."""
     plans = getattr(planner, "plans", None)
     if not plans:
-        return np.repeat(np.asarray(pose, dtype=float)[None, :2], horizon, axis=0)
+        return predict_from(None, None, t, horizon, dt, pose)
     t_plan, plan = plans[-1]
-    x = np.asarray(plan.x, dtype=float)[:, :2]
+    return predict_from(t_plan, np.asarray(plan.x, dtype=float)[:, :2], t, horizon, dt, pose)
+
+
+def predict_from(t_plan: float | None, plan_xy: np.ndarray | None, t: float, horizon: int, dt: float,
+                 pose) -> np.ndarray:
+    """:func:`predicted_positions` from a plan made at ``t_plan`` with positions ``plan_xy``
+    ((H+1) x 2; None: no plan yet, ``pose`` held)."""
+    if plan_xy is None:
+        return np.repeat(np.asarray(pose, dtype=float)[None, :2], horizon, axis=0)
     m = int(round((t - float(t_plan)) / dt))
-    idx = np.minimum(m + np.arange(1, horizon + 1), x.shape[0] - 1)
-    return x[idx]
+    idx = np.minimum(m + np.arange(1, horizon + 1), plan_xy.shape[0] - 1)
+    return plan_xy[idx]
 
 
 def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float | None = None, alive=None) -> int:
@@ -70,3 +84,114 @@ def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float 
         p.visits = shared
         linked += 1
     return linked
+
+
+@dataclass(frozen=True)
+class Intent:
+    """What vehicle ``vehicle`` intends after its step at ``t`` (the FleetIntent message, plain):
+    its directive (``exhausted``, ``v_next_id``, ``route_ids``; None before the first), its latest
+    local plan (``plan_t``, ``plan_xy``; None before the first) and the regions it marked visited
+    during that step, in order."""
+
+    vehicle: int
+    t: float
+    directive: object | None = None
+    plan_t: float | None = None
+    plan_xy: np.ndarray | None = None
+    new_visits: tuple = field(default_factory=tuple)
+
+
+def intent_of(planner, vehicle: int, t: float, new_visits=()) -> Intent:
+    """The intent of one vehicle's planner after its step at ``t`` (a planner without a global
+    layer intends nothing the others allocate around, but its plan, if any, still counts)."""
+    plans = getattr(planner, "plans", None)
+    plan_t, plan_xy = (None, None) if not plans else \
+        (float(plans[-1][0]), np.asarray(plans[-1][1].x, dtype=float)[:, :2].copy())
+    return Intent(vehicle, float(t), getattr(planner, "directive", None), plan_t, plan_xy, tuple(new_visits))
+
+
+class TeamView:
+    """One vehicle's view of the rest of the fleet in the node graph: the others' latest intents
+    and poses, arranged so that its planner sees exactly what :func:`link_fleet` gives it in batch.
+
+    In batch, vehicle k plans at step t after vehicles 0..k-1 have planned step t and before
+    k+1..N-1 do.  So the view waits for the intents of j < k stamped t and of j > k stamped t - dt
+    (:meth:`ready`), and extends the fleet's one visited list in that order (:meth:`catch_up`)."""
+
+    def __init__(self, k: int, n: int, route_discount: float, dt: float, planner) -> None:
+        self.k, self.n, self.route_discount, self.dt = k, n, float(route_discount), float(dt)
+        self.planner = planner
+        self.intents: dict[int, dict[float, Intent]] = {j: {} for j in range(n) if j != k}
+        self.poses: dict[int, dict[float, np.ndarray]] = {j: {} for j in range(n) if j != k}
+        self.visits: list = []                 # the fleet's one visited list (link_fleet's ``shared``)
+        self._merged: dict[int, float] = {}    # j -> stamp of the last intent merged into ``visits``
+
+    def needed(self, t: float) -> dict[int, float]:
+        """The stamp of the intent needed from each other vehicle before planning step ``t``."""
+        return {j: (t if j < self.k else t - self.dt) for j in self.intents
+                if not (j > self.k and t - self.dt < -1e-9)}
+
+    def add_intent(self, intent: Intent) -> None:
+        if intent.vehicle in self.intents:
+            self.intents[intent.vehicle][round(intent.t, 9)] = intent
+            self._prune(self.intents[intent.vehicle])
+
+    def add_pose(self, j: int, t: float, pose) -> None:
+        if j in self.poses:
+            self.poses[j][round(t, 9)] = np.asarray(pose, dtype=float)
+            self._prune(self.poses[j])
+
+    @staticmethod
+    def _prune(by_t: dict, keep: int = 8) -> None:
+        for old in sorted(by_t)[:-keep]:
+            del by_t[old]
+
+    def ready(self, t: float) -> bool:
+        """Every intent and pose the step at ``t`` needs has arrived."""
+        return all(round(s, 9) in self.intents[j] for j, s in self.needed(t).items()) and \
+            all(round(t, 9) in p for p in self.poses.values())
+
+    def catch_up(self, t: float) -> None:
+        """Extend the fleet's visited list with the others' visits up to this step, in batch order:
+        j > k's of step t - dt, then j < k's of step t."""
+        for j, s in sorted(self.needed(t).items(), key=lambda js: (js[1], js[0])):
+            key = round(s, 9)
+            if self._merged.get(j, -1.0) >= key:
+                continue
+            self.visits.extend(self.intents[j][key].new_visits)
+            self._merged[j] = key
+
+    def _current(self, j: int, t: float) -> Intent | None:
+        s = self.needed(t).get(j)
+        return None if s is None else self.intents[j].get(round(s, 9))
+
+    def taken(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        directives = [None] * self.n
+        for j in self.intents:
+            it = self._current(j, t)
+            directives[j] = None if it is None else it.directive
+        return taken_from(directives, self.k, self.route_discount)
+
+    def others(self, t: float, horizon: int) -> np.ndarray:
+        rows = []
+        for j in sorted(self.intents):
+            it = self._current(j, t)
+            plan_t, plan_xy = (None, None) if it is None else (it.plan_t, it.plan_xy)
+            rows.append(predict_from(plan_t, plan_xy, t, horizon, self.dt, self.poses[j][round(t, 9)]))
+        return np.stack(rows) if rows else np.zeros((0, horizon, 2))
+
+    def link(self, t_of_step, service=None) -> bool:
+        """Give the planner what :func:`link_fleet` gives it in batch - the others' predicted
+        positions, and for a planner with an allocating global layer the fleet's visited list and
+        the others' intents (``t_of_step()``: the step being planned; ``service``: the local
+        planner node's client of the global planner service, whose requests then carry them).
+        Call after the planner's ``reset``; True if the planner allocates."""
+        p = self.planner
+        if hasattr(p, "others"):
+            p.others = self.others
+        gp = service if service is not None else getattr(getattr(p, "backend", None), "global_planner", None)
+        if gp is None or not hasattr(gp, "taken"):
+            return False
+        gp.taken = lambda: self.taken(t_of_step())
+        p.visits = self.visits
+        return True

@@ -74,7 +74,7 @@ def _parse_area(text: str) -> list[float]:
 
 def add_subcommand(sub) -> None:
     from himos_planning.planners import PLANNERS
-    from himos_sim.runner.run_cli import parse_pose
+    from himos_sim.runner.run_cli import parse_pose, parse_poses
 
     p = sub.add_parser("mission", help="run the node graph as separate processes over DDS, record a bag")
     p.add_argument("--planner", default="himos", choices=sorted(PLANNERS))
@@ -95,6 +95,11 @@ def add_subcommand(sub) -> None:
                         "(repeatable; `himos params` lists the keys)")
     p.add_argument("--namespace", default="", help="ROS namespace of the whole graph (e.g. auv1), so several "
                    "missions share one ROS domain (set ROS_DOMAIN_ID for them)")
+    p.add_argument("--vehicles", type=int, default=1,
+                   help="a fleet (issue 38): N vehicles under /auv0 .. /auv{N-1}, one simulator and one belief "
+                        "mapper; lockstep; the starts default to the map's corners")
+    p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
+                   help="a fleet's start poses, one per vehicle")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
                    "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
@@ -108,6 +113,11 @@ def main(args: argparse.Namespace) -> int:
     if args.plot and (args.serve or not args.bag):
         print("himos mission: --plot draws from the bag; give --bag (and no --serve)", file=sys.stderr)
         return 2
+    fleet = args.vehicles != 1 or args.starts is not None
+    if fleet and (args.serve or args.plot):
+        print("himos mission: a fleet (--vehicles/--starts) flies one mission, without --serve or --plot yet; "
+              "`himos run --vehicles N --plot` draws the batch twin", file=sys.stderr)
+        return 2
     try:
         graph_namespace(args.namespace)
         overrides = parse_overrides(args.set)
@@ -118,7 +128,8 @@ def main(args: argparse.Namespace) -> int:
                        start=None if args.start is None else [float(v) for v in args.start], area=args.area,
                        seed=args.seed,
                        mode=args.mode, params_file=args.params or "", bag=str(args.bag) if args.bag else None,
-                       log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace)
+                       log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace,
+                       vehicles=args.vehicles, starts=args.starts)
     if args.serve:
         return serve(spec, Path(args.bag or "out/survey"), stop)
     try:
@@ -163,7 +174,11 @@ def report(out: Outcome, args, spec: MissionSpec) -> int:
         if args.bag:
             print(f"bag: {args.bag}")
         return rc
-    print(f"{args.planner} on {out.world}: {summary} in {args.budget:.0f} s; wall {out.wall:.0f} s")
+    who = args.planner if spec.vehicles == 1 and not spec.starts else \
+        f"{len(spec.starts) if spec.starts else spec.vehicles} x {args.planner}"
+    team = "team " if who != args.planner else ""
+    print(f"{who} on {out.world}: {team}{summary} in {args.budget:.0f} s; wall {out.wall:.0f} s"
+          + (f"; {out.note}" if team and out.note else ""))
     if args.mode == "realtime":
         from himos_core.params import load_params
 

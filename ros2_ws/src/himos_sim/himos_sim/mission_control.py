@@ -43,7 +43,8 @@ from himos_sim.mission_graph import graph_namespace, mission_graph
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
 FOLLOWER = "himos_mission"   # the launcher's own node, which follows the mission status
-STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_recorder")
+STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_fleet_sim_node",
+              "himos_recorder")
 FEEDBACK_PERIOD = 1.0        # s of wall time between two feedback reports
 POLL = 0.2                   # s between two looks at the mission
 
@@ -91,6 +92,8 @@ class MissionSpec:
     timeout: float = 7200.0
     overrides: dict = field(default_factory=dict)
     namespace: str = ""
+    vehicles: int = 1               # a fleet (issue 38): N vehicles under /auv0 .. /auv{N-1}
+    starts: list | None = None      # a fleet's start poses (None: the map's corners)
 
     @property
     def logs(self) -> Path:
@@ -114,6 +117,7 @@ class Outcome:
     bag: str = ""
     signal: int | None = None
     world: str = ""
+    note: str = ""                  # the last status's message (a fleet's: its least separation)
 
     @property
     def ok(self) -> bool:
@@ -175,11 +179,48 @@ def prepare(spec: MissionSpec):
         if not (x0 <= start[0] <= x1 and y0 <= start[1] <= y1):
             raise ValueError(f"start ({start[0]:g}, {start[1]:g}) lies outside the "
                              f"{'area' if spec.area else 'map'} [{x0:g}, {y0:g}, {x1:g}, {y1:g}]")
+    if spec.vehicles != 1 or spec.starts:
+        return world, None, _fleet(spec, world, map_path)
     graph = mission_graph(planner=spec.planner, map_path=str(map_path), start=start, budget=float(spec.budget),
                           seed=int(spec.seed), mode=spec.mode, params_file=spec.params_file or "",
                           bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER],
                           namespace=spec.namespace, overrides=spec.overrides)
     return world, start, graph
+
+
+def _fleet(spec: MissionSpec, world, map_path):
+    """The node graph of a fleet mission (mission_graph.fleet_graph); ValueError (one line) on bad input."""
+    from himos_core.params import ParamError, load_params
+    from himos_sim.mission_graph import fleet_graph
+    from himos_sim.runner.fleet import check_starts, default_starts
+
+    n = len(spec.starts) if spec.starts else spec.vehicles
+    if spec.starts and spec.vehicles not in (1, n):
+        raise ValueError(f"--vehicles {spec.vehicles} but --starts gives {n} poses")
+    if n < 1:
+        raise ValueError(f"--vehicles must be at least 1, got {n}")
+    if spec.mode != "lockstep":
+        raise ValueError("a fleet's node graph runs in lockstep only (--mode realtime is one vehicle's)")
+    if spec.namespace:
+        raise ValueError("a fleet puts its vehicles under /auv0, /auv1, ...: give no --namespace with --vehicles")
+    if spec.start:
+        raise ValueError("--start is one vehicle's; a fleet takes --starts 'X,Y,YAW;X,Y,YAW;...'")
+    starts = [list(map(float, s)) for s in (spec.starts or default_starts(world, n))]
+    try:
+        params = load_params(spec.params_file or None)
+    except ParamError as exc:
+        raise ValueError(str(exc)) from None
+    d_sep = float(spec.overrides.get("fleet.d_sep", params.fleet.d_sep))
+    check_starts(starts, world, d_sep)
+    return fleet_graph(planner=spec.planner, map_path=str(map_path), starts=starts, budget=float(spec.budget),
+                       seed=int(spec.seed), params_file=spec.params_file or "",
+                       bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER], overrides=spec.overrides)
+
+
+def _label(node) -> str:
+    """The key of a node's process and log: its entry point; a fleet vehicle's prefixed (auv0.local_planner)."""
+    return node.executable if not node.params.get("vehicle_index", -1) >= 0 else \
+        f"{node.namespace.strip('/')}.{node.executable}"
 
 
 class Mission:
@@ -195,6 +236,7 @@ class Mission:
         self.params: dict[str, dict] = {}
         self.extra_args: dict[str, list[str]] = {}
         self.restarts: dict[str, int] = {}
+        self.executables: dict[str, str] = {}
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(env)
@@ -203,13 +245,15 @@ class Mission:
         self.env[PARENT_ENV] = str(os.getpid())
         self._write_pids()       # replaces the pids of an earlier mission that used this log dir
 
-    def start(self, name: str, params: dict, extra_args: list[str] = ()) -> None:
+    def start(self, name: str, params: dict, extra_args: list[str] = (), executable: str | None = None) -> None:
+        """Start node process ``name`` (its entry point ``executable``, default ``name``)."""
         self.params[name] = params
         self.extra_args[name] = list(extra_args)
+        self.executables[name] = executable = executable or name
         log = open(self.log_dir / f"{name}.log", "a")
         # A session of its own: a terminal's Ctrl-C reaches the launcher only, which stops the
         # nodes in order; the launcher's death reaches each node through HIMOS_PARENT_PID.
-        self.children[name] = subprocess.Popen([_executable(name)] + _ros_args(params) + list(extra_args), stdout=log,
+        self.children[name] = subprocess.Popen([_executable(executable)] + _ros_args(params) + list(extra_args), stdout=log,
                                                stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
         log.close()
         self._write_pids()
@@ -228,7 +272,11 @@ class Mission:
     def stop(self, grace: float = 10.0, before_recorder=None) -> None:
         """SIGINT to each node in :data:`STOP_ORDER`, waiting for it (SIGKILL after ``grace``);
         ``before_recorder()`` runs just before the recorder is stopped."""
-        for name in STOP_ORDER:
+        order = sorted(self.children, key=lambda n: STOP_ORDER.index(self.executables.get(n, n))
+                       if self.executables.get(n, n) in STOP_ORDER else len(STOP_ORDER))
+        if before_recorder is not None and "himos_recorder" not in self.children:
+            order.append("himos_recorder")
+        for name in order:
             if name == "himos_recorder" and before_recorder is not None:
                 before_recorder()
             proc = self.children.get(name)
@@ -347,7 +395,7 @@ class MissionControl:
         t0 = time.monotonic()
         try:
             for node in graph:
-                mission.start(node.executable, node.params, node.ros_args)
+                mission.start(_label(node), node.params, node.ros_args, node.executable)
             out = self._follow(mission, spec, stop, feedback, say, t0, feedback_period)
         except Exception as exc:  # noqa: BLE001 - the graph must still be stopped
             out = Outcome("failed", f"launcher error: {exc!r}")
@@ -361,6 +409,7 @@ class MissionControl:
                 out.sampled, out.total, out.ratio = int(st.sampled), int(st.total_targets), float(st.confirmation_ratio)
                 out.elapsed, out.late, out.resent = float(st.elapsed), int(st.late_plans), int(st.resent_updates)
                 out.stopped_steps = int(st.stopped_steps)
+                out.note = str(st.message)
             out.wall = time.monotonic() - t0
             out.world, out.bag = world.name, str(spec.bag or "")
         return out
@@ -386,11 +435,11 @@ class MissionControl:
                 say(f"himos mission: {st.message}")
             dead = mission.dead()
             for name, code in list(dead):
-                if name in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:
+                if mission.executables.get(name, name) in RESTARTABLE and mission.restarts.get(name, 0) < MAX_RESTARTS:
                     mission.restarts[name] = mission.restarts.get(name, 0) + 1
                     say(f"himos mission: node {name} exited with code {code}; restarting it "
                         f"({mission.restarts[name]}/{MAX_RESTARTS})")
-                    mission.start(name, mission.params[name], mission.extra_args[name])
+                    mission.start(name, mission.params[name], mission.extra_args[name], mission.executables.get(name))
                     dead.remove((name, code))
             if dead:
                 name, code = dead[0]

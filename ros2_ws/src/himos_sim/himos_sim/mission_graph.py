@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from himos_core.ros import topics as T
+
 #: Planners whose local planner node asks the global planner *service*; the others plan in-process.
 GLOBAL_SERVICE_PLANNERS = ("himos",)
 SIM_NODE = "himos_sim"          # the simulator's node name (its entry point is himos_sim_node)
@@ -82,3 +84,51 @@ def mission_graph(*, planner: str, map_path: str, start, budget: float, seed: in
                     "mode": mode, "wait_for_nodes": waits, **(sim_params or {})})
     ns, remaps = graph_namespace(namespace)
     return [dataclasses.replace(n, namespace=ns, remaps=remaps) for n in nodes + [sim] + planners]
+
+
+#: The topics a fleet's vehicle nodes reach at the fleet's root (topics.FLEET_SHARED): remapped from
+#: the relative names they create, so the nodes' code is the same as for one vehicle.
+_FLEET_REMAPS = tuple((t.rel, t.name) for t in (T.BELIEF_STATE, T.MISSION_STATUS, T.GRAPH_STATE, T.DIAGNOSTICS,
+                                                T.FLEET_INTENT))
+
+
+def fleet_namespaces(n: int) -> list[str]:
+    """``auv0``, ``auv1``, ... : the namespaces of an n-vehicle fleet."""
+    return [f"auv{k}" for k in range(n)]
+
+
+def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int, params_file: str = "",
+                bag: str | None = None, extra_waits=(), overrides: dict | None = None) -> list[NodeSpec]:
+    """The nodes of a fleet mission (issue 38), in start order: the fleet's simulator and the one
+    belief mapper at the root, then for each vehicle (``/auv0``, ``/auv1``, ...) its global
+    planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`) and local planner.  Lockstep only.
+
+    Vehicle k's nodes plan in the fleet's order (himos_planning/fleet.py TeamView), reach the
+    shared topics through remappings (:data:`_FLEET_REMAPS`) and announce themselves as
+    ``auvK/<node>`` (himos_core/ros/lockstep.py ``fleet_member``)."""
+    names = fleet_namespaces(len(starts))
+    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": True, **(overrides or {})}
+    service = planner in GLOBAL_SERVICE_PLANNERS
+    mapper = NodeSpec("belief_mapper", "himos_planning", "belief_mapper", {**common, "vehicles": names})
+    vehicles: list[NodeSpec] = []
+    waits = ["belief_mapper", *extra_waits]
+    recorder = []
+    if bag:
+        recorder = [NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
+                             {**common, "bag": str(bag), "planner": planner, "vehicles": names})]
+    for k, ns in enumerate(names):
+        if service:
+            vehicles.append(NodeSpec("global_planner", "himos_planning", "global_planner",
+                                     {**common, "seed": int(seed), "vehicle_index": k},
+                                     namespace="/" + ns, remaps=_FLEET_REMAPS))
+            waits.append(f"{ns}/global_planner")
+        vehicles.append(NodeSpec("local_planner", "himos_planning", "local_planner",
+                                 {**common, "planner": planner, "budget": float(budget), "seed": int(seed),
+                                  "mode": "lockstep", "vehicles": names, "vehicle_index": k},
+                                 namespace="/" + ns, remaps=_FLEET_REMAPS))
+        waits.append(f"{ns}/local_planner")
+    sim = NodeSpec(SIM_NODE, "himos_sim", "himos_fleet_sim_node",
+                   {**common, "vehicles": names, "starts": [float(v) for s in starts for v in s],
+                    "budget": float(budget), "seed": int(seed), "mode": "lockstep",
+                    "wait_for_nodes": waits + [n.name for n in recorder]})
+    return [*recorder, sim, mapper, *vehicles]

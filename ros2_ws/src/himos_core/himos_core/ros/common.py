@@ -64,6 +64,9 @@ NODE_PARAMETER_DOCS = {
     "wait_for_nodes": "nodes whose start-up announcement the first update waits for",
     "resend_after": "lockstep: resend an update nobody answered after this many seconds [s]",
     "stall_report": "lockstep: say who holds the mission up every this many seconds [s]",
+    "vehicles": "a fleet (issue 38): the namespaces of its vehicles, in planning order ([''] = one vehicle)",
+    "vehicle_index": "a fleet: this node's vehicle, an index into 'vehicles' (-1 = one vehicle)",
+    "starts": "a fleet: the start poses, x, y, yaw of each vehicle in turn [m, m, rad]",
 }
 
 
@@ -71,6 +74,16 @@ class HimosNode(Node):
     """A node whose parameters behave as ROS users expect: each has a description, an integer is
     accepted where a number is expected (``-p budget:=100``), and any other wrong type stops the
     node with one :class:`ParameterError` line instead of rclpy's traceback."""
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._cli_args = kwargs.get("cli_args")
+
+    def helper_node(self, name: str) -> Node:
+        """A node of this node's own (an executor of its own for a call that waits: BackgroundSpin), in
+        its namespace and with its remappings, so that in-process and as a process it reaches the
+        same names as this node (a fleet's vehicle: /auv0/himos/plan_global, the root belief)."""
+        return Node(name, context=self.context, namespace=self.get_namespace(), cli_args=self._cli_args)
 
     def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
         from rcl_interfaces.msg import ParameterDescriptor

@@ -93,27 +93,36 @@ def transform(parent: str, child: str, stamp: Time, x: float = 0.0, y: float = 0
     return msg
 
 
-def static_transforms(frames, stamp: Time, earth=None) -> list[TransformStamped]:
+def vehicle_frame(name: str, prefix: str = "") -> str:
+    """A vehicle's own frame: ``base_link``, or in a fleet ``auv0/base_link`` (REP-105 per vehicle)."""
+    return f"{prefix}/{name}" if prefix else name
+
+
+def static_transforms(frames, stamp: Time, earth=None, prefix: str = "", with_map: bool = True) -> list[TransformStamped]:
     """map -> odom (identity, see MAP_FRAME) and base_link -> each sensor from ``frames``
     (:class:`himos_core.params.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
-    of the map frame in ECEF, earth -> map first."""
+    of the map frame in ECEF, earth -> map first.  ``prefix``: a fleet vehicle's frame prefix
+    (``auv0``: map -> auv0/odom, auv0/base_link -> auv0/fls, ...); ``with_map``: False leaves out
+    earth -> map (a fleet publishes it once, not per vehicle)."""
     out = []
-    if earth is not None:
+    odom, base = vehicle_frame(ODOM_FRAME, prefix), vehicle_frame(BASE_FRAME, prefix)
+    if earth is not None and with_map:
         (x, y, z), (qx, qy, qz, qw) = earth
         tr = transform(EARTH_FRAME, MAP_FRAME, stamp, x, y, z)
         tr.transform.rotation.x, tr.transform.rotation.y = float(qx), float(qy)
         tr.transform.rotation.z, tr.transform.rotation.w = float(qz), float(qw)
         out.append(tr)
-    out.append(transform(MAP_FRAME, ODOM_FRAME, stamp))
+    out.append(transform(MAP_FRAME, odom, stamp))
     for name in SENSOR_FRAMES:
         m = getattr(frames, name)
-        out.append(transform(BASE_FRAME, name, stamp, m.x, m.y, m.z, m.roll, m.pitch, m.yaw))
+        out.append(transform(base, vehicle_frame(name, prefix), stamp, m.x, m.y, m.z, m.roll, m.pitch, m.yaw))
     return out
 
 
-def base_transform(pose: np.ndarray, stamp: Time) -> TransformStamped:
-    """odom -> base_link at ``pose`` [x, y, yaw]."""
-    return transform(ODOM_FRAME, BASE_FRAME, stamp, pose[0], pose[1], 0.0, 0.0, 0.0, pose[2])
+def base_transform(pose: np.ndarray, stamp: Time, prefix: str = "") -> TransformStamped:
+    """odom -> base_link at ``pose`` [x, y, yaw] (``prefix``: a fleet vehicle's, auv0/odom -> auv0/base_link)."""
+    return transform(vehicle_frame(ODOM_FRAME, prefix), vehicle_frame(BASE_FRAME, prefix), stamp,
+                     pose[0], pose[1], 0.0, 0.0, 0.0, pose[2])
 
 
 def body_twist(prev: np.ndarray, pose: np.ndarray, dt: float) -> Twist:

@@ -40,8 +40,9 @@ class GraphMember:
     topic name -> publisher (or service client, whose readiness counts as one matched reader).
     """
 
-    def __init__(self, node, subscribes, publishes: dict) -> None:
+    def __init__(self, node, subscribes, publishes: dict, name: str | None = None) -> None:
         self.node = node
+        self.name = name or node.get_name()       # a fleet's vehicles: "auv0/local_planner" (fleet_member)
         self.subscribes = list(subscribes)
         self.publishes = dict(publishes)
         self.running = False
@@ -71,7 +72,7 @@ class GraphMember:
         """The start-up announcement (repeated until the mission runs)."""
         if self.running:
             return
-        self._pub.publish(NodeState(node=self.node.get_name(), state=NodeState.STATE_STARTING,
+        self._pub.publish(NodeState(node=self.name, state=NodeState.STATE_STARTING,
                                     subscribes=self.subscribes, publishes=list(self.publishes),
                                     matched=self._matched()))
 
@@ -86,13 +87,23 @@ class GraphMember:
     def busy(self, detail: str) -> None:
         """Still at the last answered update, doing ``detail`` (e.g. planning the next one)."""
         if self.last_t < 0:  # nothing answered yet: still the start-up announcement, with a detail
-            msg = NodeState(node=self.node.get_name(), state=NodeState.STATE_STARTING, subscribes=self.subscribes,
+            msg = NodeState(node=self.name, state=NodeState.STATE_STARTING, subscribes=self.subscribes,
                             publishes=list(self.publishes), matched=self._matched(), detail=detail)
         else:
-            msg = NodeState(node=self.node.get_name(), state=NodeState.STATE_RUNNING,
+            msg = NodeState(node=self.name, state=NodeState.STATE_RUNNING,
                             subscribes=self.subscribes, publishes=list(self.publishes), detail=detail)
             msg.header.stamp = _stamp(self.last_t)
         self._pub.publish(msg)
+
+
+def fleet_member(node) -> tuple[str, object]:
+    """The graph name of a node of one vehicle of a fleet (issue 38), ``auv0/local_planner``, and
+    the function that names a topic as the fleet's simulator sees it: the fleet's shared topics
+    (:data:`himos_core.ros.topics.FLEET_SHARED`, remapped to the root by mission_graph.py) by
+    their root name, the vehicle's own under its namespace."""
+    ns = node.get_namespace()
+    return f"{ns.strip('/')}/{node.get_name()}", \
+        (lambda topic: topic.name if topic.name in T.FLEET_SHARED else topic.under(ns))
 
 
 def start_blockers(states: dict[str, NodeState], wait_for, own_subscribes, own_matched: dict[str, int],

@@ -1,6 +1,8 @@
 """``belief_mapper``: fuses the scouting observations and DLC samples into the belief (Sec. II-B).
 
-Subscribes: /himos/observations/fls, /himos/observations/flc (ScoutingObservation), /himos/dlc.
+Subscribes: /himos/observations/fls, /himos/observations/flc (ScoutingObservation), /himos/dlc;
+in a fleet (parameter ``vehicles``: the vehicles' namespaces, issue 38) those of every vehicle,
+/auv0/himos/observations/fls, ..., fused into one belief, vehicle by vehicle in the fleet's order.
 Publishes:
     /himos/belief/state      himos_msgs/BeliefState: the full-precision log-odds and history mask,
                              one per 0.5 s update, for the planner nodes (transient local, so a
@@ -50,6 +52,7 @@ class BeliefMapperNode(HimosNode):
         self.declare_parameter("map", "easy_01")
         self.declare_parameter("params_file", "")
         self.declare_parameter("grid_period", 5.0)
+        self.declare_parameter("vehicles", [""])
         self.params = declare_params(self, ("world", "sensors", "belief"))
         # Only the map's geometry is used: the mapper never sees the ground truth.
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
@@ -66,10 +69,19 @@ class BeliefMapperNode(HimosNode):
         self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.rel, LATEST)
         self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.rel, LATEST)
         self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.rel, LATEST)
-        self.create_subscription(ScoutingObservation, T.OBS_FLS.rel, self.on_scout, RELIABLE)
-        self.create_subscription(ScoutingObservation, T.OBS_FLC.rel, self.on_scout, RELIABLE)
-        self.create_subscription(DlcSample, T.DLC.rel, self.on_dlc, RELIABLE)
-        self.graph = GraphMember(self, [T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name],
+        # A fleet (issue 38): every vehicle's sensors, under its namespace, fused into the one belief
+        # in the batch runner's order - vehicle 0's FLS, FLC, DLC, then vehicle 1's, ...
+        fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
+        self.vehicles = len(fleet) or 1
+        needs = []
+        for v, ns in enumerate(fleet or [None]):
+            name = (lambda topic: topic.rel) if ns is None else (lambda topic, ns=ns: topic.under(ns))
+            self.create_subscription(ScoutingObservation, name(T.OBS_FLS), lambda m, v=v: self.on_scout(m, v), RELIABLE)
+            self.create_subscription(ScoutingObservation, name(T.OBS_FLC), lambda m, v=v: self.on_scout(m, v), RELIABLE)
+            self.create_subscription(DlcSample, name(T.DLC), lambda m, v=v: self.on_dlc(m, v), RELIABLE)
+            needs += [T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name] if ns is None else \
+                [T.OBS_FLS.under(ns), T.OBS_FLC.under(ns), T.DLC.under(ns)]
+        self.graph = GraphMember(self, needs,
                                  {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
                                   T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy})
         self.fused_t: float | None = None
@@ -97,39 +109,39 @@ class BeliefMapperNode(HimosNode):
         self._problems.add()
         self.get_logger().warning(f"rejected {what}: {exc}")
 
-    def on_scout(self, msg: ScoutingObservation) -> None:
+    def on_scout(self, msg: ScoutingObservation, vehicle: int = 0) -> None:
         try:
             obs = observation_from_msg(msg, self.grid)
         except MessageError as exc:
             return self._reject("scouting observation", exc)
-        if not self._duplicate(obs.t, obs.sensor):
+        if not self._duplicate(obs.t, obs.sensor, vehicle):
             self._first_part_at.setdefault(obs.t, time.monotonic())
-            self._pending.setdefault(obs.t, {})[obs.sensor] = obs
+            self._pending.setdefault(obs.t, {})[(vehicle, obs.sensor)] = obs
             self._try_fuse(obs.t)
 
-    def on_dlc(self, msg: DlcSample) -> None:
+    def on_dlc(self, msg: DlcSample, vehicle: int = 0) -> None:
         try:
             obs = dlc_from_msg(msg, self.grid)
         except MessageError as exc:
             return self._reject("DLC sample", exc)
-        if not self._duplicate(obs.t, "dlc"):
+        if not self._duplicate(obs.t, "dlc", vehicle):
             self._first_part_at.setdefault(obs.t, time.monotonic())
-            self._pending.setdefault(obs.t, {})["dlc"] = obs
+            self._pending.setdefault(obs.t, {})[(vehicle, "dlc")] = obs
             self._try_fuse(obs.t)
 
-    def _duplicate(self, t: float, part: str) -> bool:
+    def _duplicate(self, t: float, part: str, vehicle: int = 0) -> bool:
         """A part of an update already fused (a resend): never fused twice; the DLC part, sent
-        last, answers the resend with the belief of that stamp again."""
+        last (by the last vehicle), answers the resend with the belief of that stamp again."""
         if self.fused_t is None or t > self.fused_t:
             return False
-        if t == self.fused_t and part == "dlc":
+        if t == self.fused_t and part == "dlc" and vehicle == self.vehicles - 1:
             self.pub_state.publish(belief_to_msg(self.belief))
             self.graph.answered(t)
         return True
 
     def _try_fuse(self, t: float) -> None:
         parts = self._pending.get(t, {})
-        if not {"fls", "flc", "dlc"} <= set(parts):
+        if not {(v, s) for v in range(self.vehicles) for s in ("fls", "flc", "dlc")} <= set(parts):
             return
         del self._pending[t]
         for stale in [s for s in self._pending if s < t]:  # an incomplete older update is lost
@@ -138,9 +150,11 @@ class BeliefMapperNode(HimosNode):
             self.dropped += 1
             self._problems.add()
         b = self.belief
-        b.update_fls(parts["fls"].cells, parts["fls"].outcomes, parts["fls"].distances)
-        b.update_flc(parts["flc"].cells, parts["flc"].outcomes, parts["flc"].distances)
-        b.update_dlc(parts["dlc"].cells, parts["dlc"].targets)
+        for v in range(self.vehicles):
+            fls, flc, dlc = parts[(v, "fls")], parts[(v, "flc")], parts[(v, "dlc")]
+            b.update_fls(fls.cells, fls.outcomes, fls.distances)
+            b.update_flc(flc.cells, flc.outcomes, flc.distances)
+            b.update_dlc(dlc.cells, dlc.targets)
         b.t = t
         self.fused_t = t
         self.updates += 1

@@ -18,8 +18,9 @@ from himos_core.ros.convert import (FRAME, MessageError, as_array, from_array, f
                                     map_info, to_pose, to_time)
 from himos_core.sensors import flc_model, fls_model
 from himos_core.world.grid import GridSpec
-from himos_msgs.msg import BeliefState, GlobalDirective, GlobalSolveStats, LocalPlan
+from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, GlobalSolveStats, LocalPlan
 from himos_planning.belief import Belief
+from himos_planning.fleet import Intent
 
 LEVELS = {"macro": GlobalDirective.LEVEL_MACRO, "micro": GlobalDirective.LEVEL_MICRO}
 LEVEL_NAMES = {v: k for k, v in LEVELS.items()}
@@ -126,3 +127,55 @@ def local_plan_to_msgs(plan, t: float, n_exec: int, dt: float) -> tuple[LocalPla
         ps.pose = to_pose(x)
         path.poses.append(ps)
     return msg, path
+
+
+class _IntentDirective:
+    """What an intent says of a vehicle's directive: all :func:`himos_planning.fleet.taken_from` reads."""
+
+    __slots__ = ("exhausted", "v_next_id", "route_ids")
+
+    def __init__(self, exhausted: bool, v_next_id: int, route_ids: np.ndarray) -> None:
+        self.exhausted, self.v_next_id, self.route_ids = exhausted, v_next_id, route_ids
+
+
+def intent_to_msg(intent: Intent) -> FleetIntent:
+    """A fleet vehicle's :class:`Intent` as himos_msgs/FleetIntent (float64: lossless)."""
+    msg = FleetIntent()
+    msg.header.stamp = to_time(intent.t)
+    msg.header.frame_id = FRAME
+    msg.vehicle = int(intent.vehicle)
+    d = intent.directive
+    msg.has_directive = d is not None
+    if d is not None:
+        msg.exhausted = bool(d.exhausted)
+        msg.v_next_id = int(d.v_next_id)
+        msg.route_ids = as_array(np.asarray(d.route_ids).ravel(), np.int32)
+    msg.has_plan = intent.plan_xy is not None
+    if intent.plan_xy is not None:
+        msg.plan_t = float(intent.plan_t)
+        msg.plan_x = as_array(intent.plan_xy[:, 0], np.float64)
+        msg.plan_y = as_array(intent.plan_xy[:, 1], np.float64)
+    msg.new_visit_ids = as_array(np.array([int(i) for i, _ in intent.new_visits], dtype=np.int32), np.int32)
+    msg.new_visit_positions = [Point(x=float(xy[0]), y=float(xy[1])) for _, xy in intent.new_visits]
+    return msg
+
+
+def intent_from_msg(msg: FleetIntent) -> Intent:
+    """The :class:`Intent` of a FleetIntent; MessageError for lists that do not pair or a non-finite plan."""
+    t = from_time(msg.header.stamp)
+    d = _IntentDirective(bool(msg.exhausted), int(msg.v_next_id), np.array(list(msg.route_ids), dtype=np.int64)) \
+        if msg.has_directive else None
+    plan_t, plan_xy = None, None
+    if msg.has_plan:
+        x, y = from_array(msg.plan_x, np.float64), from_array(msg.plan_y, np.float64)
+        if x.size != y.size or x.size == 0:
+            raise MessageError(f"intent of vehicle {msg.vehicle}: plan_x has {x.size} states, plan_y {y.size}")
+        plan_xy = np.stack([x, y], axis=1)
+        if not (np.all(np.isfinite(plan_xy)) and math.isfinite(msg.plan_t)):
+            raise MessageError(f"intent of vehicle {msg.vehicle}: the plan is not finite")
+        plan_t = float(msg.plan_t)
+    if len(msg.new_visit_ids) != len(msg.new_visit_positions):
+        raise MessageError(f"intent of vehicle {msg.vehicle}: {len(msg.new_visit_ids)} visit ids but "
+                           f"{len(msg.new_visit_positions)} positions")
+    visits = tuple((int(i), np.array([p.x, p.y], dtype=float)) for i, p in zip(msg.new_visit_ids, msg.new_visit_positions))
+    return Intent(int(msg.vehicle), t, d, plan_t, plan_xy, visits)

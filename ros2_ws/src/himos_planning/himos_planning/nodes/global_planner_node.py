@@ -1,7 +1,8 @@
 """``global_planner``: the event-triggered global planner (Alg. 1) as the service /himos/plan_global.
 
-Request: vehicle pose, remaining time T_rem, the regions reached so far (ids and positions) and
-the stamp of the belief update to plan on; response: the directive (v_next, T_local, route,
+Request: vehicle pose, remaining time T_rem, the regions reached so far (ids and positions), the
+stamp of the belief update to plan on, and in a fleet the regions the other vehicles are heading
+for with their reward factors (issue 38, sequential allocation: himos_planning/fleet.py); response: the directive (v_next, T_local, route,
 statistics), a success flag and a message.  The belief arrives on /himos/belief/state; the node
 keeps the ``KEEP`` latest updates and plans on the one the request names, so the directive is
 computed on exactly the belief the caller saw (lockstep runs equal batch runs).  A request naming
@@ -38,7 +39,6 @@ import time
 from collections import OrderedDict
 
 import numpy as np
-from rclpy.node import Node
 
 from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
@@ -46,7 +46,7 @@ from himos_core.ros.common import HimosNode, LATEST, RELIABLE, BackgroundSpin, r
 from himos_core.ros.convert import MessageError, from_pose, from_time
 from himos_core.health import Health, Recent
 from himos_core.ros.diagnostics import NodeDiagnostics
-from himos_core.ros.lockstep import GraphMember
+from himos_core.ros.lockstep import GraphMember, fleet_member
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, GlobalDirective
 from himos_msgs.srv import PlanGlobal
@@ -64,6 +64,7 @@ class GlobalPlannerNode(HimosNode):
         self.declare_parameter("params_file", "")
         self.declare_parameter("seed", 0)
         self.declare_parameter("belief_wait", 10.0)
+        self.declare_parameter("vehicle_index", -1)   # a fleet's vehicle (issue 38): its graph name is auv0/global_planner
         self.params = declare_params(self, ("world", "vehicle", "sensors", "belief", "global_planner"))
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
         self.planner = GlobalPlanner(self.grid, self.params, seed=int(self.get_parameter("seed").value))
@@ -73,18 +74,21 @@ class GlobalPlannerNode(HimosNode):
         self.calls = 0
         # A request may wait for the belief it names, so beliefs arrive on a helper node with an
         # executor of its own (common.BackgroundSpin says why not a multi-threaded executor).
-        self._belief_spin = BackgroundSpin(Node("global_planner_belief", context=self.context))
+        self._belief_spin = BackgroundSpin(self.helper_node("global_planner_belief"))
         self._belief_spin.node.create_subscription(BeliefState, T.BELIEF_STATE.rel, self.on_belief, LATEST)
         # A deep request queue: with the services' default depth of 10, a burst of bad requests
         # would push a good one out unanswered.
         self.create_service(PlanGlobal, T.PLAN_GLOBAL.rel, self.on_request, qos_profile=RELIABLE)
-        self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.PLAN_GLOBAL.name], {})
+        member, nm = fleet_member(self) if int(self.get_parameter("vehicle_index").value) >= 0 else \
+            (None, lambda topic: topic.name)
+        self.graph = GraphMember(self, [nm(T.BELIEF_STATE), nm(T.PLAN_GLOBAL)], {}, name=member)
         self.rejected = 0
         self._rejected_recent = Recent()
         self.last_solve_s: float | None = None
         self.last_nodes: int | None = None
         self._last_answer: tuple[tuple, GlobalDirective, str] | None = None   # (request key, directive, message)
         self.repeated = 0
+        self.taken_requests = 0          # a fleet: requests that carried the other vehicles' intents
         self.diagnostics = NodeDiagnostics(self, self.health)
         self.get_logger().info("ready: /himos/plan_global")
 
@@ -96,6 +100,7 @@ class GlobalPlannerNode(HimosNode):
         h.value("beliefs_kept", len(self._beliefs))
         h.value("rejected", self.rejected)
         h.value("repeated_requests", self.repeated)
+        h.value("fleet_requests", self.taken_requests)
         h.check("rejected_recent", self._rejected_recent.count(), "rejected requests in 10 s")
         return h
 
@@ -147,6 +152,7 @@ class GlobalPlannerNode(HimosNode):
             for _, xy in visits:
                 if not np.all(np.isfinite(xy)):
                     raise MessageError("a visited position is not finite")
+            taken = taken_of(request)
             key = request_key(pose, t_rem, request)
             if self._last_answer is not None and self._last_answer[0] == key:
                 self.repeated += 1
@@ -157,6 +163,9 @@ class GlobalPlannerNode(HimosNode):
             belief_msg = self._belief_for(request.belief_stamp)
             belief = belief_from_msg(belief_msg, self.params, self.grid)
             t0 = time.perf_counter()
+            # a fleet's other vehicles' intents (issue 38), given with every request; none for a lone vehicle
+            self.planner.taken = (lambda: taken) if taken[0].size else None
+            self.taken_requests += bool(taken[0].size)
             directive = serve_plan(self.planner, pose, belief, t_rem, visits)
             self.last_solve_s = time.perf_counter() - t0
             self.last_nodes = int(directive.stats.n_nodes)
@@ -177,12 +186,25 @@ class GlobalPlannerNode(HimosNode):
         return response
 
 
+def taken_of(request: PlanGlobal.Request) -> tuple[np.ndarray, np.ndarray]:
+    """The request's taken regions and their reward factors (himos_planning/fleet.py); MessageError
+    for lists of different lengths or a factor outside [0, 1]."""
+    ids = np.asarray(request.taken_ids, dtype=np.int64)
+    factors = np.asarray(request.taken_factors, dtype=np.float64)
+    if ids.size != factors.size:
+        raise MessageError(f"{ids.size} taken ids but {factors.size} taken factors")
+    if not np.all((factors >= 0) & (factors <= 1)):
+        raise MessageError("a taken factor is outside [0, 1] (or not finite)")
+    return ids, factors
+
+
 def request_key(pose: np.ndarray, t_rem: float, request: PlanGlobal.Request) -> tuple:
     """What makes two PlanGlobal requests the same question (the stamp as sent, not rounded)."""
     stamp = request.belief_stamp
     return (tuple(float(v) for v in pose), float(t_rem), (stamp.sec, stamp.nanosec),
             tuple(int(i) for i in request.visited_ids),
-            tuple((float(p.x), float(p.y)) for p in request.visited_positions))
+            tuple((float(p.x), float(p.y)) for p in request.visited_positions),
+            tuple(int(i) for i in request.taken_ids), tuple(float(f) for f in request.taken_factors))
 
 
 def main(args=None) -> int:

@@ -48,7 +48,6 @@ import numpy as np
 from geometry_msgs.msg import Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.duration import Duration
-from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -57,15 +56,18 @@ from himos_core.planner_api import Directive, HierarchicalPlanner, MissionContex
 from himos_core.ros import topics as T
 from himos_core.ros.common import (HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError,
                                    resolve_map_path, run_node)
-from himos_core.ros.convert import BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time
+from himos_core.ros.convert import (BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_pose, to_time,
+                                    vehicle_frame)
 from himos_core.health import Growth, Health, Recent, percentile
 from himos_core.ros.diagnostics import NodeDiagnostics
-from himos_core.ros.lockstep import GraphMember
+from himos_core.ros.lockstep import GraphMember, fleet_member
 from himos_core.world.map_io import load_map
-from himos_msgs.msg import BeliefState, GlobalDirective, LocalPlan, MissionStatus
+from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, LocalPlan, MissionStatus
 from himos_msgs.srv import PlanGlobal
+from himos_planning.fleet import TeamView, intent_of
 from himos_planning.hierarchy import HimosPlanner
-from himos_planning.nodes.convert import belief_from_msg, directive_from_msg, directive_to_msg, local_plan_to_msgs
+from himos_planning.nodes.convert import (belief_from_msg, directive_from_msg, directive_to_msg, intent_from_msg,
+                                         intent_to_msg, local_plan_to_msgs)
 from himos_planning.planners import PLANNERS, make_planner
 from himos_planning.realtime import AheadDriver, step_fn
 from himos_planning.safety import CommandGuard, GuardedPlanner
@@ -92,6 +94,8 @@ class ServiceGlobal:
         self.timeout = timeout
         self.failures = 0
         self.resends = 0
+        #: a fleet (issue 38): ``taken() -> (ids, factors)``, what the other vehicles are heading for
+        self.taken = None
 
     def plan(self, pose: np.ndarray, belief, t_remaining: float, visits) -> Directive:
         req = PlanGlobal.Request()
@@ -100,6 +104,10 @@ class ServiceGlobal:
         req.belief_stamp = to_time(belief.t)
         req.visited_ids = [int(i) for i, _ in visits]
         req.visited_positions = [Point(x=float(xy[0]), y=float(xy[1])) for _, xy in visits]
+        if self.taken is not None:
+            ids, factors = self.taken()
+            req.taken_ids = [int(i) for i in ids]
+            req.taken_factors = [float(f) for f in factors]
         client = self.node.client
         self.node.graph.busy(f"waiting for /himos/plan_global (belief t = {belief.t:.1f} s)")
         if not client.wait_for_service(timeout_sec=self.timeout):
@@ -148,6 +156,8 @@ class LocalPlannerNode(HimosNode):
         self.declare_parameter("global_timeout", 15.0)
         self.declare_parameter("mode", "lockstep")
         self.declare_parameter("lookahead", 0)   # realtime: steps planned ahead; 0 = N_exec
+        self.declare_parameter("vehicles", [""])
+        self.declare_parameter("vehicle_index", -1)
         name = self.get_parameter("planner").value
         if name not in PLANNERS:
             raise ParameterError(f"parameter 'planner' must be one of {sorted(PLANNERS)}, got {name!r}")
@@ -172,6 +182,8 @@ class LocalPlannerNode(HimosNode):
         else:
             self.planner = make_planner(name)
         self.planner_name = name
+        self.team = self._fleet_view()
+        self._t_step = 0.0
         self._belief: BeliefState | None = None
         self._odom: Odometry | None = None
         self._last_t = -1.0
@@ -192,7 +204,7 @@ class LocalPlannerNode(HimosNode):
 
         # The control callback waits for the global planner's reply, so the client lives on a
         # helper node whose own executor receives it (common.BackgroundSpin says why not threads).
-        self._client_spin = BackgroundSpin(Node("local_planner_global_client", context=self.context))
+        self._client_spin = BackgroundSpin(self.helper_node("local_planner_global_client"))
         self.client = self._client_spin.node.create_client(PlanGlobal, T.PLAN_GLOBAL.rel)
         self.create_subscription(BeliefState, T.BELIEF_STATE.rel, self.on_belief, LATEST)
         self.create_subscription(Odometry, T.ODOM.rel, self.on_odom, LATEST)
@@ -201,11 +213,23 @@ class LocalPlannerNode(HimosNode):
         self.pub_path = self.create_publisher(Path, T.LOCAL_PATH.rel, RELIABLE)
         self.pub_directive = self.create_publisher(GlobalDirective, T.GLOBAL_DIRECTIVE.rel, LATEST)
         self.pub_markers = self.create_publisher(MarkerArray, T.MARKERS.rel, RELIABLE)
-        writers = {T.CMD_VEL.name: self.pub_cmd, T.LOCAL_PLAN.name: self.pub_plan, T.LOCAL_PATH.name: self.pub_path,
-                   T.GLOBAL_DIRECTIVE.name: self.pub_directive, T.MARKERS.name: self.pub_markers}
+        member, nm = fleet_member(self) if self.team is not None else (None, lambda topic: topic.name)
+        writers = {nm(T.CMD_VEL): self.pub_cmd, nm(T.LOCAL_PLAN): self.pub_plan, nm(T.LOCAL_PATH): self.pub_path,
+                   nm(T.GLOBAL_DIRECTIVE): self.pub_directive, nm(T.MARKERS): self.pub_markers}
         if name == "himos":
-            writers[T.PLAN_GLOBAL.name] = self.client
-        self.graph = GraphMember(self, [T.BELIEF_STATE.name, T.ODOM.name], writers)
+            writers[nm(T.PLAN_GLOBAL)] = self.client
+        needs = [nm(T.BELIEF_STATE), nm(T.ODOM)]
+        if self.team is not None:
+            # the others' intents and poses (TeamView): what this vehicle's step waits for besides its own
+            self.pub_intent = self.create_publisher(FleetIntent, T.FLEET_INTENT.rel, RELIABLE)
+            writers[nm(T.FLEET_INTENT)] = self.pub_intent
+            self.create_subscription(FleetIntent, T.FLEET_INTENT.rel, self.on_intent, RELIABLE)
+            for j, ns in enumerate(self.fleet):
+                if j != self.team.k:
+                    self.create_subscription(Odometry, T.ODOM.under(ns), lambda m, j=j: self.on_team_odom(j, m), LATEST)
+                    needs.append(T.ODOM.under(ns))
+            needs.append(nm(T.FLEET_INTENT))
+        self.graph = GraphMember(self, needs, writers, name=member)
         # Late plans are the simulator's count (for /diagnostics only; not part of the handshake).
         self.create_subscription(MissionStatus, T.MISSION_STATUS.rel, self.on_status, RELIABLE)
         self.diagnostics = NodeDiagnostics(self, self.health)
@@ -293,6 +317,50 @@ class LocalPlannerNode(HimosNode):
             self.get_logger().error(f"zero velocity commanded for t = {t:.1f} s ({self.guard.zero_commands} so far): "
                                     f"{why}")
 
+    # -- a fleet (issue 38) --------------------------------------------------------------------
+    def _fleet_view(self) -> TeamView | None:
+        """This vehicle's view of the fleet, or None for a lone vehicle (parameters vehicles, vehicle_index)."""
+        self.fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
+        k = int(self.get_parameter("vehicle_index").value)
+        if not self.fleet and k == -1:
+            return None
+        if not 0 <= k < len(self.fleet):
+            raise ParameterError(f"parameter 'vehicle_index' must index the {len(self.fleet)} namespaces of "
+                                 f"'vehicles', got {k}")
+        if self.get_namespace().strip("/") != self.fleet[k]:
+            raise ParameterError(f"vehicle {k} of the fleet is /{self.fleet[k]}, but this node runs in "
+                                 f"{self.get_namespace()}")
+        if self.mode != "lockstep":
+            raise ParameterError("a fleet's node graph runs in lockstep only (mode: realtime is one vehicle's)")
+        return TeamView(k, len(self.fleet), self.params.fleet.route_discount, self.params.vehicle.dt, self.planner)
+
+    def on_intent(self, msg: FleetIntent) -> None:
+        try:
+            intent = intent_from_msg(msg)
+        except MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected fleet intent: {exc}")
+            return
+        self.team.add_intent(intent)
+        self._try_step(resend=False)
+
+    def on_team_odom(self, j: int, msg: Odometry) -> None:
+        try:
+            self.team.add_pose(j, from_time(msg.header.stamp), from_pose(msg.pose.pose))
+        except MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected odometry of vehicle {j}: {exc}")
+            return
+        self._try_step(resend=False)
+
+    def frame(self, name: str) -> str:
+        """The vehicle's own frame ``name`` (a fleet's: auv0/base_link, REP-105 per vehicle)."""
+        return vehicle_frame(name, self.fleet[self.team.k] if self.team is not None else "")
+
+    def _publish_intent(self, t: float, new_visits) -> None:
+        if self.team is not None:
+            self.pub_intent.publish(intent_to_msg(intent_of(self.planner, self.team.k, t, new_visits)))
+
     # -- inputs ------------------------------------------------------------------------------
     def on_belief(self, msg: BeliefState) -> None:
         self._belief = msg
@@ -303,17 +371,22 @@ class LocalPlannerNode(HimosNode):
         self._odom = msg
         self._try_step()
 
-    def _try_step(self) -> None:
+    def _try_step(self, resend: bool = True) -> None:
+        """Plan the step of the latest update once everything it needs is here; ``resend``: an
+        update seen again (belief or odometry, the simulator's resend) is answered with the same
+        command - a fleet's intents and poses only complete an update, they never resend one."""
         if self._belief is None or self._odom is None:
             return
         t = from_time(self._belief.header.stamp)
         if from_time(self._odom.header.stamp) != t:
             return
         if t <= self._last_t:
-            if t == self._last_t and self._last_cmd is not None and self.mode == "lockstep":
+            if resend and t == self._last_t and self._last_cmd is not None and self.mode == "lockstep":
                 self.pub_cmd.publish(self._last_cmd)   # a resend: the same answer, not a new plan
                 self.graph.answered(t)
             return
+        if self.team is not None and t < self.budget - 1e-9 and not self.team.ready(t):
+            return      # the vehicles before this one have not planned this step yet (TeamView)
         self._last_t = t
         if t >= self.budget - 1e-9:
             self.graph.answered(t)
@@ -326,20 +399,29 @@ class LocalPlannerNode(HimosNode):
             self.get_logger().warning(f"rejected update at t = {t:.1f} s: {exc}; holding still")
             self.guard.zero_sent(f"rejected update: {exc}")
             self._zeros.add()
+            self._publish_intent(t, ())
             self._send(t, np.zeros(3))
             return
         if not self._started:
             truth = self.world if self.planner.needs_ground_truth else None
             self.planner.reset(MissionContext(self.world.grid, self.params, pose, self.budget, self.seed, truth=truth))
+            if self.team is not None:
+                self.team.link(lambda: self._t_step, service=self.backend if self.planner_name == "himos" else None)
             self._started = True
         if self.mode == "realtime":
             self._realtime_update(t, pose, belief)
             return
         self.graph.busy(f"planning t = {t:.1f} s")
         k = int(round(t / self.params.vehicle.dt))
+        n_visits = 0
+        if self.team is not None:
+            self.team.catch_up(t)
+            self._t_step, n_visits = t, len(self.team.visits)
         u, why = self.guard.command(lambda: self.planner.control(t, pose, belief), k)
         if why is not None:
             self._zero_commanded(t, why)
+        if self.team is not None:
+            self._publish_intent(t, self.team.visits[n_visits:])
         self._send(t, u)
         self.steps += 1
         self._publish_planner_state(t, pose)
@@ -355,7 +437,7 @@ class LocalPlannerNode(HimosNode):
     def _publish_cmd(self, t: float, u: np.ndarray) -> None:
         cmd = TwistStamped()
         cmd.header.stamp = to_time(t)
-        cmd.header.frame_id = "base_link"
+        cmd.header.frame_id = self.frame(BASE_FRAME)
         cmd.twist.linear.x, cmd.twist.linear.y, cmd.twist.angular.z = float(u[0]), float(u[1]), float(u[2])
         self.pub_cmd.publish(cmd)
         self._last_cmd = cmd
@@ -423,12 +505,12 @@ class LocalPlannerNode(HimosNode):
         s = self.params.sensors
         for mid, (ns, sensor, col) in enumerate([("fls_sector", s.fls, _color(0.2, 0.6, 1.0, 0.8)),
                                                  ("flc_sector", s.flc, _color(1.0, 0.85, 0.1, 0.9))]):
-            m = marker(mid, ns, Marker.LINE_STRIP, col, frame=ns.split("_")[0])
+            m = marker(mid, ns, Marker.LINE_STRIP, col, frame=self.frame(ns.split("_")[0]))
             angles = np.linspace(-sensor.half_fov, sensor.half_fov, 16)
             pts = [(0.0, 0.0)] + [(sensor.range * math.cos(a), sensor.range * math.sin(a)) for a in angles] + [(0.0, 0.0)]
             m.points = [Point(x=float(x), y=float(y)) for x, y in pts]
             out.markers.append(m)
-        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0), frame=BASE_FRAME)
+        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0), frame=self.frame(BASE_FRAME))
         h = s.dlc.side / 2
         m.points = [Point(x=a, y=b) for a, b in [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]]
         out.markers.append(m)

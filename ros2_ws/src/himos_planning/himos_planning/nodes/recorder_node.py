@@ -1,6 +1,7 @@
 """``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
 
-Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED),
+Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED; for a
+fleet, ``vehicles`` = its namespaces, the shared ones at the root and each vehicle's under its namespace),
 ``max_bag_duration`` (s of mission time per file, rosbag2's ``--max-bag-duration``; 0 = one file).
 
 Start-up handshake: the recorder announces every topic it records on the graph-state topic
@@ -76,8 +77,17 @@ class RecorderNode(HimosNode):
                                  f"got {max_bag_duration!r}")
         if not bag:
             raise ParameterError("parameter 'bag' (output folder) is required")
-        wanted = [t for t in self.get_parameter("topics").value if t] or list(RECORDED)
-        known = {**RECORDED, **OPTIONAL}
+        self.declare_parameter("vehicles", [""])
+        # A fleet (issue 38): the shared topics once, at the root, and every vehicle's own under its
+        # namespace (/auv0/himos/odom, ...); ``root`` names each by its topic-table entry.
+        fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
+        self._root = {t: t for t in {**RECORDED, **OPTIONAL}}
+        for ns in fleet:
+            self._root.update({T.BY_NAME[t].under(ns): t for t in {**RECORDED, **OPTIONAL} if t not in T.FLEET_SHARED})
+        default = list(RECORDED) if not fleet else \
+            [t for t in RECORDED if t in T.FLEET_SHARED] + [n for n, t in self._root.items() if n != t and t in RECORDED]
+        wanted = [t for t in self.get_parameter("topics").value if t] or default
+        known = {name: {**RECORDED, **OPTIONAL}[root] for name, root in self._root.items()}
         unknown = [t for t in wanted if t not in known]
         if unknown:
             raise ParameterError(f"cannot record unknown topic {unknown[0]} (known: {', '.join(known)})")
@@ -101,7 +111,7 @@ class RecorderNode(HimosNode):
         # the topic resolves to in this node's namespace (/auv1/himos/odom under /auv1).
         self._resolved = {t: self.resolve_topic_name(t.lstrip("/")) for t in wanted}
         for topic in wanted:
-            self.writer.add_topic(self._resolved[topic], known[topic], T.BY_NAME[topic].offered_qos)
+            self.writer.add_topic(self._resolved[topic], known[topic], T.BY_NAME[self._root[topic]].offered_qos)
             self._subscribe(topic)
         self.graph = GraphMember(self, wanted, {})
         self.messages = 0
@@ -115,7 +125,7 @@ class RecorderNode(HimosNode):
     def _subscribe(self, topic: str) -> None:
         msgtype = self._known[topic]
         # Transient-local where the publisher is, to also catch what was latched before we joined.
-        durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in _LATCHED_TOPICS else DurabilityPolicy.VOLATILE
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if self._root[topic] in _LATCHED_TOPICS else DurabilityPolicy.VOLATILE
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
         self._subs[topic] = self.create_subscription(_import(msgtype), topic.lstrip("/"),
                                                      self._callback(topic, msgtype), qos, raw=True)

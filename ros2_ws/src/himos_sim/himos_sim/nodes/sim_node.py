@@ -80,7 +80,48 @@ OBSERVATION_TOPICS = (T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name)
 UPDATE_CHAIN = ("belief_mapper", "local_planner")
 
 
-class SimNode(HimosNode):
+class WorldNode(HimosNode):
+    """What the simulators of one vehicle and of a fleet (fleet_sim_node.py) share: the map's
+    earth -> map, and the start of t = 0 once the graph has announced and matched (lockstep.py).
+    A subclass has ``world``, ``mode``, ``stall_report``, ``start_blockers()``, ``publish_update()``
+    and ``_watchdog()``."""
+
+    def _earth_pose(self):
+        """(translation, quaternion) of the map frame in ECEF for a map with an earth block, else None."""
+        earth = self.world.meta.get("earth")
+        if earth is None:
+            return None
+        from himos_sim.world.georef import GeorefError, earth_transform
+
+        try:
+            tf = earth_transform(earth.epsg, earth.easting, earth.northing)
+        except GeorefError as exc:
+            raise ParameterError(f"map {self.world.meta.get('path', self.world.name)}: earth: {exc}") from None
+        self.get_logger().info(f"earth -> map: EPSG:{earth.epsg} E {earth.easting:.2f} N {earth.northing:.2f} "
+                               f"(lat {tf.lat:.7f}, lon {tf.lon:.7f}, grid convergence {tf.convergence_deg:.4f} deg)")
+        return tf.translation, tf.quaternion
+
+    def on_graph_state(self, msg: NodeState) -> None:
+        self._graph[msg.node] = msg
+        self._graph_at[msg.node] = time.monotonic()
+
+    def _first_update(self) -> None:
+        blockers = self.start_blockers()
+        if blockers:
+            waited = time.monotonic() - self._t_created
+            if waited - self._reported_at >= self.stall_report:
+                self._reported_at = waited
+                self.get_logger().warning(f"not starting after {waited:.0f} s: {'; '.join(blockers)}")
+            return
+        self._start_timer.cancel()
+        self.started = True
+        self.get_logger().info("every node announced and matched: mission starts")
+        self.publish_update()
+        if self.mode == "lockstep":
+            self._watch = self.create_timer(0.25, self._watchdog, clock=steady_clock())
+
+
+class SimNode(WorldNode):
     def __init__(self, **kwargs):
         super().__init__("himos_sim", **kwargs)
         self.declare_parameter("map", "easy_01")
@@ -172,45 +213,10 @@ class SimNode(HimosNode):
         self._watch = None
         self.diagnostics = NodeDiagnostics(self, self.health)
 
-    def _earth_pose(self):
-        """(translation, quaternion) of the map frame in ECEF for a map with an earth block, else None."""
-        earth = self.world.meta.get("earth")
-        if earth is None:
-            return None
-        from himos_sim.world.georef import GeorefError, earth_transform
-
-        try:
-            tf = earth_transform(earth.epsg, earth.easting, earth.northing)
-        except GeorefError as exc:
-            raise ParameterError(f"map {self.world.meta.get('path', self.world.name)}: earth: {exc}") from None
-        self.get_logger().info(f"earth -> map: EPSG:{earth.epsg} E {earth.easting:.2f} N {earth.northing:.2f} "
-                               f"(lat {tf.lat:.7f}, lon {tf.lon:.7f}, grid convergence {tf.convergence_deg:.4f} deg)")
-        return tf.translation, tf.quaternion
-
-    # -- start-up ----------------------------------------------------------------------------
-    def on_graph_state(self, msg: NodeState) -> None:
-        self._graph[msg.node] = msg
-        self._graph_at[msg.node] = time.monotonic()
-
     def start_blockers(self) -> list[str]:
         """What still keeps t = 0 from starting (himos_core/ros/lockstep.py); [] once all is matched."""
         own = {t: int(p.get_subscription_count()) for t, p in self._own_writers.items()}
         return start_blockers(self._graph, self.wait_for, [T.CMD_VEL.name], own, self.get_name())
-
-    def _first_update(self) -> None:
-        blockers = self.start_blockers()
-        if blockers:
-            waited = time.monotonic() - self._t_created
-            if waited - self._reported_at >= self.stall_report:
-                self._reported_at = waited
-                self.get_logger().warning(f"not starting after {waited:.0f} s: {'; '.join(blockers)}")
-            return
-        self._start_timer.cancel()
-        self.started = True
-        self.get_logger().info("every node announced and matched: mission starts")
-        self.publish_update()
-        if self.mode == "lockstep":
-            self._watch = self.create_timer(0.25, self._watchdog, clock=steady_clock())
 
     # -- publishing --------------------------------------------------------------------------
     def publish_update(self) -> None:

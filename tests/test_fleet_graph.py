@@ -1,0 +1,166 @@
+"""A fleet through the node graph (issue 38): N vehicles under /auv0, /auv1, ... with one
+simulator and one belief mapper at the root; a 2-vehicle lockstep mission equals the batch fleet
+run (himos_sim/runner/fleet.py) bit for bit, allocation and separation included."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
+
+from himos_core.params import load_params  # noqa: E402
+from himos_core.ros import topics as T  # noqa: E402
+from himos_core.world.catalogue import resolve_map_path  # noqa: E402
+from himos_core.world.map_io import load_map  # noqa: E402
+from himos_planning.fleet import Intent, TeamView, taken_from  # noqa: E402
+from himos_planning.planners import make_planner  # noqa: E402
+from himos_sim.mission_graph import fleet_graph  # noqa: E402
+from himos_sim.nodes.composed import run_composed_fleet  # noqa: E402
+from himos_sim.runner.fleet import run_fleet  # noqa: E402
+
+# Two vehicles 6 m apart, heading the same way from the map's south-west corner: they want the
+# same regions, so the allocation decides (in batch, without it vehicle 0's path differs from
+# step 5 and vehicle 1's from step 1, and the team samples 12 instead of 4 in 20 s), and the
+# separation constraint is in every local plan.
+STARTS = [(3.0, 3.0, 0.7853981633974483), (3.0, 9.0, 0.7853981633974483)]
+
+
+@pytest.fixture(scope="module")
+def deterministic_params(tmp_path_factory) -> str:
+    """Wall-clock caps that never bind, so timing cannot change a decision."""
+    path = tmp_path_factory.mktemp("params") / "deterministic.yaml"
+    path.write_text(yaml.safe_dump({"local_planner": {"max_wall_time": 60.0},
+                                    "global_planner": {"ils_time_cap": 60.0}}))
+    return str(path)
+
+
+def test_the_fleet_graph_puts_each_vehicle_under_its_namespace_and_shares_the_rest():
+    graph = fleet_graph(planner="himos", map_path="easy_01", starts=STARTS, budget=10.0, seed=0)
+    by = {(s.namespace, s.name): s for s in graph}
+    assert set(by) == {("", "himos_sim"), ("", "belief_mapper"), ("/auv0", "global_planner"),
+                       ("/auv0", "local_planner"), ("/auv1", "global_planner"), ("/auv1", "local_planner")}
+    sim = by[("", "himos_sim")]
+    assert sim.executable == "himos_fleet_sim_node" and sim.params["vehicles"] == ["auv0", "auv1"]
+    assert sim.params["wait_for_nodes"] == ["belief_mapper", "auv0/global_planner", "auv0/local_planner",
+                                            "auv1/global_planner", "auv1/local_planner"]
+    lp1 = by[("/auv1", "local_planner")]
+    assert lp1.params["vehicle_index"] == 1 and lp1.params["mode"] == "lockstep"
+    # the shared topics are remapped to the root; the vehicle's own stay under its namespace
+    assert ("himos/belief/state", "/himos/belief/state") in lp1.remaps
+    assert ("himos/fleet/intent", "/himos/fleet/intent") in lp1.remaps
+    assert not any(src == T.CMD_VEL.rel or src == T.ODOM.rel for src, _ in lp1.remaps)
+    assert lp1.ros_args[:2] == ["-r", "__ns:=/auv1"]
+
+
+def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_batch_order():
+    view = TeamView(k=1, n=3, route_discount=0.5, dt=0.5, planner=None)
+    assert view.needed(0.0) == {0: 0.0}                        # vehicle 2 has not flown a step yet
+    assert view.needed(1.0) == {0: 1.0, 2: 0.5}
+    for j in (0, 2):
+        view.add_pose(j, 1.0, [float(j), 0.0, 0.0])
+    view.add_intent(Intent(2, 0.5, None, new_visits=((7, np.array([1.0, 1.0])),)))
+    assert not view.ready(1.0)                                  # vehicle 0's step 1.0 is missing
+    d0 = type("D", (), {"exhausted": False, "v_next_id": 4, "route_ids": np.array([5, 6])})()
+    view.add_intent(Intent(0, 1.0, d0, 1.0, np.array([[0.0, 0.0], [0.5, 0.0]]),
+                           new_visits=((3, np.array([0.0, 0.0])),)))
+    assert view.ready(1.0)
+    view.catch_up(1.0)
+    view.catch_up(1.0)                                          # idempotent
+    assert [i for i, _ in view.visits] == [7, 3]                # vehicle 2's step 0.5 before vehicle 0's 1.0
+    ids, f = view.taken(1.0)
+    assert ids.tolist() == [4, 5, 6] and f.tolist() == [0.0, 0.5, 0.5]
+    assert taken_from([d0, None, None], 0, 0.5)[0].size == 0    # a vehicle never takes its own
+    others = view.others(1.0, 3)
+    assert others.shape == (2, 3, 2)
+    assert others[0].tolist() == [[0.5, 0.0]] * 3               # vehicle 0's plan, its last state held
+    assert others[1].tolist() == [[2.0, 0.0]] * 3               # vehicle 2: no plan yet, its pose held
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("planner", ["himos", "mcts_cheap"])
+def test_a_two_vehicle_lockstep_graph_mission_equals_the_batch_fleet_run(planner, deterministic_params):
+    budget = 20.0
+    world = load_map(resolve_map_path("easy_01"))
+    params = load_params(deterministic_params)
+    batch = run_fleet(world, [make_planner(planner) for _ in STARTS], STARTS, budget, 0, params)
+    graph = run_composed_fleet("easy_01", STARTS, budget, 0, planner=planner, params_file=deterministic_params,
+                               timeout=500)
+    assert graph["timeline"] == batch.timeline                 # the team's count, step by step
+    for k, v in enumerate(batch.per_vehicle):
+        assert graph["trajectories"][k] == v["trajectory"], f"vehicle {k}"
+    assert graph["sampled"] == batch.sampled
+    assert math.isclose(graph["min_separation_m"], batch.min_separation_m, abs_tol=1e-6)
+    assert len(graph["trajectories"][0]) == int(budget / params.vehicle.dt) + 1
+    if planner == "himos":
+        # the global planner services were asked with the other vehicle's intent: allocation acted
+        gps = [n for name, n in graph["nodes"].items() if name.endswith("/global_planner")]
+        assert len(gps) == 2 and all(gp.taken_requests > 0 for gp in gps), [gp.taken_requests for gp in gps]
+
+
+def _bag_topics(bag) -> dict:
+    from mcap.reader import make_reader
+
+    counts: dict = {}
+    for path in sorted(bag.glob("*.mcap")):
+        with open(path, "rb") as fh:
+            for _, channel, _ in make_reader(fh).iter_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namespace(tmp_path, deterministic_params):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    himos = Path(sys.executable).parent / "himos"
+    starts = ";".join(",".join(repr(v) for v in s) for s in STARTS)
+    common = ["--vehicles", "2", "--starts", starts, "--planner", "himos", "--map", "easy_01", "--budget", "15",
+              "--params", deterministic_params]
+    run = subprocess.run([str(himos), "mission", *common, "--bag", str(tmp_path / "bag"), "--timeout", "400"],
+                         capture_output=True, text=True, timeout=500)
+    assert run.returncode == 0, run.stderr[-2000:]
+    batch = subprocess.run([str(himos), "run", *common, "--out", str(tmp_path / "batch.json")],
+                           capture_output=True, text=True, timeout=300)
+    assert batch.returncode == 0, batch.stderr[-2000:]
+    record = json.loads((tmp_path / "batch.json").read_text())
+    line = run.stdout.strip().splitlines()[-2]
+    assert line.startswith("2 x himos on easy_01: team sampled "), run.stdout
+    assert f"team sampled {record['sampled']} / {record['total_targets']}" in line     # the graph is the batch run
+    assert f"min separation {record['min_separation_m']:.2f} m" in line
+    counts = _bag_topics(tmp_path / "bag")
+    steps = 15 * 2 + 1
+    for ns in ("auv0", "auv1"):
+        assert counts[f"/{ns}/himos/odom"] == steps and counts[f"/{ns}/himos/dlc"] == steps
+        assert counts[f"/{ns}/himos/cmd_vel"] >= steps - 1 and counts[f"/{ns}/himos/local/plan"] > 0
+    assert counts["/clock"] == steps and counts["/himos/fleet/intent"] == 2 * (steps - 1)
+    assert counts["/himos/belief/substrate"] > 0 and "/himos/odom" not in counts
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    (["--vehicles", "2", "--starts", "3,3,0;4,3,0"], "closer than fleet.d_sep"),
+    (["--vehicles", "5"], "corner start poses"),
+    (["--vehicles", "2", "--mode", "realtime"], "lockstep only"),
+    (["--vehicles", "2", "--namespace", "auv7"], "no --namespace"),
+    (["--vehicles", "3", "--starts", "3,3,0;10,3,0"], "--starts gives 2 poses"),
+])
+def test_a_bad_fleet_mission_is_one_line_before_any_node_starts(tmp_path, extra, fragment):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    himos = Path(sys.executable).parent / "himos"
+    run = subprocess.run([str(himos), "mission", "--map", "easy_01", "--budget", "5", *extra,
+                          "--log-dir", str(tmp_path / "logs")], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and fragment in run.stderr, run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1, run.stderr
+    assert not (tmp_path / "logs" / "pids.json").exists()
