@@ -20,7 +20,7 @@ demo: setup
 test: setup
 	@bash scripts/run_tests.sh
 
-# The committed reference results (README "Reference results"): hours on 2 cores, resumable -
+# The committed compact-suite reference (docs/experiments.md, "Smoke-scale reference"): hours on 2 cores, resumable -
 # rerunning continues where an interrupted run stopped.
 reference: setup
 	@$(VENV)/bin/himos bench --reference

@@ -88,7 +88,7 @@ class LoadSampler:
 
 def deterministic_params(folder: Path) -> Path:
     """A parameter file whose wall-clock solver caps never bind: both planners then stop on
-    counted work alone, so a mission repeats exactly under any load (README, "Time").  With the
+    counted work alone, so a mission repeats exactly under any load (docs/architecture.md, "Time").  With the
     shipped 3 s net, a solve starved by the load can stop at another iterate in the batch run
     than in the node graph, and the two runs then differ for a reason that is not the graph's."""
     import yaml

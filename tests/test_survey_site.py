@@ -1,4 +1,4 @@
-"""A mission on an imported survey site (issue 27): the README's worked example, raster to mission.
+"""A mission on an imported survey site (issue 27): docs/survey-site.md's worked example, raster to mission.
 
 The example site (himos_sim.world.example_site: a 40 m x 30 m classified GeoTIFF in UTM 55S and its
 colony points as GeoJSON) is imported with `himos maps import`, flown by HIMoS with `himos run`, and

@@ -3,7 +3,7 @@ turn a :class:`Health` into a ``diagnostic_msgs/DiagnosticStatus`` (himos_core/r
 
 A node collects its figures once a second into a :class:`Health`: every figure becomes a key
 value, and a figure that crosses one of its node's :data:`LIMITS` raises the level to WARN or
-ERROR and adds a phrase to the message.  The limits (README, "Running on a vehicle"):
+ERROR and adds a phrase to the message.  The limits (docs/vehicle.md, "Diagnostics"):
 
 ======================  ===========================  =========  ==========  =====================================
 node                    figure                       WARN       ERROR       why

@@ -205,7 +205,7 @@ def test_prior_route_respects_the_budget_and_uses_the_true_density():
 
 def test_with_prior_leaves_route_nodes_in_route_order_at_the_tuned_weight():
     # At the parameter file's (tuned) terminal weight many directives end by timeout (35 % on the
-    # tuning maps, README departures); the follower must still leave the route in its order.
+    # tuning maps, docs/planners.md departures); the follower must still leave the route in its order.
     world = _reef(20.0, seed=2)
     params = dataclasses.replace(PARAMS, with_prior=dataclasses.replace(PARAMS.with_prior, time_limit_s=1.0))
     planner = WithPriorPlanner()

@@ -324,7 +324,7 @@ class MissionControl:
         if claim and "ROS_DOMAIN_ID" not in self.env:
             from himos_core.ros.env import claim_domain
 
-            # Each mission of `himos mission` runs in a ROS domain of its own (README).
+            # Each mission of `himos mission` runs in a ROS domain of its own (docs/bags.md).
             self.env["ROS_DOMAIN_ID"] = str(claim_domain())
         self.namespace = namespace
         self.follower = Follower(namespace, self.env)

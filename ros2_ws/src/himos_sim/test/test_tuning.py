@@ -166,7 +166,7 @@ def test_the_summary_breaks_directives_down_by_level_with_the_reach_bound_tightn
 
 
 def test_the_t_local_pairing_file_pairs_paper_against_dynamics_on_24_runs():
-    """Issue 26, item 2: himos_core/config/t_local_dynamics.yaml, the measurement the README names."""
+    """Issue 26, item 2: himos_core/config/t_local_dynamics.yaml, the measurement docs/planners.md names."""
     plan = tuning.load_tuning(tuning.default_path().with_name("t_local_dynamics.yaml"))
     assert plan.candidates == {"himos": ((), (("global_planner.t_local_mode", "dynamics"),))}
     assert plan.budget_s == 2000.0 and plan.starts == (0, 1, 2, 3) and len(plan.maps) == 6

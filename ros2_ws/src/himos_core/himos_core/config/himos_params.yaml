@@ -116,7 +116,7 @@ local_planner:              # Sec. V; the receding-horizon NLP
   #   w =  3: 0.613, +0.093 [-0.044, +0.230], 4/0/2, 22.9 %
   #   w =  1: 0.668, +0.148 [+0.013, +0.284], 5/0/1, 35.3 %   <- chosen
   # The weaker pull lets the local planner finish sampling the coral around it before the next
-  # region; it misses issue 15's aim of < 10 % timeouts, which only w = 10 met (README, departures).
+  # region; it misses issue 15's aim of < 10 % timeouts, which only w = 10 met (docs/planners.md, departures).
   w_energy: 0.1
   w_jerk: 0.1
   w_terminal: 1.0

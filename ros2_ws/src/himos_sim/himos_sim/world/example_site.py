@@ -1,5 +1,5 @@
-"""A small survey site as a benthic team would hand it over: the worked example of the README's
-"Your own survey site" and the tests' input for ``himos maps import``.
+"""A small survey site as a benthic team would hand it over: the worked example of
+docs/survey-site.md and the tests' input for ``himos maps import``.
 
     python -m himos_sim.world.example_site DIR
 
