@@ -10,6 +10,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/launch", ["launch/himos_mission.launch.py"]),
+        # The RViz2 config and the Foxglove layout (himos_sim/views.py, docs/views.md)
+        ("share/" + package_name + "/config", ["config/himos.rviz", "config/himos.foxglove.json"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -37,6 +37,18 @@ def _params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _views(args: argparse.Namespace) -> int:
+    from himos_sim.views import CONFIGS, config_path
+
+    try:
+        for kind in ([args.kind] if args.kind else sorted(CONFIGS)):
+            print(config_path(kind) if args.kind else f"{kind:9s} {config_path(kind)}")
+    except FileNotFoundError as exc:
+        print(f"himos views: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="himos", description="HIMoS: hierarchical informative multi-modal search")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -49,6 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", default="", help="parameter file (default: the shipped one)")
     p.add_argument("--ros-file", default=None, metavar="YAML", help="write a ROS 2 params file for every node")
     p.set_defaults(func=_params)
+
+    p = sub.add_parser("views", help="where the RViz2 config and the Foxglove layout are (docs/views.md); "
+                       "e.g. rviz2 -d $(himos views rviz)")
+    p.add_argument("kind", nargs="?", choices=["rviz", "foxglove"], help="print this one's path only")
+    p.set_defaults(func=_views)
 
     from himos_sim import launcher
     from himos_sim.experiments import evaluate, replay

@@ -12,7 +12,8 @@ exits 1.  SIGINT, SIGTERM and SIGHUP stop the graph in the same order, and the l
 128 + the signal's number, saying why; if the launcher itself dies, SIGKILL included, every node
 notices within a second and stops by itself (himos_core/ros/common.py).  ``--serve`` serves the
 ``himos_msgs/action/Survey`` action instead: each goal is a mission flown by the same code
-(himos_sim/mission_control.py, the one home of mission control).
+(himos_sim/mission_control.py, the one home of mission control).  ``--rviz`` opens RViz2 with
+himos_sim's config on the mission (himos_sim/views.py, docs/views.md), as a child ended at shutdown.
 
 Each mission runs in a ROS domain of its own (``ROS_DOMAIN_ID``, unless set, claimed with
 :func:`himos_core.ros.env.claim_domain` for the launcher's lifetime, so no other mission or test
@@ -31,6 +32,7 @@ from pathlib import Path
 
 from himos_core import numerics
 from himos_core.ros.common import StopRequest, install_stop_handlers
+from himos_sim import views
 from himos_sim.mission_control import (FOLLOWER, MAX_RESTARTS, RESTARTABLE, STOP_ORDER, Mission,  # noqa: F401
                                        MissionControl, MissionSpec, Outcome, exit_code)
 from himos_sim.mission_graph import graph_namespace
@@ -98,6 +100,8 @@ def add_subcommand(sub) -> None:
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
                    "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
+    p.add_argument("--rviz", action="store_true", help="open RViz2 on the mission with himos_sim's config "
+                   "(config/himos.rviz; needs rviz2 on PATH, else says how to view the bag in Foxglove)")
     numerics.add_argument(p)
     p.set_defaults(func=main)
 
@@ -120,7 +124,7 @@ def main(args: argparse.Namespace) -> int:
                        mode=args.mode, params_file=args.params or "", bag=str(args.bag) if args.bag else None,
                        log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace)
     if args.serve:
-        return serve(spec, Path(args.bag or "out/survey"), stop)
+        return serve(spec, Path(args.bag or "out/survey"), stop, rviz=args.rviz)
     try:
         from himos_sim.mission_control import prepare
 
@@ -129,10 +133,14 @@ def main(args: argparse.Namespace) -> int:
         print(f"himos mission: {exc}", file=sys.stderr)
         return 2
     control = MissionControl(args.namespace)
+    viewer = None
     try:
+        if args.rviz:                 # in the mission's ROS domain (control.env), on the graph's namespace
+            viewer = views.start_rviz(control.env, args.namespace, spec.logs)
         out = control.run(spec, stop, feedback=_progress(args.budget), feedback_period=0.0,
                           log=lambda line: print(line, file=sys.stderr, flush=True))
     finally:
+        views.stop_rviz(viewer)
         control.close()
     return report(out, args, spec)
 
@@ -182,15 +190,18 @@ def report(out: Outcome, args, spec: MissionSpec) -> int:
     return rc
 
 
-def serve(template: MissionSpec, bag_root: Path, stop: StopRequest) -> int:
+def serve(template: MissionSpec, bag_root: Path, stop: StopRequest, rviz: bool = False) -> int:
     """``himos mission --serve``: the Survey action until a stop signal (a running goal is then
-    stopped in order and gets its result, CANCELED); exit code 128 + the signal's number."""
+    stopped in order and gets its result, CANCELED); exit code 128 + the signal's number.  With
+    ``rviz``, one RViz2 follows every goal's mission."""
     from himos_core.ros import topics as T
     from himos_sim.mission_control import SurveyServer
 
     control = MissionControl(template.namespace, claim=False)
-    server = None
+    server = viewer = None
     try:
+        if rviz:
+            viewer = views.start_rviz(control.env, template.namespace, Path(template.log_dir or bag_root))
         server = SurveyServer(control, template, bag_root, stop)
         name = T.SURVEY.under(graph_namespace(template.namespace)[0] or "/")
         print(f"himos mission: serving {name} (himos_msgs/action/Survey): {template.planner} on {template.map}, "
@@ -205,5 +216,6 @@ def serve(template: MissionSpec, bag_root: Path, stop: StopRequest) -> int:
     finally:
         if server is not None:
             server.destroy()
+        views.stop_rviz(viewer)
         control.close()
     return 128 + stop.signal if stop.signal else 0
