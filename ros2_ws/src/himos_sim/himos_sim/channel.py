@@ -23,7 +23,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["ChannelPreset", "PRESETS", "AcousticChannel", "Delivery", "preset"]
+__all__ = ["ChannelPreset", "PRESETS", "AcousticChannel", "Delivery", "parse_channel", "preset"]
+
+#: Fleet runs name the channel by preset, optionally with a frame loss: ``micromodem``, ``micromodem:0.3``.
 
 
 @dataclass(frozen=True)
@@ -98,3 +100,43 @@ class AcousticChannel:
             return Delivery(t, None, "lost")
         delay = 0.0 if math.isinf(self.p.sound_speed) else range_m / self.p.sound_speed
         return Delivery(t, start + wire + delay, "delivered")
+
+    def free_at(self, link) -> float:
+        """When ``link`` has sent every frame queued on it."""
+        return self._busy_until.get(link, -math.inf)
+
+    def broadcast(self, link, t: float, ranges_m, n_bytes: int) -> list[Delivery]:
+        """One frame on ``link`` heard by several receivers (an acoustic modem broadcasts): on the
+        wire once, then per receiver (at ``ranges_m``) refused out of range, delayed and lost
+        independently (one draw per receiver, whatever its range, so the stream of draws does not
+        depend on the geometry)."""
+        if n_bytes > self.p.frame_bytes:
+            raise ValueError(f"a frame holds at most {self.p.frame_bytes} bytes, got {n_bytes}")
+        wire = 0.0 if math.isinf(self.p.bit_rate) else 8.0 * n_bytes / self.p.bit_rate
+        start = max(float(t), self._busy_until.get(link, -math.inf))
+        self._busy_until[link] = start + wire
+        out = []
+        for r in ranges_m:
+            self.sent += 1
+            lost = bool(self.rng.random() < self.p.loss)
+            if not r <= self.p.range_m:
+                self.out_of_range += 1
+                out.append(Delivery(t, None, "out_of_range"))
+            elif lost:
+                self.lost += 1
+                out.append(Delivery(t, None, "lost"))
+            else:
+                delay = 0.0 if math.isinf(self.p.sound_speed) else r / self.p.sound_speed
+                out.append(Delivery(t, start + wire + delay, "delivered"))
+        return out
+
+
+def parse_channel(spec: str) -> ChannelPreset:
+    """``micromodem`` or ``micromodem:0.3`` (a preset with another frame loss); one line if bad."""
+    name, _, loss = str(spec).partition(":")
+    try:
+        return preset(name, float(loss) if loss else None)
+    except ValueError as exc:
+        if loss and "could not convert" in str(exc):
+            raise ValueError(f"channel '{spec}': the loss after ':' must be a number in [0, 1)") from None
+        raise

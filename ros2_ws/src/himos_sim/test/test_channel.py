@@ -91,3 +91,78 @@ def test_summaries_merge_once_each_in_any_order_and_match_the_belief_where_nothi
     assert all(s.n_bytes() == 8 + (4 if s.modality == "dlc" else 6) * s.cells.size for s in summaries[:6])
     with pytest.raises(ValueError, match="unknown modality 'sonar'"):
         a.apply(EvidenceSummary(1, 0, "sonar", np.zeros(0, np.int64), np.zeros(0)))
+
+
+def test_a_broadcast_is_on_the_wire_once_and_lost_per_receiver():
+    ch = AcousticChannel(preset("micromodem", loss=0.0), seed=0)
+    got = ch.broadcast("auv0", 4.0, [15.0, 30.0, 2500.0], 64)
+    assert [d.fate for d in got] == ["delivered", "delivered", "out_of_range"]
+    assert got[0].arrive_t == pytest.approx(6.01) and got[1].arrive_t == pytest.approx(6.02)
+    assert ch.free_at("auv0") == pytest.approx(6.0)             # 2 s on the wire for all receivers
+    lossy = AcousticChannel(preset("micromodem", loss=0.5), seed=3)
+    fates = [d.fate for t in range(2000) for d in lossy.broadcast("a", 2.0 * t, [10.0, 10.0], 8)]
+    pairs = list(zip(fates[::2], fates[1::2]))
+    assert 0.45 < sum(a != b for a, b in pairs) / len(pairs) < 0.55  # independent: P(differ) = 0.5 (sd 0.011)
+    from himos_sim.channel import parse_channel
+    assert parse_channel("micromodem:0.3").loss == 0.3 and parse_channel("ideal").name == "ideal"
+    with pytest.raises(ValueError, match="the loss after ':' must be a number"):
+        parse_channel("micromodem:lots")
+
+
+def test_the_merged_belief_is_the_own_one_plus_what_was_heard():
+    from himos_planning.belief.evidence import chunk, merged_belief
+
+    world, belief, ups = _updates(20)
+    pb = P.belief
+    l0 = math.log(pb.prior / (1 - pb.prior))
+    empty = EvidenceLedger(world.grid.size, l0, pb.l_min, pb.l_max)
+    alone = merged_belief(belief, empty)
+    assert np.array_equal(alone.l_s, belief.l_s) and np.array_equal(alone.l_c, belief.l_c)
+    assert np.array_equal(alone.dlc_covered, belief.dlc_covered)
+    # another vehicle's DLC summary, cut to 64-byte frames: its cells are known, sampled or not
+    other = Belief(world.grid, P.belief, fls_model(P), flc_model(P))
+    remote = EvidenceLedger(world.grid.size, l0, pb.l_min, pb.l_max)
+    dlc = summarise_update(1, 0, ups[5], other)[2]
+    pieces = chunk(dlc, 64, 100)
+    assert len(pieces) == -(-dlc.cells.size // 14) and all(p.n_bytes() <= 64 for p in pieces)
+    assert [p.seq for p in pieces] == list(range(100, 100 + len(pieces)))
+    fresh = Belief(world.grid, P.belief, fls_model(P), flc_model(P))
+    for p in pieces:
+        remote.apply(p)
+    view = merged_belief(fresh, remote)
+    assert view.dlc_covered[dlc.cells].all() and not fresh.dlc_covered.any()
+    assert np.all(view.l_c[dlc.cells] == np.where(dlc.values, pb.l_max, pb.l_min).astype(np.float32))
+
+
+def test_a_fleet_over_the_channel_repeats_from_its_seed_and_carries_what_the_preset_allows():
+    from himos_planning.planners import make_planner
+    from himos_sim.runner.fleet import run_fleet
+
+    world = load_map(suite_map_path("easy_01"))
+    starts = [(3.0, 3.0, 0.7853981633974483), (47.0, 3.0, 2.356194490192345)]
+    runs = [run_fleet(world, [make_planner("boustrophedon") for _ in starts], starts, 60.0, 2, P, mode="channel",
+                      channel=preset("micromodem", loss=0.3)) for _ in range(2)]
+    a, b = runs
+    assert a.timeline == b.timeline and a.channel == b.channel        # repeats, loss draws included
+    c = a.channel
+    # 256 bit/s: each of the 2 links puts at most 32 bytes a second on the wire (and one frame more)
+    assert 2 * 55 * 32 <= c["bytes_sent"] <= 2 * (60 * 32 + 64) and c["receptions"] == c["frames_sent"]
+    assert 0.1 < c["lost"] / c["receptions"] < 0.5 and c["dropped_from_queue"] > 1000
+    ideal = run_fleet(world, [make_planner("boustrophedon") for _ in starts], starts, 60.0, 2, P, mode="channel",
+                      channel=preset("ideal"))
+    assert ideal.channel["lost"] == 0 and ideal.channel["dropped_from_queue"] == 0
+    assert ideal.timeline == a.timeline            # Boustrophedon ignores the belief: the same sweep either way
+    with pytest.raises(ValueError, match="needs a channel"):
+        run_fleet(world, [make_planner("boustrophedon") for _ in starts], starts, 10.0, 2, P, mode="channel")
+
+
+def test_the_cli_refuses_an_unknown_channel_and_a_channel_without_its_mode_in_one_line(capsys):
+    from himos_sim.cli import main as himos
+
+    base = ["run", "--planner", "boustrophedon", "--map", "easy_01", "--vehicles", "2", "--budget", "5"]
+    assert himos(base + ["--fleet-mode", "channel", "--channel", "unetstack"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown channel preset 'unetstack'" in err[0]
+    assert himos(base + ["--channel", "ideal"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--channel is the link of --fleet-mode channel" in err[0]

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EvidenceSummary", "EvidenceLedger", "summarise_update"]
+__all__ = ["EvidenceSummary", "EvidenceLedger", "chunk", "merged_belief", "summarise_update"]
 
 MODALITIES = ("fls", "flc", "dlc")
 HEADER_BYTES = 8
@@ -54,6 +54,39 @@ def summarise_update(vehicle: int, seq: int, update, belief_like) -> list[Eviden
     out.append(EvidenceSummary(vehicle, seq + 2, "dlc", np.asarray(d.cells, dtype=np.int64),
                                np.asarray(d.targets, dtype=bool)))
     return out
+
+
+def chunk(s: EvidenceSummary, frame_bytes: int, first_seq: int) -> list[EvidenceSummary]:
+    """``s`` cut into summaries of at most ``frame_bytes`` each, numbered from ``first_seq``: a
+    frame lost costs only its own cells, and each piece still merges once (module docstring)."""
+    per_cell = 4 if s.modality == "dlc" else 6
+    n = max(1, (int(frame_bytes) - HEADER_BYTES) // per_cell)
+    if s.cells.size == 0:
+        return []
+    return [EvidenceSummary(s.vehicle, first_seq + i, s.modality, s.cells[a:a + n], s.values[a:a + n])
+            for i, a in enumerate(range(0, int(s.cells.size), n))]
+
+
+def merged_belief(own, remote: "EvidenceLedger"):
+    """What a fleet vehicle plans on over a lossy link (issue 38): its own belief (every update of
+    its own fused as a lone vehicle's, Eq. 3) plus the evidence the others' summaries brought,
+    l = clip(l_own + sum of the remote increments), and every DLC cell seen by anyone at the
+    bounds (Eq. 2).  Order-independent in the remote summaries; with none it is ``own``'s copy."""
+    from himos_planning.belief import Belief
+
+    p = own.params
+    b = Belief(own.grid, p, own.fls, own.flc)
+    b.t = own.t
+    b.l_s = np.clip(own.l_s + remote.sums["fls"], p.l_min, p.l_max).astype(np.float32)
+    b.l_c = np.clip(own.l_c + remote.sums["flc"], p.l_min, p.l_max).astype(np.float32)
+    mine = own.dlc_covered                    # known from its own DLC: no remote evidence moves it
+    b.l_c[mine] = own.l_c[mine]
+    b.l_s[mine] = np.where(own.l_s[mine] >= p.l_max, own.l_s[mine], b.l_s[mine])
+    seen = remote.covered & ~mine
+    b.l_c[seen] = np.where(remote.target_seen[seen], p.l_max, p.l_min).astype(np.float32)
+    b.l_s[remote.target_seen & seen] = p.l_max
+    b.dlc_covered = mine | remote.covered
+    return b
 
 
 class EvidenceLedger:

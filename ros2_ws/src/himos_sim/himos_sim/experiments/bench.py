@@ -285,8 +285,11 @@ def add_subcommand(sub) -> None:
                         "so that a set names one commit)")
     p.add_argument("--vehicles", type=int, default=1,
                    help="fleet size N (issue 38): each start index is a start set, vehicle j at start (i + j) mod 4")
-    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split"),
-                   help="with --vehicles: one shared belief with allocation, a belief each, or Boustrophedon strips")
+    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split", "channel"),
+                   help="with --vehicles: one shared belief with allocation, a belief each, Boustrophedon strips, "
+                        "or a belief each over an acoustic link (--channel)")
+    p.add_argument("--channel", default="", metavar="PRESET[:LOSS]",
+                   help="with --fleet-mode channel: the link (default micromodem; micromodem:0.3 = 30 %% loss)")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
     numerics.add_argument(p)
     p.set_defaults(func=main)
@@ -339,7 +342,8 @@ def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     budgets = args.budgets or (quick["budgets"] if quick else [PROTOCOL_BUDGET_S])
     overrides = quick["overrides"] if quick else []
     common = dict(seeds=args.seeds, params_path=args.params, overrides=overrides,
-                  keep_trajectories=args.keep_trajectories, vehicles=args.vehicles, fleet_mode=args.fleet_mode)
+                  keep_trajectories=args.keep_trajectories, vehicles=args.vehicles, fleet_mode=args.fleet_mode,
+                  channel=(args.channel or "micromodem") if args.fleet_mode == "channel" else "")
     sweep = not args.no_sweep and (not args.quick or args.sweep_only or args.sweep_maps is not None
                                    or args.sweep_budgets is not None)
     specs: list[RunSpec] = []

@@ -71,12 +71,15 @@ class RunSpec:
     vehicles: int = 1
     fleet_mode: str = "shared"
     fleet_starts: tuple[tuple[float, float, float], ...] = ()
+    channel: str = ""                 # fleet_mode 'channel': the link, 'micromodem' or 'micromodem:0.3'
 
     @property
     def key(self) -> str:
         key = run_key(self.planner, self.map_label, self.start_index, self.budget_s, self.seed)
         if self.vehicles > 1:
             key += f"__v{self.vehicles}" + ("" if self.fleet_mode == "shared" else f"-{self.fleet_mode}")
+            if self.channel:
+                key += "-" + self.channel.replace(":", "-")
         return f"{key}__{self.variant}" if self.variant else key
 
 
@@ -185,7 +188,8 @@ def fleet_start_set(starts: Sequence[tuple[float, float, float]], index: int, ve
 def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int] | None,
               budgets: Sequence[float], seeds: Sequence[int] | None = None,
               params_path: str | None = None, overrides: Sequence[tuple[str, float]] = (),
-              keep_trajectories: bool = False, vehicles: int = 1, fleet_mode: str = "shared") -> list[RunSpec]:
+              keep_trajectories: bool = False, vehicles: int = 1, fleet_mode: str = "shared",
+              channel: str = "") -> list[RunSpec]:
     """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all.
     ``vehicles`` > 1: each start index is a fleet's start set (:func:`fleet_start_set`)."""
     specs = []
@@ -205,7 +209,7 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
                             budget_s=float(b), seed=int(seed), params_path=params_path,
                             overrides=tuple(overrides),
                             trajectory_dt_s=0.0 if keep_trajectories else TRAJECTORY_DT_S,
-                            vehicles=int(vehicles), fleet_mode=fleet_mode,
+                            vehicles=int(vehicles), fleet_mode=fleet_mode, channel=channel,
                             fleet_starts=fleet_start_set(info.starts, i, vehicles) if vehicles > 1 else ()))
     return specs
 

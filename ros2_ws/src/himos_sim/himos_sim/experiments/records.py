@@ -120,6 +120,7 @@ def _base_record(spec: RunSpec) -> dict:
         "variant": spec.variant,
         **({"vehicles": spec.vehicles, "fleet_mode": spec.fleet_mode,
             "fleet_starts": [list(s) for s in spec.fleet_starts]} if spec.vehicles > 1 else {}),
+        **({"channel": spec.channel} if spec.channel else {}),
     }
 
 
@@ -194,9 +195,11 @@ def _execute_fleet(spec: RunSpec, params, world, t0: float) -> dict:
     from himos_planning.planners import make_planner
     from himos_sim.runner.fleet import run_fleet
 
+    from himos_sim.channel import parse_channel
+
     planners = [make_planner(spec.planner) for _ in spec.fleet_starts]
     res = run_fleet(world, planners, [list(s) for s in spec.fleet_starts], spec.budget_s, spec.seed, params,
-                    mode=spec.fleet_mode)
+                    mode=spec.fleet_mode, channel=parse_channel(spec.channel) if spec.channel else None)
 
     def thin_traj(rows):
         return [[float(t), round(x, 3), round(y, 3), round(yaw, 4)] for t, x, y, yaw in _thin(rows, spec.trajectory_dt_s)]
@@ -218,7 +221,7 @@ def _execute_fleet(spec: RunSpec, params, world, t0: float) -> dict:
         clipped_commands=sum(v["clipped_commands"] for v in per_vehicle),
         boundary_hits=sum(v["boundary_hits"] for v in per_vehicle), wall_s=res.wall_s,
         global_calls=None, directives=None, local_solves=None, wall_time_cuts=None,
-        per_vehicle=per_vehicle, min_separation_m=res.min_separation_m, numerics=res.numerics,
+        per_vehicle=per_vehicle, min_separation_m=res.min_separation_m, numerics=res.numerics, link=res.channel,
         machine=machine_info(), code=code_version(), load_avg_1_5_15=[round(v, 2) for v in os.getloadavg()],
         run_wall_s=time.perf_counter() - t0,
         finished_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))

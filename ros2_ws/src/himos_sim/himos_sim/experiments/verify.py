@@ -41,7 +41,7 @@ def spec_from_record(rec: dict) -> RunSpec:
         overrides=tuple((k, v) for k, v in (rec.get("params_overrides") or {}).items()),
         trajectory_dt_s=float(rec.get("trajectory_dt_s", 0.0)), timeline_dt_s=float(rec.get("timeline_dt_s", 0.0)),
         variant=rec.get("variant") or "", vehicles=int(rec.get("vehicles", 1)),
-        fleet_mode=rec.get("fleet_mode", "shared"),
+        fleet_mode=rec.get("fleet_mode", "shared"), channel=rec.get("channel", ""),
         fleet_starts=tuple(tuple(float(v) for v in s) for s in rec.get("fleet_starts") or ()))
 
 

@@ -18,7 +18,10 @@ the loop is :func:`run_mission`'s, draw for draw (a test checks).
 each vehicle fuses only its own observations into a belief of its own and plans alone (N lone
 vehicles, scored as a team: what sharing buys is shared against independent); ``split`` - the
 map is cut into N strips side by side (west to east, vehicles by their start's x) and each
-vehicle sweeps its own (Boustrophedon only: N lawnmowers on a split map).
+vehicle sweeps its own (Boustrophedon only: N lawnmowers on a split map); ``channel`` - each
+vehicle fuses its own sensors into a belief of its own and hears the others' evidence summaries
+and intents over an acoustic link (``channel=``, a :class:`~himos_sim.channel.ChannelPreset`;
+runner/fleet_link.py says what crosses it and what each vehicle plans on).
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ from himos_sim.simulator import Simulator
 
 __all__ = ["FLEET_MODES", "FleetResult", "run_fleet", "check_starts", "default_starts", "split_areas"]
 
-FLEET_MODES = ("shared", "independent", "split")
+FLEET_MODES = ("shared", "independent", "split", "channel")
 
 
 @dataclass
@@ -66,6 +69,7 @@ class FleetResult:
     min_separation_m: float | None    # least distance between two vehicles over the mission (None: one vehicle)
     wall_s: float
     numerics: dict | None = None
+    channel: dict | None = None       # the channel mode's link: preset, frames sent, lost, delivered, dropped
 
     def to_json(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(asdict(self)))
@@ -119,7 +123,7 @@ def _vehicle_record(sim: Simulator, planner: Planner, trajectory: list) -> dict:
 
 def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[Sequence[float]], budget: float,
               seed: int, params: Params, progress: Callable[[float, int], None] | None = None,
-              mode: str = "shared", lost: dict[int, float] | None = None) -> FleetResult:
+              mode: str = "shared", lost: dict[int, float] | None = None, channel=None) -> FleetResult:
     """Fly one fleet mission and score the team (module docstring, Modes; ``lost``: vehicle index ->
     the time it is lost)."""
     lost = dict(lost or {})
@@ -128,6 +132,8 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
         raise ValueError(f"cannot lose vehicle {bad[0]}: the fleet has vehicles 0..{len(planners) - 1}")
     if mode not in FLEET_MODES:
         raise ValueError(f"fleet mode must be one of {', '.join(FLEET_MODES)}, got '{mode}'")
+    if (mode == "channel") != (channel is not None):
+        raise ValueError("fleet mode 'channel' needs a channel (--channel PRESET), and only it takes one")
     if mode == "split":
         if any(p.name != "boustrophedon" for p in planners):
             raise ValueError("fleet mode 'split' sweeps a strip per vehicle: Boustrophedon vehicles only")
@@ -145,9 +151,9 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     rng = np.random.default_rng(seed)
     xi = np.zeros(world.grid.size, dtype=bool)
     sims = [Simulator(world, np.asarray(s, dtype=float), params, seed, rng=rng, sampled_mask=xi) for s in starts]
-    n_beliefs = len(sims) if mode == "independent" else 1
+    n_beliefs = len(sims) if mode in ("independent", "channel") else 1
     beliefs = [Belief(world.grid, params.belief, fls_model(params), flc_model(params)) for _ in range(n_beliefs)]
-    mine = [beliefs[k if mode == "independent" else 0] for k in range(len(sims))]
+    mine = [beliefs[k if n_beliefs > 1 else 0] for k in range(len(sims))]
     for p, sim in zip(planners, sims):
         p.reset(MissionContext(world.grid, params, sim.pose, float(budget), seed,
                                truth=world if p.needs_ground_truth else None))
@@ -155,6 +161,13 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
     if mode == "shared":
         link_fleet(planners, params.fleet.route_discount, poses=lambda: [s.pose for s in sims], dt=params.vehicle.dt,
                    alive=lambda: alive)
+    link = None
+    if mode == "channel":
+        from himos_sim.runner.fleet_link import FleetLink
+
+        link = FleetLink(channel, seed, len(sims), world.grid, params.belief, starts, params.fleet.route_discount,
+                         params.vehicle.dt)
+        link.link(planners)
     dt = params.vehicle.dt
     n_steps = int(math.floor(budget / dt + 1e-9))
     timeline: list[list[float]] = []
@@ -163,11 +176,13 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
 
     def sense_and_record() -> None:
         nonlocal min_sep
-        for sim, traj, belief, up in zip(sims, trajectories, mine, alive):
+        for j, (sim, traj, belief, up) in enumerate(zip(sims, trajectories, mine, alive)):
             if not up:
                 continue
             update = sim.sense()
             belief.update(update)
+            if link is not None:
+                link.queue_update(j, update, belief)
             p = update.dlc.pose
             traj.append([sim.t, float(p[0]), float(p[1]), float(p[2])])
         timeline.append([sims[0].t, sum(s.sampled for s in sims)])
@@ -184,14 +199,23 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
                 alive[j] = False
                 lost_at[j] = t
                 planners[j].directive = None      # out of the others' allocation from now on
+        if link is not None:
+            link.deliver(t)
+        views = mine if link is None else [link.belief(j, b) if up else b for j, (b, up) in enumerate(zip(mine, alive))]
         us = [p.control(t, wire_pose(sim.pose), belief) if up else None
-              for p, sim, belief, up in zip(planners, sims, mine, alive)]
+              for p, sim, belief, up in zip(planners, sims, views, alive)]
+        if link is not None:
+            for j, (p, sim) in enumerate(zip(planners, sims)):
+                if alive[j]:
+                    link.queue_intent(j, t, getattr(p, "directive", None), sim.pose)
         for sim, u in zip(sims, us):
             if u is not None:
                 sim.step(u)
             else:
                 sim.t, sim.steps = sim.t + dt, sim.steps + 1     # the clock goes on without it
         sense_and_record()
+        if link is not None:
+            link.transmit(sims[0].t, [s.pose for s in sims], alive)
         if progress is not None and (k + 1) % report_every == 0:
             progress(sims[0].t, timeline[-1][1])
     total = world.total_targets
@@ -204,4 +228,4 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
         per_vehicle=[{**_vehicle_record(s, p, tr), "lost_at": lost_at.get(j)}
                      for j, (s, p, tr) in enumerate(zip(sims, planners, trajectories))],
         min_separation_m=None if len(sims) == 1 else round(min_sep, 6), wall_s=time.perf_counter() - wall0,
-        numerics=numerics.state())
+        numerics=numerics.state(), channel=None if link is None else link.stats())

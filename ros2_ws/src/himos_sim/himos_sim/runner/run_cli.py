@@ -62,9 +62,13 @@ def add_subcommand(sub) -> None:
                         "corners (south-west, south-east, north-east, north-west)")
     p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
                    help="one start pose per vehicle (with --vehicles)")
-    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split"),
+    p.add_argument("--fleet-mode", default="shared", choices=("shared", "independent", "split", "channel"),
                    help="with --vehicles: one shared belief with allocation (default), a belief per vehicle "
-                        "planning alone, or Boustrophedon strips of a split map")
+                        "planning alone, Boustrophedon strips of a split map, or a belief per vehicle and an "
+                        "acoustic link between them (--channel)")
+    p.add_argument("--channel", default=None, metavar="PRESET[:LOSS]",
+                   help="with --fleet-mode channel: the acoustic link (ideal, micromodem; micromodem:0.3 = 30 %% "
+                        "frame loss)")
     p.add_argument("--lose", action="append", default=[], metavar="K@T",
                    help="with --vehicles: vehicle K is lost at mission time T [s] (repeatable)")
     p.add_argument("--budget", type=float, default=2000.0, help="mission time budget T_total [s]")
@@ -102,7 +106,7 @@ def _save_and_draw(args: argparse.Namespace, world, result) -> Path | None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.vehicles != 1 or args.starts is not None or args.lose:
+    if args.vehicles != 1 or args.starts is not None or args.lose or args.channel is not None:
         return fleet_main(args)
     try:
         params = load_params(args.params)
@@ -146,9 +150,14 @@ def fleet_main(args: argparse.Namespace) -> int:
                 lost[int(k)] = float(t)
             except ValueError:
                 raise ValueError(f"--lose takes VEHICLE@TIME, e.g. 1@500, got '{item}'") from None
+        from himos_sim.channel import parse_channel
+
+        if args.channel is not None and args.fleet_mode != "channel":
+            raise ValueError("--channel is the link of --fleet-mode channel")
+        link = parse_channel(args.channel or "micromodem") if args.fleet_mode == "channel" else None
         result = run_fleet(world, planners, starts, args.budget, args.seed, params,
                            progress=_progress(args, world.total_targets, "team sampled"), mode=args.fleet_mode,
-                           lost=lost)
+                           lost=lost, channel=link)
     except (MapError, ParamError, ValueError) as exc:
         print(f"himos run: {exc}", file=sys.stderr)
         return 2
