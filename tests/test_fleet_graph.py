@@ -83,20 +83,25 @@ def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_bat
 
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-@pytest.mark.parametrize("planner", ["himos", "mcts_cheap"])
-def test_a_two_vehicle_lockstep_graph_mission_equals_the_batch_fleet_run(planner, deterministic_params):
+@pytest.mark.parametrize("planner, lose", [("himos", None), ("mcts_cheap", None), ("himos", {0: 10.0})])
+def test_a_two_vehicle_lockstep_graph_mission_equals_the_batch_fleet_run(planner, lose, deterministic_params):
     budget = 20.0
     world = load_map(resolve_map_path("easy_01"))
     params = load_params(deterministic_params)
-    batch = run_fleet(world, [make_planner(planner) for _ in STARTS], STARTS, budget, 0, params)
+    batch = run_fleet(world, [make_planner(planner) for _ in STARTS], STARTS, budget, 0, params, lost=lose)
     graph = run_composed_fleet("easy_01", STARTS, budget, 0, planner=planner, params_file=deterministic_params,
-                               timeout=500)
+                               timeout=500, lose=lose)
     assert graph["timeline"] == batch.timeline                 # the team's count, step by step
     for k, v in enumerate(batch.per_vehicle):
         assert graph["trajectories"][k] == v["trajectory"], f"vehicle {k}"
     assert graph["sampled"] == batch.sampled
     assert math.isclose(graph["min_separation_m"], batch.min_separation_m, abs_tol=1e-6)
-    assert len(graph["trajectories"][0]) == int(budget / params.vehicle.dt) + 1
+    steps = int(budget / params.vehicle.dt)
+    if lose:        # vehicle 0 lost at 10 s: it sensed at 10 s, then no more; vehicle 1 flew on alone
+        assert len(graph["trajectories"][0]) == 21 and len(graph["trajectories"][1]) == steps + 1
+        assert batch.per_vehicle[0]["lost_at"] == 10.0
+        return
+    assert len(graph["trajectories"][0]) == steps + 1
     if planner == "himos":
         # the global planner services were asked with the other vehicle's intent: allocation acted
         gps = [n for name, n in graph["nodes"].items() if name.endswith("/global_planner")]
@@ -104,14 +109,15 @@ def test_a_two_vehicle_lockstep_graph_mission_equals_the_batch_fleet_run(planner
 
 
 def _bag_topics(bag) -> dict:
+    """Topic -> the distinct mission times it has messages at (an update resent is one)."""
     from mcap.reader import make_reader
 
-    counts: dict = {}
+    stamps: dict = {}
     for path in sorted(bag.glob("*.mcap")):
         with open(path, "rb") as fh:
-            for _, channel, _ in make_reader(fh).iter_messages():
-                counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    return counts
+            for _, channel, message in make_reader(fh).iter_messages():
+                stamps.setdefault(channel.topic, set()).add(message.log_time)
+    return {topic: len(s) for topic, s in stamps.items()}
 
 
 @pytest.mark.slow
@@ -133,8 +139,8 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
                            capture_output=True, text=True, timeout=300)
     assert batch.returncode == 0, batch.stderr[-2000:]
     record = json.loads((tmp_path / "batch.json").read_text())
-    line = run.stdout.strip().splitlines()[-2]
-    assert line.startswith("2 x himos on easy_01: team sampled "), run.stdout
+    line = next((x for x in run.stdout.splitlines() if x.startswith("2 x himos on easy_01: team sampled ")), "")
+    assert line, run.stdout
     assert f"team sampled {record['sampled']} / {record['total_targets']}" in line     # the graph is the batch run
     assert f"min separation {record['min_separation_m']:.2f} m" in line
     counts = _bag_topics(tmp_path / "bag")
@@ -142,8 +148,37 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
     for ns in ("auv0", "auv1"):
         assert counts[f"/{ns}/himos/odom"] == steps and counts[f"/{ns}/himos/dlc"] == steps
         assert counts[f"/{ns}/himos/cmd_vel"] >= steps - 1 and counts[f"/{ns}/himos/local/plan"] > 0
-    assert counts["/clock"] == steps and counts["/himos/fleet/intent"] == 2 * (steps - 1)
+    assert counts["/clock"] == steps and counts["/himos/fleet/intent"] == steps - 1   # intents at every step flown
     assert counts["/himos/belief/substrate"] > 0 and "/himos/odom" not in counts
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(tmp_path, deterministic_params):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    himos = Path(sys.executable).parent / "himos"
+    starts = ";".join(",".join(repr(v) for v in s) for s in STARTS)
+    common = ["--vehicles", "2", "--starts", starts, "--planner", "himos", "--map", "easy_01", "--budget", "15",
+              "--params", deterministic_params, "--lose", "1@8"]
+    logs = tmp_path / "logs"
+    run = subprocess.run([str(himos), "mission", *common, "--log-dir", str(logs), "--timeout", "400"],
+                         capture_output=True, text=True, timeout=500)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "/auv1 lost at 8 s (the launcher at t = " in run.stderr, run.stderr
+    assert "): killed auv1.global_planner, auv1.local_planner" in run.stderr, run.stderr
+    batch = subprocess.run([str(himos), "run", *common, "--out", str(tmp_path / "batch.json")],
+                           capture_output=True, text=True, timeout=300)
+    assert batch.returncode == 0, batch.stderr[-2000:]
+    record = json.loads((tmp_path / "batch.json").read_text())
+    assert record["per_vehicle"][1]["lost_at"] == 8.0
+    line = next(x for x in run.stdout.splitlines() if x.startswith("2 x himos on easy_01: "))
+    assert f"team sampled {record['sampled']} / {record['total_targets']}" in line, run.stdout
+    assert "/auv1 lost at 8 s" in line
+    assert not [n for n in json.loads((logs / "pids.json").read_text())["children"] if n.startswith("auv1.")]
 
 
 @pytest.mark.parametrize("extra, fragment", [
@@ -152,6 +187,9 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
     (["--vehicles", "2", "--mode", "realtime"], "lockstep only"),
     (["--vehicles", "2", "--namespace", "auv7"], "no --namespace"),
     (["--vehicles", "3", "--starts", "3,3,0;10,3,0"], "--starts gives 2 poses"),
+    (["--vehicles", "2", "--lose", "5@3"], "cannot lose vehicle 5"),
+    (["--vehicles", "2", "--lose", "0@1", "--lose", "1@2"], "at least one must fly"),
+    (["--vehicles", "2", "--lose", "1-3"], "--lose takes VEHICLE@TIME"),
 ])
 def test_a_bad_fleet_mission_is_one_line_before_any_node_starts(tmp_path, extra, fragment):
     import subprocess

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["Intent", "TeamView", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
+__all__ = ["Intent", "TeamView", "parse_lost", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
 
 
 def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +86,22 @@ def link_fleet(planners: Sequence, route_discount: float, poses=None, dt: float 
     return linked
 
 
+def parse_lost(items, n: int | None = None) -> dict[int, float]:
+    """``["1@500", ...]`` (VEHICLE@TIME, ``--lose``) as {vehicle: mission time}; one-line ValueError."""
+    lost: dict[int, float] = {}
+    for item in items or ():
+        if not str(item).strip():
+            continue
+        k, _, t = str(item).partition("@")
+        try:
+            lost[int(k)] = float(t)
+        except ValueError:
+            raise ValueError(f"--lose takes VEHICLE@TIME, e.g. 1@500, got '{item}'") from None
+        if n is not None and not 0 <= int(k) < n:
+            raise ValueError(f"cannot lose vehicle {k}: the fleet has vehicles 0..{n - 1}")
+    return lost
+
+
 @dataclass(frozen=True)
 class Intent:
     """What vehicle ``vehicle`` intends after its step at ``t`` (the FleetIntent message, plain):
@@ -118,18 +134,30 @@ class TeamView:
     k+1..N-1 do.  So the view waits for the intents of j < k stamped t and of j > k stamped t - dt
     (:meth:`ready`), and extends the fleet's one visited list in that order (:meth:`catch_up`)."""
 
-    def __init__(self, k: int, n: int, route_discount: float, dt: float, planner) -> None:
+    def __init__(self, k: int, n: int, route_discount: float, dt: float, planner, lost: dict | None = None) -> None:
         self.k, self.n, self.route_discount, self.dt = k, n, float(route_discount), float(dt)
+        #: vehicle -> the mission time it is lost (the mission's scenario, as run_fleet's ``lost``): from
+        #: then on it plans no step, and it leaves the allocation and the separation constraint
+        self.lost = {int(j): float(t) for j, t in (lost or {}).items()}
         self.planner = planner
         self.intents: dict[int, dict[float, Intent]] = {j: {} for j in range(n) if j != k}
         self.poses: dict[int, dict[float, np.ndarray]] = {j: {} for j in range(n) if j != k}
         self.visits: list = []                 # the fleet's one visited list (link_fleet's ``shared``)
         self._merged: dict[int, float] = {}    # j -> stamp of the last intent merged into ``visits``
 
+    def flying(self, j: int, t: float) -> bool:
+        """Vehicle j plans step ``t`` (run_fleet's ``alive`` at that step)."""
+        return t < self.lost.get(j, np.inf) - 1e-9
+
     def needed(self, t: float) -> dict[int, float]:
-        """The stamp of the intent needed from each other vehicle before planning step ``t``."""
-        return {j: (t if j < self.k else t - self.dt) for j in self.intents
-                if not (j > self.k and t - self.dt < -1e-9)}
+        """The stamp of the intent needed from each other vehicle before planning step ``t``: the
+        step it planned last before this vehicle's (none from a vehicle that planned no such step)."""
+        out = {}
+        for j in self.intents:
+            s = t if j < self.k else t - self.dt
+            if s > -1e-9 and self.flying(j, s):
+                out[j] = s
+        return out
 
     def add_intent(self, intent: Intent) -> None:
         if intent.vehicle in self.intents:
@@ -149,7 +177,7 @@ class TeamView:
     def ready(self, t: float) -> bool:
         """Every intent and pose the step at ``t`` needs has arrived."""
         return all(round(s, 9) in self.intents[j] for j, s in self.needed(t).items()) and \
-            all(round(t, 9) in p for p in self.poses.values())
+            all(round(t, 9) in p for j, p in self.poses.items() if self.flying(j, t))
 
     def catch_up(self, t: float) -> None:
         """Extend the fleet's visited list with the others' visits up to this step, in batch order:
@@ -168,6 +196,8 @@ class TeamView:
     def taken(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         directives = [None] * self.n
         for j in self.intents:
+            if not self.flying(j, t):
+                continue
             it = self._current(j, t)
             directives[j] = None if it is None else it.directive
         return taken_from(directives, self.k, self.route_discount)
@@ -175,6 +205,8 @@ class TeamView:
     def others(self, t: float, horizon: int) -> np.ndarray:
         rows = []
         for j in sorted(self.intents):
+            if not self.flying(j, t):
+                continue
             it = self._current(j, t)
             plan_t, plan_xy = (None, None) if it is None else (it.plan_t, it.plan_xy)
             rows.append(predict_from(plan_t, plan_xy, t, horizon, self.dt, self.poses[j][round(t, 9)]))

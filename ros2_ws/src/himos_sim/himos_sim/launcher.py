@@ -102,6 +102,8 @@ def add_subcommand(sub) -> None:
                         "mapper; lockstep; the starts default to the map's corners")
     p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
                    help="a fleet's start poses, one per vehicle")
+    p.add_argument("--lose", action="append", default=[], metavar="K@T",
+                   help="a fleet: vehicle K is lost at mission time T [s] - its nodes are killed then (repeatable)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
                    "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
@@ -117,7 +119,7 @@ def main(args: argparse.Namespace) -> int:
     if args.plot and (args.serve or not args.bag):
         print("himos mission: --plot draws from the bag; give --bag (and no --serve)", file=sys.stderr)
         return 2
-    fleet = args.vehicles != 1 or args.starts is not None
+    fleet = args.vehicles != 1 or args.starts is not None or bool(args.lose)
     if fleet and (args.serve or args.plot):
         print("himos mission: a fleet (--vehicles/--starts) flies one mission, without --serve or --plot yet; "
               "`himos run --vehicles N --plot` draws the batch twin", file=sys.stderr)
@@ -125,6 +127,9 @@ def main(args: argparse.Namespace) -> int:
     try:
         graph_namespace(args.namespace)
         overrides = parse_overrides(args.set)
+        from himos_planning.fleet import parse_lost
+
+        lose = parse_lost(args.lose)
     except ValueError as exc:
         print(f"himos mission: {exc}", file=sys.stderr)
         return 2
@@ -133,7 +138,7 @@ def main(args: argparse.Namespace) -> int:
                        seed=args.seed,
                        mode=args.mode, params_file=args.params or "", bag=str(args.bag) if args.bag else None,
                        log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace,
-                       vehicles=args.vehicles, starts=args.starts)
+                       vehicles=args.vehicles, starts=args.starts, lose=lose)
     if args.serve:
         return serve(spec, Path(args.bag or "out/survey"), stop, rviz=args.rviz)
     try:

@@ -94,6 +94,7 @@ class MissionSpec:
     namespace: str = ""
     vehicles: int = 1               # a fleet (issue 38): N vehicles under /auv0 .. /auv{N-1}
     starts: list | None = None      # a fleet's start poses (None: the map's corners)
+    lose: dict = field(default_factory=dict)   # a fleet: vehicle -> mission time it is lost (its nodes killed)
 
     @property
     def logs(self) -> Path:
@@ -179,7 +180,7 @@ def prepare(spec: MissionSpec):
         if not (x0 <= start[0] <= x1 and y0 <= start[1] <= y1):
             raise ValueError(f"start ({start[0]:g}, {start[1]:g}) lies outside the "
                              f"{'area' if spec.area else 'map'} [{x0:g}, {y0:g}, {x1:g}, {y1:g}]")
-    if spec.vehicles != 1 or spec.starts:
+    if spec.vehicles != 1 or spec.starts or spec.lose:
         return world, None, _fleet(spec, world, map_path)
     graph = mission_graph(planner=spec.planner, map_path=str(map_path), start=start, budget=float(spec.budget),
                           seed=int(spec.seed), mode=spec.mode, params_file=spec.params_file or "",
@@ -212,9 +213,14 @@ def _fleet(spec: MissionSpec, world, map_path):
         raise ValueError(str(exc)) from None
     d_sep = float(spec.overrides.get("fleet.d_sep", params.fleet.d_sep))
     check_starts(starts, world, d_sep)
+    if any(not 0 <= k < n for k in spec.lose):
+        raise ValueError(f"cannot lose vehicle {max(spec.lose)}: the fleet has vehicles 0..{n - 1}")
+    if len(spec.lose) == n:
+        raise ValueError("--lose loses every vehicle: at least one must fly")
     return fleet_graph(planner=spec.planner, map_path=str(map_path), starts=starts, budget=float(spec.budget),
                        seed=int(spec.seed), params_file=spec.params_file or "",
-                       bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER], overrides=spec.overrides)
+                       bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER], overrides=spec.overrides,
+                       lose=spec.lose)
 
 
 def _label(node) -> str:
@@ -265,6 +271,19 @@ class Mission:
         tmp = self.log_dir / f".pids.json.{os.getpid()}.{threading.get_ident()}.tmp"
         tmp.write_text(json.dumps(doc, indent=1) + "\n")
         os.replace(tmp, self.log_dir / "pids.json")
+
+    def kill_vehicle(self, ns: str) -> str:
+        """A fleet vehicle lost: SIGKILL to its nodes (this launcher's children under ``ns``), which
+        then leave the mission without failing it; says which."""
+        gone = []
+        for name in [n for n in self.children if n.startswith(ns + ".")]:
+            proc = self.children.pop(name)
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)      # its own session (start): exactly this node
+                proc.wait(timeout=5)
+            gone.append(name)
+        self._write_pids()
+        return f"killed {', '.join(gone) or 'nothing (no nodes left)'}"
 
     def dead(self) -> list[tuple[str, int]]:
         return [(n, p.returncode) for n, p in self.children.items() if p.poll() is not None]
@@ -420,8 +439,14 @@ class MissionControl:
 
         stall_seen = ""
         next_feedback = 0.0
+        lose = dict(spec.lose)
         while True:
             st, directive = self.follower.latest()
+            for k, t_lost in sorted(lose.items()):
+                if st is not None and st.elapsed >= t_lost - 1e-9:
+                    del lose[k]
+                    say(f"himos mission: /auv{k} lost at {t_lost:g} s (the launcher at t = {st.elapsed:.1f} s): "
+                        f"{mission.kill_vehicle(f'auv{k}')}")
             if st is not None and st.state == MissionStatus.STATE_FINISHED:
                 time.sleep(1.0)      # let the recorder take the last messages before the graph stops
                 return Outcome("finished")

@@ -98,16 +98,22 @@ def fleet_namespaces(n: int) -> list[str]:
 
 
 def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int, params_file: str = "",
-                bag: str | None = None, extra_waits=(), overrides: dict | None = None) -> list[NodeSpec]:
+                bag: str | None = None, extra_waits=(), overrides: dict | None = None,
+                lose: dict | None = None) -> list[NodeSpec]:
     """The nodes of a fleet mission (issue 38), in start order: the fleet's simulator and the one
     belief mapper at the root, then for each vehicle (``/auv0``, ``/auv1``, ...) its global
     planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`) and local planner.  Lockstep only.
 
     Vehicle k's nodes plan in the fleet's order (himos_planning/fleet.py TeamView), reach the
     shared topics through remappings (:data:`_FLEET_REMAPS`) and announce themselves as
-    ``auvK/<node>`` (himos_core/ros/lockstep.py ``fleet_member``)."""
+    ``auvK/<node>`` (himos_core/ros/lockstep.py ``fleet_member``).  ``lose`` ({vehicle: time}, the
+    scenario of ``himos run --lose``) goes to the simulator, the belief mapper and every local
+    planner, so each knows from when a vehicle plans and senses no more; the launcher kills the lost
+    vehicle's nodes then."""
     names = fleet_namespaces(len(starts))
     common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": True, **(overrides or {})}
+    if lose:
+        common["lose"] = [f"{int(k)}@{float(t)!r}" for k, t in sorted(lose.items())]
     service = planner in GLOBAL_SERVICE_PLANNERS
     mapper = NodeSpec("belief_mapper", "himos_planning", "belief_mapper", {**common, "vehicles": names})
     vehicles: list[NodeSpec] = []

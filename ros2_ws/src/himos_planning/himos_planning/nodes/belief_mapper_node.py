@@ -26,6 +26,7 @@ its belief going out), rejected messages and dropped updates (himos_core/health.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -43,6 +44,7 @@ from himos_core.sensors import flc_model, fls_model
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, DlcSample, ScoutingObservation
 from himos_planning.belief import Belief, occupancy_values
+from himos_planning.fleet import parse_lost
 from himos_planning.nodes.convert import belief_to_msg
 
 
@@ -53,7 +55,8 @@ class BeliefMapperNode(HimosNode):
         self.declare_parameter("params_file", "")
         self.declare_parameter("grid_period", 5.0)
         self.declare_parameter("vehicles", [""])
-        self.params = declare_params(self, ("world", "sensors", "belief"))
+        self.declare_parameter("lose", [""])
+        self.params = declare_params(self, ("world", "vehicle", "sensors", "belief"))
         # Only the map's geometry is used: the mapper never sees the ground truth.
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
         self.grid_period = float(self.get_parameter("grid_period").value)
@@ -73,6 +76,10 @@ class BeliefMapperNode(HimosNode):
         # in the batch runner's order - vehicle 0's FLS, FLC, DLC, then vehicle 1's, ...
         fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
         self.vehicles = len(fleet) or 1
+        try:
+            self.lost = parse_lost(self.get_parameter("lose").value, self.vehicles)
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'lose': {exc}") from None
         needs = []
         for v, ns in enumerate(fleet or [None]):
             name = (lambda topic: topic.rel) if ns is None else (lambda topic, ns=ns: topic.under(ns))
@@ -129,19 +136,25 @@ class BeliefMapperNode(HimosNode):
             self._pending.setdefault(obs.t, {})[(vehicle, "dlc")] = obs
             self._try_fuse(obs.t)
 
+    def sensing(self, t: float) -> list[int]:
+        """The vehicles whose sensors report at ``t``: all at the start, then those that flew the
+        step before (a vehicle lost at T senses at T, then no more: run_fleet's order)."""
+        dt = self.params.vehicle.dt
+        return [v for v in range(self.vehicles) if t < 1e-9 or t - dt < self.lost.get(v, math.inf) - 1e-9]
+
     def _duplicate(self, t: float, part: str, vehicle: int = 0) -> bool:
         """A part of an update already fused (a resend): never fused twice; the DLC part, sent
         last (by the last vehicle), answers the resend with the belief of that stamp again."""
         if self.fused_t is None or t > self.fused_t:
             return False
-        if t == self.fused_t and part == "dlc" and vehicle == self.vehicles - 1:
+        if t == self.fused_t and part == "dlc" and vehicle == self.sensing(t)[-1]:
             self.pub_state.publish(belief_to_msg(self.belief))
             self.graph.answered(t)
         return True
 
     def _try_fuse(self, t: float) -> None:
         parts = self._pending.get(t, {})
-        if not {(v, s) for v in range(self.vehicles) for s in ("fls", "flc", "dlc")} <= set(parts):
+        if not {(v, s) for v in self.sensing(t) for s in ("fls", "flc", "dlc")} <= set(parts):
             return
         del self._pending[t]
         for stale in [s for s in self._pending if s < t]:  # an incomplete older update is lost
@@ -150,7 +163,7 @@ class BeliefMapperNode(HimosNode):
             self.dropped += 1
             self._problems.add()
         b = self.belief
-        for v in range(self.vehicles):
+        for v in self.sensing(t):
             fls, flc, dlc = parts[(v, "fls")], parts[(v, "flc")], parts[(v, "dlc")]
             b.update_fls(fls.cells, fls.outcomes, fls.distances)
             b.update_flc(flc.cells, flc.outcomes, flc.distances)

@@ -64,7 +64,7 @@ from himos_core.ros.lockstep import GraphMember, fleet_member
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, LocalPlan, MissionStatus
 from himos_msgs.srv import PlanGlobal
-from himos_planning.fleet import TeamView, intent_of
+from himos_planning.fleet import TeamView, intent_of, parse_lost
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.convert import (belief_from_msg, directive_from_msg, directive_to_msg, intent_from_msg,
                                          intent_to_msg, local_plan_to_msgs)
@@ -158,6 +158,7 @@ class LocalPlannerNode(HimosNode):
         self.declare_parameter("lookahead", 0)   # realtime: steps planned ahead; 0 = N_exec
         self.declare_parameter("vehicles", [""])
         self.declare_parameter("vehicle_index", -1)
+        self.declare_parameter("lose", [""])
         name = self.get_parameter("planner").value
         if name not in PLANNERS:
             raise ParameterError(f"parameter 'planner' must be one of {sorted(PLANNERS)}, got {name!r}")
@@ -183,6 +184,7 @@ class LocalPlannerNode(HimosNode):
             self.planner = make_planner(name)
         self.planner_name = name
         self.team = self._fleet_view()
+        self._last_intent = None
         self._t_step = 0.0
         self._belief: BeliefState | None = None
         self._odom: Odometry | None = None
@@ -332,7 +334,12 @@ class LocalPlannerNode(HimosNode):
                                  f"{self.get_namespace()}")
         if self.mode != "lockstep":
             raise ParameterError("a fleet's node graph runs in lockstep only (mode: realtime is one vehicle's)")
-        return TeamView(k, len(self.fleet), self.params.fleet.route_discount, self.params.vehicle.dt, self.planner)
+        try:
+            lost = parse_lost(self.get_parameter("lose").value, len(self.fleet))
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'lose': {exc}") from None
+        return TeamView(k, len(self.fleet), self.params.fleet.route_discount, self.params.vehicle.dt, self.planner,
+                        lost=lost)
 
     def on_intent(self, msg: FleetIntent) -> None:
         try:
@@ -359,7 +366,8 @@ class LocalPlannerNode(HimosNode):
 
     def _publish_intent(self, t: float, new_visits) -> None:
         if self.team is not None:
-            self.pub_intent.publish(intent_to_msg(intent_of(self.planner, self.team.k, t, new_visits)))
+            self._last_intent = intent_to_msg(intent_of(self.planner, self.team.k, t, new_visits))
+            self.pub_intent.publish(self._last_intent)
 
     # -- inputs ------------------------------------------------------------------------------
     def on_belief(self, msg: BeliefState) -> None:
@@ -382,6 +390,8 @@ class LocalPlannerNode(HimosNode):
             return
         if t <= self._last_t:
             if resend and t == self._last_t and self._last_cmd is not None and self.mode == "lockstep":
+                if self._last_intent is not None:
+                    self.pub_intent.publish(self._last_intent)   # a fleet: the intent the others wait for
                 self.pub_cmd.publish(self._last_cmd)   # a resend: the same answer, not a new plan
                 self.graph.answered(t)
             return

@@ -99,7 +99,7 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
 
 
 def run_composed_fleet(map_name: str, starts, budget: float, seed: int, planner: str = "himos",
-                       params_file: str = "", timeout: float = 600.0) -> dict:
+                       params_file: str = "", timeout: float = 600.0, lose: dict | None = None) -> dict:
     """Fly one fleet mission (issue 38) through the fleet's node graph (mission_graph.fleet_graph),
     lockstep; returns the simulator's team timeline, each vehicle's trajectory, the team's count
     and the least separation."""
@@ -109,7 +109,7 @@ def run_composed_fleet(map_name: str, starts, budget: float, seed: int, planner:
     spins: list[BackgroundSpin] = []
     try:
         nodes += _start(fleet_graph(planner=planner, map_path=map_name, starts=starts, budget=budget, seed=seed,
-                                   params_file=params_file), context)
+                                   params_file=params_file, lose=lose), context)
         sim = nodes[0]
         spins += _fly(nodes, sim, timeout, "fleet mission", lambda: sim.t)
         time.sleep(0.5)

@@ -15,12 +15,15 @@ grids and /himos/mission/status, whose ``sampled`` is the team's (a target sampl
 counts once: one DLC history for the fleet, as in batch).
 
 Lockstep only: the fleet steps once the command stamped with the current step has come from
-every vehicle; the vehicles are stepped in the fleet's order, then all sense, in that order, from
+every vehicle (an update no command answers within ``resend_after`` is published again, unchanged); the vehicles are stepped in the fleet's order, then all sense, in that order, from
 one generator seeded with the mission seed - draw for draw the batch runner's loop, so a fleet
 mission through the node graph equals ``himos run --vehicles N`` (a test checks).  The least
 distance between two vehicles over the mission is kept (``min_separation_m``).
 
-Parameters: map, vehicles (namespaces), starts (x, y, yaw per vehicle, flat), budget, seed,
+A vehicle lost (parameter ``lose``, ``K@T`` items, as ``himos run --lose``) senses at the step it
+is lost, then neither senses, moves nor is waited for; the launcher kills its nodes then.
+
+Parameters: map, vehicles (namespaces), starts (x, y, yaw per vehicle, flat), lose, budget, seed,
 params_file, mode (lockstep), wait_for_nodes, stall_report, and the parameter file's world,
 vehicle, sensors and frames values.  Invalid parameters stop the node with one error line.
 """
@@ -49,6 +52,7 @@ from himos_core.ros.lockstep import GRAPH_QOS, start_blockers
 from himos_core.ros.params import declare_params
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
+from himos_planning.fleet import parse_lost
 from himos_sim.runner.fleet import check_starts
 from himos_sim.nodes.sim_node import WorldNode
 from himos_sim.simulator import Simulator
@@ -66,6 +70,8 @@ class FleetSimNode(WorldNode):
         self.declare_parameter("mode", "lockstep")
         self.declare_parameter("wait_for_nodes", [""])
         self.declare_parameter("stall_report", 5.0)
+        self.declare_parameter("resend_after", 2.0)
+        self.declare_parameter("lose", [""])
         self.mode = self.get_parameter("mode").value
         if self.mode != "lockstep":
             raise ParameterError("a fleet's simulator runs in lockstep only (parameter 'mode')")
@@ -76,10 +82,21 @@ class FleetSimNode(WorldNode):
         if len(starts) != 3 * len(self.fleet) or not all(math.isfinite(v) for v in starts):
             raise ParameterError(f"parameter 'starts' must be 3 finite numbers per vehicle ({3 * len(self.fleet)}), "
                                  f"got {starts!r}")
+        try:
+            self.lost = parse_lost(self.get_parameter("lose").value, len(self.fleet))
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'lose': {exc}") from None
+        if len(self.lost) == len(self.fleet):
+            raise ParameterError("parameter 'lose' loses every vehicle: at least one must fly")
         self.budget = float(self.get_parameter("budget").value)
         if not (math.isfinite(self.budget) and self.budget > 0):
             raise ParameterError(f"parameter 'budget' must be a positive number of seconds, got {self.budget}")
         self.stall_report = float(self.get_parameter("stall_report").value)
+        self.resend_after = float(self.get_parameter("resend_after").value)
+        for name in ("resend_after", "stall_report"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ParameterError(f"parameter '{name}' must be a positive number of seconds, "
+                                     f"got {getattr(self, name)}")
         self.wait_for = [n for n in self.get_parameter("wait_for_nodes").value if n]
         self.params = declare_params(self, ("world", "vehicle", "sensors", "frames", "fleet"))
         self.world = load_map(resolve_map_path(self.get_parameter("map").value))
@@ -104,9 +121,11 @@ class FleetSimNode(WorldNode):
         self._commands: dict[int, np.ndarray] = {}             # vehicle -> its command for this step
         self._graph: dict[str, NodeState] = {}
         self._graph_at: dict[str, float] = {}
-        self._published_at = time.monotonic()
+        self._published_at = self._resent_at = time.monotonic()
         self._reported_at = 0.0
         self._stall = ""
+        self._last_update: list = []          # (publisher, message) of the last update, for a resend
+        self.resent = 0
 
         self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, 10)
         self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, T.qos(T.TF))
@@ -148,6 +167,14 @@ class FleetSimNode(WorldNode):
         self._watch = None
         self.diagnostics = NodeDiagnostics(self, self.health)
 
+    def flying(self, k: int, t: float) -> bool:
+        """Vehicle k flies step ``t`` (not lost by then: the mission's ``lose`` scenario)."""
+        return t < self.lost.get(k, math.inf) - 1e-9
+
+    def sensing(self, t: float) -> list[int]:
+        """The vehicles that sense at ``t``: all at the start, then those that flew the step before."""
+        return [k for k in range(len(self.sims)) if self.steps == 0 or self.flying(k, t - self.dt)]
+
     @property
     def sampled(self) -> int:
         return sum(s.sampled for s in self.sims)
@@ -162,9 +189,12 @@ class FleetSimNode(WorldNode):
     def publish_update(self) -> None:
         """Every vehicle senses, in the fleet's order, and its update goes out on its topics."""
         stamp = to_time(self.t)
-        self.pub_clock.publish(Clock(clock=stamp))
+        out = [(self.pub_clock, Clock(clock=stamp))]
         tfs = []
+        up = self.sensing(self.t)
         for k, (ns, sim, pubs) in enumerate(zip(self.fleet, self.sims, self.pubs)):
+            if k not in up:
+                continue
             update = sim.sense()
             p = update.dlc.pose
             self.trajectories[k].append([sim.t, float(p[0]), float(p[1]), float(p[2])])
@@ -176,15 +206,16 @@ class FleetSimNode(WorldNode):
             odom.twist.twist = body_twist(self._prev_poses[k], sim.pose, self.dt if sim.steps else 0.0)
             self._prev_poses[k] = sim.pose.copy()
             tfs.append(base_transform(sim.pose, stamp, prefix=ns))
-            pubs["odom"].publish(odom)
-            pubs["fls"].publish(observation_to_msg(update.fls))
-            pubs["flc"].publish(observation_to_msg(update.flc))
-            pubs["dlc"].publish(dlc_to_msg(update.dlc))
-        self.pub_tf.publish(TFMessage(transforms=tfs))
+            out += [(pubs["odom"], odom), (pubs["fls"], observation_to_msg(update.fls)),
+                    (pubs["flc"], observation_to_msg(update.flc)), (pubs["dlc"], dlc_to_msg(update.dlc))]
+        out.append((self.pub_tf, TFMessage(transforms=tfs)))
+        for pub, msg in out:
+            pub.publish(msg)
+        self._last_update = out
         self.timeline.append([self.t, self.sampled])
-        for a, b in combinations(self.sims, 2):
+        for a, b in combinations([self.sims[k] for k in up], 2):
             self.min_separation = min(self.min_separation, float(np.hypot(*(a.vehicle.x[:2] - b.vehicle.x[:2]))))
-        self._published_at = time.monotonic()
+        self._published_at = self._resent_at = time.monotonic()
         self._reported_at = 0.0
         self._stall = ""
         self.finished = self.steps >= self.n_steps
@@ -199,24 +230,37 @@ class FleetSimNode(WorldNode):
             return
         if self.finished or not self.started or int(round(t / self.dt)) != self.steps:
             return      # before the start, after the end, or a duplicate of a step already flown
+        if not self.flying(k, self.t):
+            return      # lost: its nodes may still speak, the vehicle no longer moves
         self._commands[k] = u
-        if len(self._commands) < len(self.sims):
+        if any(self.flying(j, self.t) and j not in self._commands for j in range(len(self.sims))):
             return
         for j, sim in enumerate(self.sims):      # in the fleet's order, as the batch loop steps them
-            sim.step(self._commands[j])
+            if j in self._commands:
+                sim.step(self._commands[j])
+            else:
+                sim.t, sim.steps = sim.t + self.dt, sim.steps + 1     # lost: the clock goes on without it
         self._commands.clear()
         self.steps += 1
         self.t = self.sims[0].t
         self.publish_update()
 
     def _watchdog(self) -> None:
-        """Say who holds the fleet up: the vehicles whose command for this step has not come."""
+        """Resend the update when a command has not come within ``resend_after`` (unchanged: the
+        receivers de-duplicate by stamp, and a planner that has answered answers again, intent and
+        command); say who holds the fleet up every ``stall_report``."""
         if self.finished:
             return
         waited = time.monotonic() - self._published_at
+        if waited >= self.resend_after and time.monotonic() - self._resent_at >= self.resend_after:
+            self._resent_at = time.monotonic()
+            self.resent += 1
+            for pub, msg in self._last_update:
+                pub.publish(msg)
+            self.get_logger().info(f"resent the update at t = {self.t:.1f} s after {waited:.1f} s")
         if waited >= self.stall_report and time.monotonic() - self._reported_at >= self.stall_report:
             self._reported_at = time.monotonic()
-            missing = [f"/{ns}" for k, ns in enumerate(self.fleet) if k not in self._commands]
+            missing = [f"/{ns}" for k, ns in enumerate(self.fleet) if k not in self._commands and self.flying(k, self.t)]
             self._stall = (f"stalled {waited:.0f} s at t = {self.t:.1f} s: no command yet from "
                            f"{', '.join(missing)}")
             self.get_logger().warning(self._stall)
@@ -233,9 +277,12 @@ class FleetSimNode(WorldNode):
         st.sampled = self.sampled
         st.total_targets = self.world.total_targets
         st.confirmation_ratio = self.sampled / max(self.world.total_targets, 1)
+        st.resent_updates = self.resent
         sep = "" if not math.isfinite(self.min_separation) else f"min separation {self.min_separation:.2f} m"
-        st.message = "; ".join(x for x in (message, sep, f"{self.rejected} commands rejected" if self.rejected else "")
-                               if x)
+        gone = "; ".join(f"/{self.fleet[k]} lost at {t_lost:g} s" for k, t_lost in sorted(self.lost.items())
+                         if not self.flying(k, self.t))
+        st.message = "; ".join(x for x in (message, sep, gone, f"{self.rejected} commands rejected" if self.rejected
+                                           else "") if x)
         self.pub_status.publish(st)
 
     def on_stop(self, reason: str) -> None:
@@ -251,6 +298,7 @@ class FleetSimNode(WorldNode):
         h.value("sampled", f"{self.sampled} / {self.world.total_targets}")
         h.value("min_separation_m", self.min_separation if math.isfinite(self.min_separation) else "n/a")
         h.value("rejected_commands", self.rejected)
+        h.value("resent_updates", self.resent)
         if self._stall and not self.finished:
             h.raise_to(WARN, self._stall)
         if not self.started:

@@ -143,13 +143,9 @@ def fleet_main(args: argparse.Namespace) -> int:
         world = load_map(resolve_map(args.map))
         starts = [list(map(float, s)) for s in (args.starts or default_starts(world, n))]
         planners = [make_planner(args.planner) for _ in range(n)]
-        lost = {}
-        for item in args.lose:
-            k, _, t = item.partition("@")
-            try:
-                lost[int(k)] = float(t)
-            except ValueError:
-                raise ValueError(f"--lose takes VEHICLE@TIME, e.g. 1@500, got '{item}'") from None
+        from himos_planning.fleet import parse_lost
+
+        lost = parse_lost(args.lose)
         from himos_sim.channel import parse_channel
 
         if args.channel is not None and args.fleet_mode != "channel":
