@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from himos_sim.cli_errors import os_reason
+
 _PROG = "himos maps import"
 
 
@@ -30,9 +32,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:
-        from himos_sim.world.suite_cli import _os_reason
-
-        print(f"{_PROG}: error: cannot write to {args.out}: {_os_reason(exc)}", file=sys.stderr)
+        print(f"{_PROG}: error: cannot write to {args.out}: {os_reason(exc)}", file=sys.stderr)
         return 1
     for line in site.report:
         print(line)

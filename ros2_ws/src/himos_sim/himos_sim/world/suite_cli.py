@@ -21,17 +21,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from himos_sim.cli_errors import os_reason
+
 _PROG = "himos maps"
 
 
 def _fail(message: str) -> int:
     print(f"{_PROG}: error: {message}", file=sys.stderr)
     return 1
-
-
-def _os_reason(exc: OSError) -> str:
-    where = f" '{exc.filename}'" if getattr(exc, "filename", None) else ""
-    return f"{exc.strerror or exc.__class__.__name__}{where}"
 
 
 _SUITE_CHOICES = ("all", "compact", "paper", "tuning")
@@ -166,7 +163,7 @@ def _regenerate(args: argparse.Namespace) -> int:
     try:
         written = regenerate_suite(out, args.suite)
     except OSError as exc:
-        return _fail(f"cannot write the maps to '{out}': {_os_reason(exc)}")
+        return _fail(f"cannot write the maps to '{out}': {os_reason(exc)}")
     for path in written:
         print(f"wrote {path}")
     print(f"{len(written)} maps in {out}")
@@ -210,7 +207,7 @@ def _preview(args: argparse.Namespace) -> int:
     try:
         written = render_preview(world, out, title=title)
     except OSError as exc:
-        return _fail(f"cannot write '{out}': {_os_reason(exc)}")
+        return _fail(f"cannot write '{out}': {os_reason(exc)}")
     except ValueError as exc:  # e.g. an output suffix matplotlib has no writer for
         return _fail(f"cannot write '{out}': {exc}")
     print(written)
