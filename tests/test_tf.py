@@ -14,6 +14,7 @@ rclpy = pytest.importorskip("rclpy", reason="rclpy is not installed (run `make s
 
 from himos_core.params import load_params  # noqa: E402
 from himos_core.ros import topics as T  # noqa: E402
+from himos_core.ros.common import qos  # noqa: E402
 from himos_core.ros.convert import body_twist, quaternion_rpy  # noqa: E402
 from himos_sim.nodes.composed import run_composed  # noqa: E402
 
@@ -62,10 +63,10 @@ class _TfProbe:
 
         self.node = Node("tf_probe", context=context)
         self.tf, self.static, self.odom = [], [], []
-        self.node.create_subscription(TFMessage, T.TF.name, lambda m: self.tf.extend(m.transforms), T.qos(T.TF))
+        self.node.create_subscription(TFMessage, T.TF.name, lambda m: self.tf.extend(m.transforms), qos(T.TF))
         self.node.create_subscription(TFMessage, T.TF_STATIC.name, lambda m: self.static.extend(m.transforms),
-                                      T.qos(T.TF_STATIC))
-        self.node.create_subscription(Odometry, T.ODOM.name, self.odom.append, T.qos(T.ODOM))
+                                      qos(T.TF_STATIC))
+        self.node.create_subscription(Odometry, T.ODOM.name, self.odom.append, qos(T.ODOM))
 
 
 @pytest.mark.timeout(300)

@@ -30,6 +30,11 @@ def profile(spec) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+def qos(topic) -> QoSProfile:
+    """The rclpy profile a publisher of ``topic`` (a :class:`himos_core.ros.topics.Topic`) offers."""
+    return profile(topic.offered_qos)
+
+
 def steady_clock():
     """A steady clock for timers that must run whatever the node's clock does (sim time stands
     still until the simulator publishes /clock)."""

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from himos_core.health import Health
 from himos_core.ros import topics as T
-from himos_core.ros.common import steady_clock
+from himos_core.ros.common import qos, steady_clock
 
 PERIOD = 1.0
 HARDWARE_ID = "himos"
@@ -31,7 +31,7 @@ class NodeDiagnostics:
         self.node, self.collect = node, collect
         self.name = f"{node.get_name()}: health"
         self.last: Health | None = None
-        self._pub = node.create_publisher(DiagnosticArray, T.DIAGNOSTICS.rel, T.qos(T.DIAGNOSTICS))
+        self._pub = node.create_publisher(DiagnosticArray, T.DIAGNOSTICS.rel, qos(T.DIAGNOSTICS))
         self._timer = node.create_timer(period, self.publish, clock=steady_clock())
 
     def publish(self) -> None:

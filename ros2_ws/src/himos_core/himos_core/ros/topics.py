@@ -7,7 +7,8 @@ what bags and offline tools see by default; nodes create their endpoints with th
 
 Publishers, subscribers, the recorder, replay, evaluation and the tests read this table, so a
 topic is renamed in one place.  The module imports no ROS package (offline tools read bags with
-it); :func:`qos` returns the rclpy profile and :meth:`Topic.msg` the message class, both on demand.
+it); :meth:`Topic.msg` returns the message class on demand, and the rclpy profile a topic is
+published with is :func:`himos_core.ros.common.qos` (the ROS side of the table).
 
 QoS classes (:data:`QOS`, plain data: the rclpy profiles of common.py and the offered QoS a bag
 records are both built from it):
@@ -139,9 +140,3 @@ TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, TF, TF_STATIC, CMD_VEL, OBS_FLS, OBS_F
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 TRUTH_TOPICS = (TRUTH_SUBSTRATE, TRUTH_CORAL)
 
-
-def qos(topic: Topic):
-    """The rclpy QoS profile a publisher of ``topic`` offers (imports rclpy)."""
-    from himos_core.ros.common import profile
-
-    return profile(topic.offered_qos)

@@ -27,7 +27,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
     from rclpy.node import Node
 
     from himos_core.ros import topics as T
-    from himos_core.ros.common import RELIABLE
+    from himos_core.ros.common import RELIABLE, qos
     from himos_planning.nodes.recorder_node import OPTIONAL, RECORDED, _import
 
     if not rate > 0:
@@ -49,8 +49,8 @@ def replay(bag: str | Path, rate: float = 1.0, topics: set[str] | None = None, n
             if topic not in publishers:
                 # the QoS the topic is published with live (latched layers stay transient-local)
                 entry = T.BY_NAME.get(T.strip_namespace(topic, ns))
-                qos = T.qos(entry) if entry is not None else RELIABLE
-                publishers[topic] = node.create_publisher(_import(known.get(topic, msgtype)), topic, qos)
+                profile = qos(entry) if entry is not None else RELIABLE
+                publishers[topic] = node.create_publisher(_import(known.get(topic, msgtype)), topic, profile)
             if t_first is None:
                 t_first = log_ns
             due = wall0 + (log_ns - t_first) * 1e-9 / rate

@@ -65,7 +65,7 @@ from tf2_msgs.msg import TFMessage
 from himos_core.ros.params import declare_params
 from himos_core.ros import topics as T
 from himos_core.ros.common import (HimosNode, LATCHED, LATEST, RELIABLE, ParameterError, finite_floats, resolve_map_path,
-                                   run_node, steady_clock)
+                                   qos, run_node, steady_clock)
 from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transform, body_twist, dlc_to_msg, from_time,
                                     observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time)
 from himos_core.health import WARN, Health, Recent
@@ -138,8 +138,8 @@ class SimNode(HimosNode):
 
         self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, 10)
         self.pub_odom = self.create_publisher(Odometry, T.ODOM.rel, LATEST)
-        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, T.qos(T.TF))
-        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, T.qos(T.TF_STATIC))
+        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, qos(T.TF))
+        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, qos(T.TF_STATIC))
         self.pub_fls = self.create_publisher(ScoutingObservation, T.OBS_FLS.rel, RELIABLE)
         self.pub_flc = self.create_publisher(ScoutingObservation, T.OBS_FLC.rel, RELIABLE)
         self.pub_dlc = self.create_publisher(DlcSample, T.DLC.rel, RELIABLE)
