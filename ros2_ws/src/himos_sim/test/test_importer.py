@@ -20,8 +20,10 @@ from himos_core.world.grid import GridSpec  # noqa: E402
 from himos_core.world.map_io import instantiate_targets, load_map  # noqa: E402
 from himos_sim.cli import main as himos  # noqa: E402
 from himos_sim.world import example_site as ex  # noqa: E402
-from himos_sim.world.importer import (CLASS_IDS, ImportInputError, ImportOptions, import_site, majority_filter,  # noqa: E402
-                                      nearest_indices, parse_classes, snap_targets, tile_bounds)
+from himos_sim.world.importer.options import CLASS_IDS, ImportInputError, ImportOptions, parse_classes  # noqa: E402
+from himos_sim.world.importer.points import snap_targets  # noqa: E402
+from himos_sim.world.importer.raster import majority_filter, nearest_indices  # noqa: E402
+from himos_sim.world.importer.site import import_site, tile_bounds  # noqa: E402
 
 # six class codes, as a benthic classification has them
 SIX = "{10: coral, 20: hard, 30: hard, 40: sand, 50: sand, 60: hard}"

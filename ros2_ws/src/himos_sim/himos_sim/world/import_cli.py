@@ -3,7 +3,7 @@
     himos maps import --raster site.tif --classes classes.yaml [--targets colonies.geojson]
                       [--area X0,Y0,X1,Y1 | --area polygon.gpkg] --out DIR [options]
 
-What it does and every option's rule: :mod:`himos_sim.world.importer`.  Bad input ends with one
+What it does and every option's rule: :mod:`himos_sim.world.importer` (one module per input).  Bad input ends with one
 ``himos maps import: error: <file>: <problem>`` line, exit code 1, and nothing written.
 """
 from __future__ import annotations
@@ -18,7 +18,8 @@ _PROG = "himos maps import"
 
 
 def _run(args: argparse.Namespace) -> int:
-    from himos_sim.world.importer import ImportInputError, ImportOptions, import_site, write_site
+    from himos_sim.world.importer.options import ImportInputError, ImportOptions
+    from himos_sim.world.importer.site import import_site, write_site
 
     opts = ImportOptions(
         raster=Path(args.raster), classes=args.classes, targets=Path(args.targets) if args.targets else None,
