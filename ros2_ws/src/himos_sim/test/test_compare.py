@@ -6,7 +6,7 @@ import json
 import numpy as np
 
 from himos_sim.cli import main as himos
-from himos_sim.experiments import bench, figures as F
+from himos_sim.experiments import bench, candidates
 
 
 def _folder(path, specs, dyn: bool):
@@ -51,7 +51,7 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     recs = {d.name: {r["key"]: r for r in bench.load_records(d)} for d in (ref, cand)}
     pairs = [(recs["dynamics"][k], recs["paper_reference"][k]) for k in recs["dynamics"]]
     grid = np.array([0.0, 499.0, 500.0, 999.0, 1000.0, 2000.0])
-    m, lo, hi = F.difference_band(pairs, grid)
+    m, lo, hi = candidates.difference_band(pairs, grid)
     assert np.allclose(m, [0.0, 0.0, -0.1, -0.1, 0.1, 0.1]) and np.allclose(hi - lo, 0.0)   # the same d twice
     # one clear line for what cannot be compared
     assert himos(["compare", str(ref), str(tmp_path / "missing")]) == 2

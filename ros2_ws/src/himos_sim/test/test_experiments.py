@@ -16,6 +16,7 @@ import pytest
 from himos_planning.planners import PLANNERS
 from himos_sim.cli import main as himos
 from himos_sim.experiments import bench, executors, report
+from himos_sim.experiments.report import ablations as ablations_section, path_coverage, performance, provenance
 
 MAPS = "easy_01,hard_04"
 
@@ -298,9 +299,9 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1] == "4" and 0.0 < float(cells[-1].split(" ± ")[0]) <= 1.0
     assert "HIMoS without J_scout" not in cov
-    assert (res / report.COVERAGE_PNG).stat().st_size > 10_000 and f"]({report.COVERAGE_PNG})" in cov
+    assert (res / path_coverage.PNG).stat().st_size > 10_000 and f"]({path_coverage.PNG})" in cov
     # The ablations have their own figure and per-map table, and stay out of the planner comparison.
-    assert (res / report.ABLATION_PNG).stat().st_size > 10_000 and f"]({report.ABLATION_PNG})" in md
+    assert (res / ablations_section.PNG).stat().st_size > 10_000 and f"]({ablations_section.PNG})" in md
     compared, ablations = md.split("## Ablations")
     assert "HIMoS without J_scout" not in compared and "himos_no_scout" not in compared.split("Per-run")[1]
     hard_row = next(line for line in ablations.splitlines() if line.startswith("| hard_04"))
@@ -338,7 +339,7 @@ def test_report_regenerates_every_file_byte_for_byte(bench_dir, tmp_path):
     runs = {p.name for p in res.glob("*.json")}
     assert himos(["report", str(res)]) == 0
     outputs = sorted(p.name for p in res.iterdir() if p.name not in runs)
-    assert set(outputs) >= {"report.md", "runs.csv", report.ABLATION_PNG, report.COVERAGE_PNG, *report.PNG_NAMES}
+    assert set(outputs) >= {"report.md", "runs.csv", ablations_section.PNG, path_coverage.PNG, *report.PNG_NAMES}
     first = {n: (res / n).read_bytes() for n in outputs}
     md = first["report.md"].decode()
     assert "report written" not in md and str(tmp_path) not in md     # no clock, no absolute path
@@ -360,11 +361,11 @@ def test_the_report_names_its_folder_relative_to_its_work_tree(tmp_path, monkeyp
     (tmp_path / "repo" / ".git").mkdir(parents=True)
     (tmp_path / "repo" / "results" / "paper_reference").mkdir(parents=True)
     (tmp_path / "loose").mkdir()
-    assert report.folder_label(tmp_path / "repo" / "results" / "paper_reference") == "results/paper_reference"
+    assert provenance.folder_label(tmp_path / "repo" / "results" / "paper_reference") == "results/paper_reference"
     monkeypatch.chdir(tmp_path / "repo" / "results")          # however the path is typed
-    assert report.folder_label("paper_reference") == "results/paper_reference"
-    assert report.folder_label("../results/./paper_reference") == "results/paper_reference"
-    assert report.folder_label(tmp_path / "loose") == "loose"                # no work tree: the name
+    assert provenance.folder_label("paper_reference") == "results/paper_reference"
+    assert provenance.folder_label("../results/./paper_reference") == "results/paper_reference"
+    assert provenance.folder_label(tmp_path / "loose") == "loose"                # no work tree: the name
 
 
 def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
@@ -372,7 +373,7 @@ def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     empty.mkdir()
     assert himos(["report", str(empty)]) == 0
     md = (empty / "report.md").read_text()
-    assert "0 run files" in md and "## Ablations" not in md and not (empty / report.ABLATION_PNG).exists()
+    assert "0 run files" in md and "## Ablations" not in md and not (empty / ablations_section.PNG).exists()
     assert all((empty / p).stat().st_size > 0 for p in report.PNG_NAMES)
     assert himos(["report", str(tmp_path / "nope")]) == 2
     assert himos(["report", str(empty), "--before", str(tmp_path / "nope")]) == 2
@@ -417,10 +418,10 @@ def test_the_budget_panel_uses_only_maps_swept_over_several_budgets():
     run = lambda m, b: {"map": m, "budget_s": b}  # noqa: E731
     # hard_03 has only its main-protocol run: it must not enter the 2000 s point of panel (d).
     ok = [run("hard_04", b) for b in (1000.0, 2000.0, 3000.0)] + [run("hard_03", 2000.0), run("easy_01", 500.0)]
-    assert report.swept_maps(ok) == ["hard_04"]
+    assert performance.swept_maps(ok) == ["hard_04"]
     ok.append(run("hard_03", 1000.0))
-    assert report.swept_maps(ok) == ["hard_04", "hard_03"]
-    assert report.swept_maps([run("easy_01", 2000.0)]) == ["hard_04", "hard_03"]   # none swept: both, to say so
+    assert performance.swept_maps(ok) == ["hard_04", "hard_03"]
+    assert performance.swept_maps([run("easy_01", 2000.0)]) == ["hard_04", "hard_03"]   # none swept: both, to say so
 
 
 OUTCOME = ("total_targets", "sampled", "ratio", "timeline", "trajectory", "planner_name", "budget_s", "key")

@@ -1,4 +1,5 @@
-"""`experiments.stats` and the statistics sections of `himos report` on synthetic runs with known answers.
+"""`experiments.stats`, `experiments.paper_claims` and the statistics sections of `himos report` on
+synthetic runs with known answers.
 
 No missions are flown: the run records are built here (a few fields, or the full set that
 `write_report` reads), so the file takes a few seconds.
@@ -10,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from himos_sim.experiments import bench, claims as C, report, stats as S
+from himos_sim.experiments import bench, claims as C, paper_claims as PC, report, stats as S
+from himos_sim.experiments.report import computation_cost, performance, trajectories
 
 TOTAL = 1000
 MAPS = [(f"{c}_0{i}", c) for c in ("easy", "medium", "hard") for i in (1, 2, 3, 4)]
@@ -128,7 +130,7 @@ def test_too_few_pairs():
     s = S.paired_stats([0.1, 0.2])
     assert s.n == 2 and s.mean == pytest.approx(0.15) and s.ci_t is None and s.ci_boot is None
     assert s.significant is None and C.significance(s) == "too few pairs"
-    assert S.judge(s, 0.0) == S.TOO_FEW and S.judge(S.paired_stats([]), 0.0) == S.NO_RUNS
+    assert PC.judge(s, 0.0) == PC.TOO_FEW and PC.judge(S.paired_stats([]), 0.0) == PC.NO_RUNS
     assert C.significance(S.paired_stats([])) == "no pairs"
 
 
@@ -152,32 +154,32 @@ def _noise(seed, sd=0.005):
 def test_claim_ranking_confirmed_refuted_undecided_and_missing():
     good = protocol({"himos": BASE + 0.10 + _noise(1), "with_prior": BASE + 0.06 + _noise(2),
                      "mcts": BASE + 0.02 + _noise(3), "boustrophedon": BASE - 0.3})
-    c = S.claim_ranking(good)
+    c = PC.claim_ranking(good)
     assert c.verdict == "confirmed" and [p.verdict for p in c.parts] == ["confirmed"] * 3
     assert c.parts[0].label == "HIMoS ≥ With Prior" and c.parts[0].stats.mean == pytest.approx(0.04, abs=0.005)
     # With Prior better than HIMoS by 0.05: "HIMoS >= With Prior" is refuted, so is the claim.
     worse = protocol({"himos": BASE, "with_prior": BASE + 0.05, "mcts": BASE - 0.1, "boustrophedon": BASE - 0.3})
-    c = S.claim_ranking(worse)
+    c = PC.claim_ranking(worse)
     assert c.parts[0].verdict == "refuted" and c.verdict == "refuted"
     # Equal planners: "A >= B" holds (within a tie), "A > B" does not.
     equal = protocol({"himos": BASE, "with_prior": BASE, "mcts": BASE, "boustrophedon": BASE - 0.3})
-    assert [p.verdict for p in S.claim_ranking(equal).parts] == ["confirmed", "refuted", "confirmed"]
+    assert [p.verdict for p in PC.claim_ranking(equal).parts] == ["confirmed", "refuted", "confirmed"]
     noise = np.random.default_rng(7).normal(0.0, 0.2, 48)
     noisy = protocol({"himos": BASE, "with_prior": BASE + noise - noise.mean(),
                       "mcts": BASE - 0.1, "boustrophedon": BASE - 0.3})
-    c = S.claim_ranking(noisy)
+    c = PC.claim_ranking(noisy)
     assert c.parts[0].verdict == "undecided" and c.verdict == "undecided"
     no_wp = [r for r in good if r["planner"] != "with_prior"]
-    assert S.claim_ranking(no_wp).verdict == S.NO_RUNS
-    assert S.claim_ranking(protocol({"himos": BASE, "with_prior": BASE}, budget=600.0)).verdict == S.NO_RUNS
+    assert PC.claim_ranking(no_wp).verdict == PC.NO_RUNS
+    assert PC.claim_ranking(protocol({"himos": BASE, "with_prior": BASE}, budget=600.0)).verdict == PC.NO_RUNS
     cheap = [dict(r, planner="mcts_cheap") if r["planner"] == "mcts" else r for r in good]
-    c = S.claim_ranking(cheap)
+    c = PC.claim_ranking(cheap)
     assert c.verdict == "confirmed" and "MCTS (cheap)" in c.text
 
 
 def test_claim_every_class_needs_himos_ahead_of_mcts_and_boustrophedon_in_each_class():
     good = protocol({"himos": BASE + 0.10 + _noise(1), "mcts": BASE + _noise(3), "boustrophedon": BASE - 0.3})
-    c = S.claim_every_class(good)
+    c = PC.claim_every_class(good)
     assert c.verdict == "confirmed" and len(c.parts) == 6
     assert [p.label for p in c.parts[:2]] == ["easy: HIMoS > MCTS", "easy: HIMoS > Boustrophedon"]
     assert all(p.stats.n == 16 for p in c.parts)
@@ -185,7 +187,7 @@ def test_claim_every_class_needs_himos_ahead_of_mcts_and_boustrophedon_in_each_c
     hard_ahead = BASE + 0.10 + _noise(1)
     mcts = hard_ahead.copy()
     mcts[32:] += 0.2
-    c = S.claim_every_class(protocol({"himos": hard_ahead, "mcts": mcts, "boustrophedon": BASE - 0.3}))
+    c = PC.claim_every_class(protocol({"himos": hard_ahead, "mcts": mcts, "boustrophedon": BASE - 0.3}))
     verdicts = {p.label: p.verdict for p in c.parts}
     assert verdicts["hard: HIMoS > MCTS"] == "refuted" and verdicts["easy: HIMoS > MCTS"] == "refuted"
     assert c.verdict == "refuted"
@@ -193,11 +195,11 @@ def test_claim_every_class_needs_himos_ahead_of_mcts_and_boustrophedon_in_each_c
     close = BASE + 0.10 + _noise(1)
     mcts = BASE + _noise(3)
     mcts[16:32] = close[16:32] + np.random.default_rng(9).normal(0.0, 0.05, 16)
-    c = S.claim_every_class(protocol({"himos": close, "mcts": mcts, "boustrophedon": BASE - 0.3}))
+    c = PC.claim_every_class(protocol({"himos": close, "mcts": mcts, "boustrophedon": BASE - 0.3}))
     assert {p.label: p.verdict for p in c.parts}["medium: HIMoS > MCTS"] == "undecided" and c.verdict == "undecided"
-    assert S.claim_every_class([r for r in good if r["planner"] != "mcts"]).verdict == S.NO_RUNS
-    assert S.claim_every_class([]).verdict == S.NO_RUNS
-    assert [c.key for c in S.evaluate_claims(good, [])][-1] == "(d) every class"
+    assert PC.claim_every_class([r for r in good if r["planner"] != "mcts"]).verdict == PC.NO_RUNS
+    assert PC.claim_every_class([]).verdict == PC.NO_RUNS
+    assert [c.key for c in PC.evaluate_claims(good, [])][-1] == "(d) every class"
 
 
 def _sweep(gain_himos, gain_mcts, rise_mcts_within=None, seed=0):
@@ -218,23 +220,23 @@ def _sweep(gain_himos, gain_mcts, rise_mcts_within=None, seed=0):
 
 
 def test_claim_plateau():
-    c = S.claim_plateau(_sweep(0.2, 0.01))
+    c = PC.claim_plateau(_sweep(0.2, 0.01))
     primary, secondary = c.parts
     assert c.verdict == "confirmed" and primary.stats.n == 8 and primary.stats.mean == pytest.approx(0.19, abs=0.005)
     assert primary.means == pytest.approx((0.2, 0.01), abs=0.005) and not secondary.primary
     # Both gain as much: refuted, whatever the secondary (within-run) measure says.
-    c = S.claim_plateau(_sweep(0.2, 0.2, rise_mcts_within=0.0))
+    c = PC.claim_plateau(_sweep(0.2, 0.2, rise_mcts_within=0.0))
     assert c.parts[0].verdict == "refuted" and c.parts[1].verdict == "confirmed" and c.verdict == "refuted"
     # The within-run rise is read from the 3000 s timelines between t = 1500 and t = 3000.
     assert c.parts[1].means == pytest.approx((0.2, 0.0), abs=0.002)
     # ... and does not decide: MCTS rising by 0.3 within its 3000 s runs leaves the claim confirmed.
-    c = S.claim_plateau(_sweep(0.2, 0.01, rise_mcts_within=0.3))
+    c = PC.claim_plateau(_sweep(0.2, 0.01, rise_mcts_within=0.3))
     assert c.parts[1].verdict == "refuted" and c.verdict == "confirmed"
     no_3000 = [r for r in _sweep(0.2, 0.01) if r["budget_s"] == 1500.0]
-    c = S.claim_plateau(no_3000)
-    assert c.verdict == S.NO_RUNS and c.parts[0].unpaired == 8
+    c = PC.claim_plateau(no_3000)
+    assert c.verdict == PC.NO_RUNS and c.parts[0].unpaired == 8
     few = [r for r in _sweep(0.2, 0.01) if r["map"] == "hard_04" and r["start_index"] < 2]
-    assert S.claim_plateau(few).verdict == S.TOO_FEW
+    assert PC.claim_plateau(few).verdict == PC.TOO_FEW
 
 
 def _main_2000(rise_himos, rise_mcts):
@@ -252,16 +254,16 @@ def test_claim_plateau_reads_the_paper_words_within_the_2000_s_runs_as_a_seconda
     # "its discovery rate plateaus after 1500 s" (Fig. 5a-c): HIMoS rises by 0.10 within its
     # 2000 s runs on every map, MCTS by 0.01.  The part is reported, not in the verdict.
     sweep = _sweep(0.2, 0.2)                       # the budget sweep refutes the claim
-    c = S.claim_plateau(sweep, main=_main_2000(0.10, 0.01))
+    c = PC.claim_plateau(sweep, main=_main_2000(0.10, 0.01))
     assert len(c.parts) == 3 and c.verdict == "refuted"
     third = c.parts[2]
     assert not third.primary and "on all maps" in third.label and "t = 1500 s to 2000 s" in third.label
     assert third.stats.n == 48 and third.verdict == "confirmed"
     assert third.means == pytest.approx((0.10, 0.01), abs=0.001)
-    assert S.claim_plateau(sweep, main=_main_2000(0.01, 0.10)).parts[2].verdict == "refuted"
-    assert len(S.claim_plateau(sweep).parts) == 2   # without main: the two sweep parts only
+    assert PC.claim_plateau(sweep, main=_main_2000(0.01, 0.10)).parts[2].verdict == "refuted"
+    assert len(PC.claim_plateau(sweep).parts) == 2   # without main: the two sweep parts only
     # evaluate_claims passes the compared runs as main
-    assert len(S.evaluate_claims(_main_2000(0.10, 0.01), sweep)[1].parts) == 3
+    assert len(PC.evaluate_claims(_main_2000(0.10, 0.01), sweep)[1].parts) == 3
 
 
 def _budgets(margins: dict[float, dict[str, float]], seed=0):
@@ -280,11 +282,11 @@ def _budgets(margins: dict[float, dict[str, float]], seed=0):
 def test_claim_steady():
     rivals = {"with_prior": 0.05, "mcts": 0.03, "boustrophedon": 0.4}
     budgets = (1000.0, 1500.0, 2000.0, 2500.0, 3000.0)
-    c = S.claim_steady(_budgets({b: rivals for b in budgets}))
+    c = PC.claim_steady(_budgets({b: rivals for b in budgets}))
     assert c.verdict == "confirmed" and len(c.parts) == 5
     assert all("MCTS" in p.label and "closest of 3" in p.label for p in c.parts)   # the closest rival
     beaten = {b: rivals for b in budgets[:-1]} | {3000.0: dict(rivals, with_prior=-0.05)}
-    c = S.claim_steady(_budgets(beaten))
+    c = PC.claim_steady(_budgets(beaten))
     assert c.verdict == "refuted" and [p.verdict for p in c.parts] == ["confirmed"] * 4 + ["refuted"]
     assert "With Prior" in c.parts[-1].label
     # The MCTS check's settings, flown at one budget and one better than HIMoS, are not the paper's rivals.
@@ -292,14 +294,14 @@ def test_claim_steady():
     check = [run(p, r["map"], r["start_index"], r["ratio"] + d, 2000.0, seed=r["seed"])
              for r in sweep if r["planner"] == "himos" and r["budget_s"] == 2000.0
              for p, d in (("mcts_deep", 0.05), ("mcts_cheap", -0.01))]
-    assert S.claim_steady(sweep + check).verdict == "confirmed"
-    assert all("closest of 3" in p.label for p in S.claim_steady(sweep + check).parts)
-    assert S.claim_steady(_budgets({2000.0: rivals})).verdict == "undecided (one budget)"
+    assert PC.claim_steady(sweep + check).verdict == "confirmed"
+    assert all("closest of 3" in p.label for p in PC.claim_steady(sweep + check).parts)
+    assert PC.claim_steady(_budgets({2000.0: rivals})).verdict == "undecided (one budget)"
     one_missing = [r for r in _budgets({b: rivals for b in budgets})
                    if not (r["planner"] == "mcts" and r["budget_s"] == 2500.0)]
-    assert S.claim_steady(one_missing).verdict == S.NO_RUNS
+    assert PC.claim_steady(one_missing).verdict == PC.NO_RUNS
     no_himos = [r for r in _budgets({b: rivals for b in budgets}) if r["planner"] != "himos"]
-    assert S.claim_steady(no_himos).verdict == S.NO_RUNS and S.claim_steady([]).verdict == S.NO_RUNS
+    assert PC.claim_steady(no_himos).verdict == PC.NO_RUNS and PC.claim_steady([]).verdict == PC.NO_RUNS
 
 
 # --------------------------------------------------------------------------------------------
@@ -314,8 +316,8 @@ def _full(r: dict) -> dict:
 
 
 def test_write_report_has_the_paired_and_claims_sections(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
-    monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    monkeypatch.setattr(performance, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
+    monkeypatch.setattr(trajectories, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
     values = {"himos": BASE + 0.10 + _noise(1), "with_prior": BASE + 0.06 + _noise(2),
               "mcts_cheap": BASE + 0.02 + _noise(3), "boustrophedon": BASE - 0.3}
     main = protocol(values)
@@ -522,8 +524,8 @@ def test_before_after_pairs_like_with_like_by_planner_name():
 def test_report_before_option_writes_the_before_after_section(tmp_path, monkeypatch):
     from types import SimpleNamespace
 
-    monkeypatch.setattr(report, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
-    monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    monkeypatch.setattr(performance, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
+    monkeypatch.setattr(trajectories, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
     after, before, _ = _before_after_sets()
     for d, recs in (("after", after), ("before", before)):
         for r in recs:
@@ -543,57 +545,58 @@ def test_the_global_cost_surface_and_binned_medians_by_hand():
     # |V_opt| 100..400, D_rem 0..300: 4 equal-width bins each -> node edges 100, 175, 250, 325, 400
     calls = np.array([[0, 100, 0, 0.1], [1, 110, 10, 0.3], [2, 400, 300, 2.0], [3, 390, 290, 1.0],
                       [4, 250, 150, 0.5], [5, 100, 300, 0.7]])
-    s = S.cost_surface(calls, 4)
+    s = computation_cost.cost_surface(calls, 4)
     assert s.node_edges == pytest.approx([100, 175, 250, 325, 400]) and s.drem_edges == pytest.approx([0, 75, 150, 225, 300])
     assert s.count.sum() == 6 and s.count[0, 0] == 2 and s.median[0, 0] == pytest.approx(0.2)
     assert s.count[3, 3] == 2 and s.median[3, 3] == pytest.approx(1.5)        # the maxima fall in the last bin
     assert s.count[2, 2] == 1 and s.median[2, 2] == pytest.approx(0.5)        # 250 / 150: a left edge
     assert s.count[0, 3] == 1 and np.isnan(s.median[1, 1]) and s.count[1, 1] == 0
-    header, rows = report.cost_surface_table(s)
+    header, rows = computation_cost.cost_surface_table(s)
     assert header == ["active nodes ↓ / D_rem [m] →", "0-75", "75-150", "150-225", "225-300"]
     assert rows[0] == ["100-175", "0.200 s (2)", "-", "-", "0.700 s (1)"] and rows[3][4] == "1.500 s (2)"
     assert not any("|" in c for c in header + [c for r in rows for c in r])   # a markdown cell
-    cx, med, n = S.binned_median([0, 1, 2, 9, 10], [1.0, 3.0, 5.0, 7.0, 8.0], 2)
+    cx, med, n = computation_cost.binned_median([0, 1, 2, 9, 10], [1.0, 3.0, 5.0, 7.0, 8.0], 2)
     assert cx == pytest.approx([2.5, 7.5]) and med == pytest.approx([3.0, 7.5]) and list(n) == [3, 2]
-    one = S.cost_surface(np.array([[0, 50, 20, 0.4]]), 4)          # a single call: still a surface
+    one = computation_cost.cost_surface(np.array([[0, 50, 20, 0.4]]), 4)          # a single call: still a surface
     assert one.count.sum() == 1 and np.nanmax(one.median) == pytest.approx(0.4)
 
 
 def test_local_solve_times_by_horizon():
-    from himos_sim.experiments import figures as F
 
     recs = [{"planner": "himos", "local_solves": [[0.0, 8, 5, 0.1, "ok"], [2.0, 24, 9, 0.5, "ok"], [4.0, 8, 5, 0.3, "ok"]]},
             {"planner": "mcts", "local_solves": None}, {"planner": "with_prior"}]
-    by = F.local_by_horizon(recs)
+    by = computation_cost.local_by_horizon(recs)
     assert list(by) == ["himos"] and list(by["himos"]) == [8, 24]
     assert by["himos"][8] == pytest.approx([0.1, 0.3]) and by["himos"][24] == pytest.approx([0.5])
 
 
 def test_the_trajectory_figure_takes_the_2500_s_sweep_runs_of_a_hard_map(monkeypatch):
-    monkeypatch.setattr(report, "hardest_maps", lambda k=4, suite=None: ["hard_04", "hard_03", "hard_01", "hard_02"][:k])
+    monkeypatch.setattr(trajectories, "hardest_maps",
+                        lambda k=4, suite=None: ["hard_04", "hard_03", "hard_01", "hard_02"][:k])
     main = protocol({"himos": BASE, "mcts": BASE})                       # 2000 s, every map, 4 starts
     sweep = [run(p, m, s, 0.5, b) for p in ("himos", "mcts") for m in ("hard_04", "hard_03")
              for s in range(4) for b in (1000.0, 1500.0, 2500.0, 3000.0)]
     recs = [dict(r, map_ref=r["map"]) for r in main + sweep]
-    pick = report.pick_trajectory_runs(recs)
+    pick = trajectories.pick_trajectory_runs(recs)
     assert (pick["map"], pick["budget_s"], pick["start_index"]) == ("hard_04", 2500.0, 0)
     assert [p for p, r in pick["rows"]] == ["himos", "mcts"] and all(r is not None for _, r in pick["rows"])
     # mcts_cheap runs do not displace the faithful MCTS
     cheap = [dict(r, planner="mcts_cheap") for r in recs if r["planner"] == "mcts"]
-    assert [p for p, _ in report.pick_trajectory_runs(recs + cheap)["rows"]] == ["himos", "mcts"]
+    assert [p for p, _ in trajectories.pick_trajectory_runs(recs + cheap)["rows"]] == ["himos", "mcts"]
     # no MCTS 2500 s run on hard_04 yet: the pair at 2500 s on hard_03 comes first (both planners) ...
     part = [r for r in recs if not (r["planner"] == "mcts" and r["map"] == "hard_04" and r["budget_s"] == 2500.0)]
-    assert (report.pick_trajectory_runs(part)["map"], report.pick_trajectory_runs(part)["budget_s"]) == ("hard_03", 2500.0)
+    pick = trajectories.pick_trajectory_runs(part)
+    assert (pick["map"], pick["budget_s"]) == ("hard_03", 2500.0)
     # ... and with no 2500 s pair anywhere, a 3000 s pair (still long enough for 500/1500/2500 s)
     part = [r for r in recs if r["budget_s"] != 2500.0]
-    assert report.pick_trajectory_runs(part)["budget_s"] == 3000.0
+    assert trajectories.pick_trajectory_runs(part)["budget_s"] == 3000.0
     # only the main protocol: a 2000 s hard pair (the caption then says the times are scaled)
-    pick = report.pick_trajectory_runs([r for r in recs if r["budget_s"] == 2000.0])
+    pick = trajectories.pick_trajectory_runs([r for r in recs if r["budget_s"] == 2000.0])
     assert pick["difficulty"] == "hard" and pick["map"] == "hard_04" and pick["budget_s"] == 2000.0
 
 
 def test_write_report_coverage_section_names_an_unreadable_map_and_goes_on(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    monkeypatch.setattr(trajectories, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
     traj = [[2.5 * i, 3.0 + 1.25 * i, 3.0, 0.0] for i in range(20)]
     good = _full(run("himos", "easy_01", 0, 0.01))
     lost = _full(run("himos", "easy_02", 0, 0.01))

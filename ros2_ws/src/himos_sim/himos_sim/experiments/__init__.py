@@ -2,11 +2,13 @@
 
 * :mod:`.bench`   planners x maps x start poses x budgets, one seeded run per key, in parallel
   worker processes (or on a Dask cluster), one JSON file per finished run, resumable.
-* :mod:`.report`  reads a results folder and writes ``report.md`` with the paper's figures
-  (:mod:`.figures`), the final-ratio table, the paired statistics against HIMoS and the paper's
-  claims (:mod:`.stats` computes, :mod:`.claims` writes the markdown).
+* :mod:`.report`  reads a results folder and writes ``report.md`` with the paper's figures, one
+  module per figure (the drawing they share: :mod:`.figures`; planner names and colours:
+  :mod:`.labels`), the final-ratio tables, the paired statistics against HIMoS and the paper's
+  claims (:mod:`.stats` and :mod:`.paper_claims` compute, :mod:`.claims` writes the markdown).
 * :mod:`.tuning`  ``himos tune``: one tuning procedure for every planner, on the tuning maps only.
-* :mod:`.compare` ``himos compare``: one planner's runs in two folders (an option against a reference).
+* :mod:`.compare` ``himos compare``: one planner's runs in two folders (an option against a reference);
+  the candidates' figure of both commands: :mod:`.candidates`.
 * :mod:`.verify`  ``himos verify``: re-fly runs of a folder here and compare them bit for bit.
 * :mod:`.fleet_report` ``himos fleet-report``: a fleet's team against one vehicle with N times the time.
 """

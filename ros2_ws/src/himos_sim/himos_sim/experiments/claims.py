@@ -1,6 +1,6 @@
 """The statistics sections of ``report.md``: paired differences against HIMoS and the paper's claims.
 
-The numbers come from :mod:`.stats`; this module only writes markdown (no plotting):
+The numbers come from :mod:`.stats` and :mod:`.paper_claims`; this module only writes markdown (no plotting):
 
 * :func:`paired_lines` - "Paired differences against HIMoS": per difficulty class and over all maps
   at the protocol budget, and per budget of the sweep; planner, pairs (and unpaired runs), mean d,
@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from himos_sim.experiments import figures as F, stats as S
+from himos_sim.experiments import labels as L, paper_claims as PC, stats as S
 
 
 def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -64,7 +64,7 @@ def comparison_rows(comps: Sequence[S.Comparison], ref: str = "HIMoS") -> tuple[
     rows = []
     for c in flown(comps):
         s, pg = c.stats, c.pairing
-        rows.append([_group(c.group), F.planner_label(c.planner),
+        rows.append([_group(c.group), L.planner_label(c.planner),
                      f"{s.n} ({pg.unpaired_planner} / {pg.unpaired_reference})",
                      "-" if s.n == 0 else f"{s.mean:+.3f}", fmt_ci(s.ci_t), fmt_ci(s.ci_boot),
                      f"{s.wins} / {s.ties} / {s.losses}", fmt_p(s.p_t), fmt_p(s.p_wilcoxon), significance(s)])
@@ -75,7 +75,7 @@ def summary_sentences(comps: Sequence[S.Comparison], ref: str = "HIMoS") -> list
     """Which differences are significant, which are not, and which could not be judged."""
     sig, not_sig, few, none = [], [], [], []
     for c in flown(comps):
-        s, name = c.stats, f"{F.planner_label(c.planner)} ({_group(c.group)})"
+        s, name = c.stats, f"{L.planner_label(c.planner)} ({_group(c.group)})"
         if s.n == 0:
             none.append(name)
         elif s.significant is None:
@@ -116,7 +116,7 @@ def paired_lines(main: Sequence[dict], sweep: Sequence[dict], budget_s: float | 
                  planners: Sequence[str], sweep_maps: Sequence[str]) -> list[str]:
     """The "Paired differences against HIMoS" section (``main``: runs at ``budget_s``; ``sweep``: the
     runs on the sweep maps; ``planners``: the compared planners, HIMoS included or not)."""
-    others = [p for p in F.ordered_planners(planners) if p != S.REFERENCE]
+    others = [p for p in L.ordered_planners(planners) if p != S.REFERENCE]
     md = ["## Paired differences against HIMoS", "", RULES, ""]
     b = "-" if budget_s is None else f"{budget_s:g}"
     md += [f"### At {b} s: per difficulty class and over all maps", ""]
@@ -150,7 +150,7 @@ def profile_times(budget_s: float) -> list[float]:
 def _fmt_ms(values: Sequence[float]) -> str:
     if not len(values):
         return "-"
-    m, sd = F.mean_std(values)
+    m, sd = S.mean_std(values)
     return f"{m:.3f} ± {sd:.3f} ({len(values)})"
 
 
@@ -161,7 +161,7 @@ def time_profile_lines(main: Sequence[dict], budget_s: float | None, planners: S
     runs at ``budget_s``."""
     if not main or budget_s is None:
         return []
-    ps = [p for p in F.ordered_planners(planners) if any(r["planner"] == p for r in main)]
+    ps = [p for p in L.ordered_planners(planners) if any(r["planner"] == p for r in main)]
     others = [p for p in ps if p != S.REFERENCE]
     times = profile_times(budget_s)
     auc = S.mean_ratio_over_mission
@@ -182,7 +182,7 @@ def time_profile_lines(main: Sequence[dict], budget_s: float | None, planners: S
     for p in ps:
         mine = [r for r in main if r["planner"] == p]
         cls = S.classes_of(mine)              # e.g. the MCTS check's mcts_cheap: hard maps only
-        label = F.planner_label(p) + ("" if cls == every else f" ({', '.join(cls)} maps only)")
+        label = L.planner_label(p) + ("" if cls == every else f" ({', '.join(cls)} maps only)")
         rows.append([label] + [_fmt_ms([v(r) for r in mine]) for _, v in measures])
     md += md_table(["planner"] + [name for name, _ in measures], rows) + [""]
     if not others or not any(r["planner"] == S.REFERENCE for r in main):
@@ -220,7 +220,7 @@ def mcts_setting_lines(runs: Sequence[dict]) -> list[str]:
     return md
 
 
-def _part_text(j: S.Judgement) -> str:
+def _part_text(j: PC.Judgement) -> str:
     s = j.stats
     head = f"{j.label}" + ("" if j.primary else " (secondary, not in the verdict)") + ": "
     if s.n == 0:
@@ -231,7 +231,7 @@ def _part_text(j: S.Judgement) -> str:
             f"(n = {s.n}, unpaired {j.unpaired}{means}) → {j.verdict}")
 
 
-def claims_lines(claims: Sequence[S.Claim]) -> list[str]:
+def claims_lines(claims: Sequence[PC.Claim]) -> list[str]:
     """The "The paper's claims" section: a table of claim, verdict and numbers, then the rules."""
     md = ["## The paper's claims", "",
           f"Each claim is reduced to paired quantities x (positive favours the claim) and judged by the 95 % t "
@@ -260,7 +260,7 @@ def statistics_lines(compared: Sequence[dict], main: Sequence[dict], sweep: Sequ
     compared planners (claim (a) uses those at 2000 s), ``main`` = those at the report's budget,
     ``sweep`` = those on the sweep maps."""
     return (paired_lines(main, sweep, budget_s, planners, sweep_maps)
-            + claims_lines(S.evaluate_claims(compared, sweep)))
+            + claims_lines(PC.evaluate_claims(compared, sweep)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -307,7 +307,7 @@ def before_after_lines(after: Sequence[dict], before: Sequence[dict], before_lab
     left_out = sum(float(r["budget_s"]) not in budgets for r in after)
     after = [r for r in after if float(r["budget_s"]) in budgets]
     pa, pb = {r["planner"] for r in after}, {r["planner"] for r in before}
-    both = F.ordered_planners(pa & pb)
+    both = L.ordered_planners(pa & pb)
     md = [f"## Before / after: this folder against `{before_label}`", "",
           f"Each planner of this folder (after; code {commits_text(after)}) paired with the runs of the **same planner "
           f"name** in `{before_label}` (before; code {commits_text(before)}) on the same map, start index, budget and "
@@ -321,7 +321,7 @@ def before_after_lines(after: Sequence[dict], before: Sequence[dict], before_lab
           + (f"; {left_out} run{'s' if left_out != 1 else ''} here at other budgets left out (the sweep)."
              if left_out else "."), ""]
     lines = []
-    for p in F.ordered_planners(pa | pb):
+    for p in L.ordered_planners(pa | pb):
         na = [r for r in after if r["planner"] == p]
         nb = [r for r in before if r["planner"] == p]
         if p in pa and p in pb:
@@ -344,10 +344,10 @@ def before_after_lines(after: Sequence[dict], before: Sequence[dict], before_lab
               "d = after − before", "95 % CI (t)", "95 % CI (bootstrap)", "W / T / L", "p (t)", "significant?"]
     summary = []
     for p in both:
-        md += [f"### {F.planner_label(p)} (`{p}`)", ""] + md_table(header, before_after_rows(after, before, p)) + [""]
+        md += [f"### {L.planner_label(p)} (`{p}`)", ""] + md_table(header, before_after_rows(after, before, p)) + [""]
         s = S.paired_stats(S.pair_before_after(after, before, p).diffs())
         if s.n:
-            summary.append(f"{F.planner_label(p)} {s.mean:+.3f} {fmt_ci(s.ci_t)} over {s.n} pairs"
+            summary.append(f"{L.planner_label(p)} {s.mean:+.3f} {fmt_ci(s.ci_t)} over {s.n} pairs"
                            + {True: " (significant)", False: " (not significant)", None: " (too few pairs)"}[s.significant])
     md += [f"- Final ratio, all maps, after − before: {'; '.join(summary) if summary else 'no pairs'}.", ""]
     return md

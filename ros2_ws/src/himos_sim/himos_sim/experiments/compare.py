@@ -21,10 +21,9 @@ from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
-from himos_sim.experiments import stats as S
+from himos_sim.experiments import candidates, stats as S
 from himos_sim.experiments.claims import commits_text
 from himos_sim.experiments.records import load_records
-from himos_sim.experiments import figures as F
 from himos_sim.experiments.tuning import CHECKPOINTS, _candidate, mission_lines
 
 
@@ -58,7 +57,7 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
         return md + ["No pairs.", ""]
     md += mission_lines(rows, list(labels), budget) + [""]
     if figure is not None:
-        png, notes = F.candidate_curves(rows, list(labels), _candidate, budget, figure, planner, CHECKPOINTS)
+        png, notes = candidates.candidate_curves(rows, list(labels), _candidate, budget, figure, planner, CHECKPOINTS)
         md += [f"![{planner}: {labels[1]} against {labels[0]} over the mission]({png.name})", ""] + (
             [" ".join(notes), ""] if notes else [])
     return md

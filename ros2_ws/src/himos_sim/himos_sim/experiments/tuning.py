@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 
 from himos_core import numerics
-from himos_sim.experiments import bench, coverage as COV, figures as F, stats as S
+from himos_sim.experiments import bench, candidates, coverage as COV, stats as S
 from himos_sim.experiments.claims import commits_text
 
 TUNING_OUT = "results/tuning"
@@ -164,9 +164,9 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
         if len(cands) > 1:
             lines += [""] + mission_lines(rows, cands, plan.budget_s)
             if figure_dir is not None and rows:
-                png, notes = F.candidate_curves(rows, [candidate_label(ov) for ov in cands], _candidate,
-                                                plan.budget_s, Path(figure_dir) / f"curves_{planner}.png",
-                                                planner, CHECKPOINTS)
+                png, notes = candidates.candidate_curves(rows, [candidate_label(ov) for ov in cands], _candidate,
+                                                         plan.budget_s, Path(figure_dir) / f"curves_{planner}.png",
+                                                         planner, CHECKPOINTS)
                 lines += ["", f"![{planner}: ratio and paired difference over the mission]({png.name})"] + (
                     ["", " ".join(notes)] if notes else [])
         expected = len(plan.maps) * len(plan.starts) * max(len(plan.seeds), 1)
