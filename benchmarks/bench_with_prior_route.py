@@ -47,7 +47,7 @@ import numpy as np  # noqa: E402
 from himos_core.params import load_params  # noqa: E402
 from himos_core.world.catalogue import suite_map_path, suite_names, suite_start_poses  # noqa: E402
 from himos_core.world.map_io import load_map  # noqa: E402
-from himos_planning.baselines.with_prior import plan_prior_route, prior_graph  # noqa: E402
+from himos_planning.baselines.with_prior.route import plan_prior_route, prior_graph  # noqa: E402
 
 CANDIDATES = (100, 200, 300, 500, 750, 1000, 1500, 2000, 3000, 5000)
 

@@ -43,13 +43,13 @@ def _mcts_deep() -> Planner:
 
 
 def _with_prior() -> Planner:
-    from himos_planning.baselines.with_prior import WithPriorPlanner
+    from himos_planning.baselines.with_prior.planner import WithPriorPlanner
 
     return WithPriorPlanner()
 
 
 def _with_prior_paper() -> Planner:
-    from himos_planning.baselines.with_prior import WithPriorPlanner
+    from himos_planning.baselines.with_prior.planner import WithPriorPlanner
 
     return WithPriorPlanner(literal=True)  # route_c = c, no re-solve: the paper's literal reading (issue 35)
 

@@ -14,9 +14,12 @@ from himos_core.sensors import SquareFootprint, flc_model, fls_model
 from himos_core.vehicle import step
 from himos_core.world.grid import GridSpec, SeabedWorld
 from himos_planning.baselines.mcts import ACTIONS, MctsPlanner
-from himos_planning.baselines import with_prior
-from himos_planning.baselines.with_prior import (RouteFollower, WithPriorPlanner, plan_prior_route, prior_graph,
-                                                 route_cache_dir, route_key, solve_prior_op, solve_prior_op_info)
+from himos_planning.baselines.with_prior import cache as route_cache
+from himos_planning.baselines.with_prior.cache import route_cache_dir, route_key
+from himos_planning.baselines.with_prior.follower import RouteFollower
+from himos_planning.baselines.with_prior.ortools_op import solve_prior_op, solve_prior_op_info
+from himos_planning.baselines.with_prior.planner import WithPriorPlanner
+from himos_planning.baselines.with_prior.route import PriorRoute, plan_prior_route, prior_graph
 from himos_planning.belief import Belief
 from himos_planning.global_planner import solve_op_brute_force
 from himos_planning.global_planner.op_solver import path_length
@@ -322,23 +325,29 @@ def test_route_key_names_what_the_route_depends_on(monkeypatch, tmp_path):
     assert len(set(changed + [base])) == 9
     assert route_key(graph, world, params, _START, 300.0, exclude=(7, 5)) == route_key(
         graph, world, params, _START, 300.0, exclude=(5, 7))                                # a set, not a list
-    # the code that computes the route keys it too: this module and the whole global planner package
-    names = {f.name for f in with_prior.route_sources()}
-    assert {"with_prior.py", "op_solver.py", "op_kernels.py", "graph.py", "reward.py", "node_stats.py"} <= names
+    # the code that computes the route keys it too: the route solve and the whole global planner
+    # package; how the route is cached, followed and flown does not change it, so it is not keyed
+    names = {name for name, _ in route_cache.route_sources()}
+    assert {"with_prior/route.py", "with_prior/ortools_op.py", "global_planner/op_solver.py",
+            "global_planner/op_kernels.py", "global_planner/graph.py", "global_planner/reward.py",
+            "global_planner/node_stats.py"} <= names
+    assert not {"with_prior/cache.py", "with_prior/follower.py", "with_prior/planner.py"} & names
+    assert all(f.is_file() for _, f in route_cache.route_sources())
     # ... so an edit to one of them changes the key: key the route by a copy, then edit the copy
     copy = tmp_path / "reward.py"
-    copy.write_text(next(f for f in with_prior.route_sources() if f.name == "reward.py").read_text())
-    sources = [copy if f.name == "reward.py" else f for f in with_prior.route_sources()]
-    monkeypatch.setattr(with_prior, "route_sources", lambda: sources)
-    with_prior._code_sha256.cache_clear()
+    reward = "global_planner/reward.py"
+    copy.write_text(dict(route_cache.route_sources())[reward].read_text())
+    sources = [(name, copy if name == reward else f) for name, f in route_cache.route_sources()]
+    monkeypatch.setattr(route_cache, "route_sources", lambda: sources)
+    route_cache._code_sha256.cache_clear()
     try:
         same = route_key(graph, world, params, _START, 300.0)
         copy.write_text(copy.read_text() + "\n# an edit\n")
-        with_prior._code_sha256.cache_clear()
+        route_cache._code_sha256.cache_clear()
         edited = route_key(graph, world, params, _START, 300.0)
     finally:
         monkeypatch.undo()
-        with_prior._code_sha256.cache_clear()
+        route_cache._code_sha256.cache_clear()
     assert same == base and edited != base
 
 
@@ -357,7 +366,7 @@ def test_corrupt_cache_entry_warns_once_and_solves_again(_route_cache, capsys, d
         doc = json.loads(text)
         if damage == "other_ids":       # a well-formed entry, checksum and all, for a different route
             doc["route"]["ids"] = doc["route"]["ids"][1:]
-            doc["route_sha256"] = with_prior._digest(doc["route"])
+            doc["route_sha256"] = route_cache.digest(doc["route"])
         else:
             doc["key"] = "0" * 64
         path.write_text(json.dumps(doc))
@@ -447,8 +456,8 @@ def _route(graph, ids):
     ids = np.asarray(ids, dtype=np.int64)
     pts = graph.centre[ids]
     length = path_length(pts[0], pts, np.arange(ids.size)) if ids.size else 0.0
-    return with_prior.PriorRoute(ids=ids, points=pts, reward=float(ids.size), length=length, d_rem=100.0, n_nodes=int(ids.size),
-                                 solve_s=0.0, solver="ils", ils_reward=float(ids.size), ortools_reward=-1.0)
+    return PriorRoute(ids=ids, points=pts, reward=float(ids.size), length=length, d_rem=100.0, n_nodes=int(ids.size),
+                      solve_s=0.0, solver="ils", ils_reward=float(ids.size), ortools_reward=-1.0)
 
 
 def test_the_follower_re_solves_when_ahead_of_schedule_or_exhausted_and_stops_when_nothing_is_left():

@@ -171,7 +171,8 @@ def test_the_op_with_node_costs_finds_the_optimum_and_without_them_is_unchanged(
 
 
 def test_with_prior_keeps_the_papers_rule_in_both_modes():
-    from himos_planning.baselines.with_prior import PriorRoute, RouteFollower, prior_graph
+    from himos_planning.baselines.with_prior.follower import RouteFollower
+    from himos_planning.baselines.with_prior.route import PriorRoute, prior_graph
 
     grid = grid_m(12.0)
     graph = prior_graph(grid, DYN)

@@ -190,7 +190,7 @@ mcts:                       # MCTS baseline (Sec. VI; Tab. I action space), base
   batch: 1
   heading_bins: 72          # 5 deg heading bins of the precomputed FLS/FLC tables
 
-with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior.py
+with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_prior/
   time_limit_s: 100.0       # the paper: a generous 100 s for the offline OP (the compute limit when ortools_solution_limit is 0)
   ils_share: 0.5            # chosen: at most half of it for the ILS, the rest for OR-Tools GLS from its route (wall-clock mode)
   # chosen: ILS effort limits (deterministic), far above the online planner's.  Tuned like every
@@ -206,7 +206,7 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   ils_patience: 2000
   ils_work_budget: 10000.0  # million cost-matrix entries (~20-50 s on a 50 m map)
   # chosen: counted work for OR-Tools' GLS (issue 23): its deterministic solution count instead of
-  # the clock, so the route repeats on any machine and is cached (baselines/with_prior.py).  On the
+  # the clock, so the route repeats on any machine and is cached (baselines/with_prior/cache.py).  On the
   # tuning maps (paper_tune_* x starts 0, 1, 2000 s; bench_with_prior_route.py, one search traced
   # to 1000 solutions, benchmarks/results/with_prior_route_tuning.json) the 100 s route's GLS got
   # 63-258 solutions at load 4-6 (<= ~360 on a free core) and beat the ILS route on 2 of 18 pairs
