@@ -22,7 +22,7 @@ from himos_planning.baselines.with_prior.planner import WithPriorPlanner
 from himos_planning.baselines.with_prior.route import PriorRoute, plan_prior_route, prior_graph
 from himos_planning.belief import Belief
 from himos_planning.global_planner import solve_op_brute_force
-from himos_planning.global_planner.op_solver import path_length
+from himos_planning.global_planner.op.problem import path_length
 from himos_planning.planners import PLANNERS, make_planner
 from himos_sim.runner.mission import run_mission
 
@@ -328,9 +328,10 @@ def test_route_key_names_what_the_route_depends_on(monkeypatch, tmp_path):
     # the code that computes the route keys it too: the route solve and the whole global planner
     # package; how the route is cached, followed and flown does not change it, so it is not keyed
     names = {name for name, _ in route_cache.route_sources()}
-    assert {"with_prior/route.py", "with_prior/ortools_op.py", "global_planner/op_solver.py",
-            "global_planner/op_kernels.py", "global_planner/graph.py", "global_planner/reward.py",
-            "global_planner/node_stats.py"} <= names
+    assert {"with_prior/route.py", "with_prior/ortools_op.py", "global_planner/op/ils.py",
+            "global_planner/op/construction.py", "global_planner/op/moves.py", "global_planner/op/compiled/moves.py",
+            "global_planner/op/compiled/construction.py", "global_planner/op/compiled/sums.py",
+            "global_planner/graph.py", "global_planner/reward.py", "global_planner/node_stats.py"} <= names
     assert not {"with_prior/cache.py", "with_prior/follower.py", "with_prior/planner.py"} & names
     assert all(f.is_file() for _, f in route_cache.route_sources())
     # ... so an edit to one of them changes the key: key the route by a copy, then edit the copy

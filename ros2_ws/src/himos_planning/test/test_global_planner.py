@@ -294,7 +294,7 @@ def _same_result(a, b) -> bool:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_compiled_ils_takes_the_numpy_searchs_path(seed):
-    """Issue 23: the compiled moves (op_kernels) evaluate the same entries in the same order and
+    """Issue 23: the compiled moves (op.compiled) evaluate the same entries in the same order and
     pick the same moves as the numpy search, so route, length (to the bit), ILS rounds and the
     work counter are equal - also when the work budget cuts the search, as in every online call."""
     rng = np.random.default_rng(seed)
@@ -339,27 +339,28 @@ def test_compiled_ils_takes_the_numpy_searchs_path_with_end_costs_and_candidate_
 
 
 def test_compiled_sums_and_gathers_equal_numpy_bit_for_bit():
-    """op_kernels.pairwise_sum is numpy's summation order (route lengths and rewards of the ILS),
-    gather is numpy's two-step fancy indexing, values and memory order (the GP's Cholesky and
+    """op.compiled.sums.pairwise_sum is numpy's summation order (route lengths and rewards of the ILS),
+    graph.gather is numpy's two-step fancy indexing, values and memory order (the GP's Cholesky and
     triangular solve take another LAPACK path on another order)."""
-    from himos_planning.global_planner import op_kernels
+    from himos_planning.global_planner.graph import gather
+    from himos_planning.global_planner.op.compiled import sums
 
     rng = np.random.default_rng(5)
     for t in range(3000):
         n = int(rng.integers(0, 2500)) if t % 10 == 0 else int(rng.integers(0, 300))
         a = rng.uniform(0, 10, n) * 10.0 ** rng.uniform(-3, 3)
-        assert op_kernels.pairwise_sum(a) == float(a.sum()), n
+        assert sums.pairwise_sum(a) == float(a.sum()), n
     E = rng.uniform(0, 5, (302, 302))
     r = rng.uniform(0, 4, 302)
     for k in (2, 5, 9, 130, 302):
         seq = rng.permutation(302)[:k]
-        assert op_kernels.route_length(E, seq) == float(E[seq[:-1], seq[1:]].sum())
-        assert op_kernels.route_reward(r, seq) == float(r[seq].sum())
+        assert sums.route_length(E, seq) == float(E[seq[:-1], seq[1:]].sum())
+        assert sums.route_reward(r, seq) == float(r[seq].sum())
     for rows, cols in ((np.sort(rng.choice(302, 40, replace=False)), np.arange(302)),
                        (np.arange(5), np.sort(rng.choice(302, 17, replace=False))), (np.arange(0), np.arange(3))):
         for mat, symmetric in ((E, False), (E + E.T, True)):
             ref = mat[rows][:, cols]
-            got = op_kernels.gather(mat, rows, cols, symmetric)
+            got = gather(mat, rows, cols, symmetric)
             assert np.array_equal(ref, got)
             assert (ref.flags.c_contiguous, ref.flags.f_contiguous) == (got.flags.c_contiguous, got.flags.f_contiguous)
     # the planner's caches are symmetric bit for bit, so their gathers read rows in memory order

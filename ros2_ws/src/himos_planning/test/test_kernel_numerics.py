@@ -33,11 +33,23 @@ def _local_kernels():
     return kernels, 10
 
 
-def _op_kernels():
-    from himos_planning.global_planner import op_kernels
+def _op_kernels(stage: str):
+    """The OP's compiled modules (op.compiled.<stage>) and the graph's gather, after the warm-up
+    that compiles every one of them."""
+    def load():
+        import importlib
 
-    op_kernels.warm_up()
-    return op_kernels, 5
+        from himos_planning.global_planner.op.compiled import warm_up
+
+        warm_up()
+        if stage == "gather":
+            return importlib.import_module("himos_planning.global_planner.graph"), 1
+        return importlib.import_module(f"himos_planning.global_planner.op.compiled.{stage}"), OP_KERNELS[stage]
+    return load
+
+
+#: the compiled OP modules and how many kernels each holds at least
+OP_KERNELS = {"construction": 5, "moves": 6, "sums": 4}
 
 
 def _mcts_kernels():
@@ -55,7 +67,8 @@ def _mcts_kernels():
     return mcts_kernel, 8
 
 
-@pytest.mark.parametrize("load", [_local_kernels, _op_kernels, _mcts_kernels], ids=["local", "op", "mcts"])
+@pytest.mark.parametrize("load", [_local_kernels, *(_op_kernels(s) for s in (*OP_KERNELS, "gather")), _mcts_kernels],
+                         ids=["local", *(f"op_{s}" for s in OP_KERNELS), "graph_gather", "mcts"])
 def test_production_kernels_have_no_fastmath_and_no_fused_multiply_add(load):
     module, at_least = load()
     kernels = _dispatchers(module)

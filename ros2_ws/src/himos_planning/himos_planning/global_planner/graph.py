@@ -35,13 +35,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from himos_core.world.grid import GridSpec
-from himos_planning.global_planner import op_kernels
 
-__all__ = ["Node", "MultiResolutionGraph", "MACRO", "MICRO"]
+__all__ = ["Node", "MultiResolutionGraph", "MACRO", "MICRO", "PairCache", "gather"]
 
 MACRO = "macro"
 MICRO = "micro"
@@ -243,10 +243,32 @@ def _pairwise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return cdist(a, b)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def gather(mat, rows, cols, symmetric):
+    """mat[rows][:, cols] in one pass (:class:`PairCache`, the all-pairs caches of the graph and the
+    planner's GP kernel), with the
+    layout numpy gives that expression: Fortran order (the column index is advanced last).  The
+    layout matters: LAPACK takes another path on a C-ordered Gram matrix, with other bits.
+    ``symmetric``: mat equals its transpose bit for bit (the caller checked), so column j of the
+    result is read along row cols[j] of mat, in memory order."""
+    out = np.empty((cols.size, rows.size))
+    if symmetric:
+        for j in range(cols.size):
+            src = mat[cols[j]]
+            for i in range(rows.size):
+                out[j, i] = src[rows[i]]
+        return out.T
+    for i in range(rows.size):
+        src = mat[rows[i]]
+        for j in range(cols.size):
+            out[j, i] = src[cols[j]]
+    return out.T
+
+
 class PairCache:
     """``f(points[a], points[b])`` for id arrays ``a`` x ``b``: the all-pairs matrix of ``f`` is
     computed on first use when there are at most ``limit`` points, and served by one compiled
-    gather (``op_kernels.gather``, the layout and the bits of ``matrix[a][:, b]``); above the limit
+    gather (:func:`gather`, the layout and the bits of ``matrix[a][:, b]``); above the limit
     ``f`` is evaluated directly and returned in the same (Fortran) layout, so that LAPACK takes the
     same path on a Gram matrix whichever side of the limit a map falls.  Serves the node-centroid
     distances (graph) and the GP kernel (planner).
@@ -267,4 +289,4 @@ class PairCache:
         if self.matrix is None:
             self.matrix = self.f(self.points, self.points)
             self.symmetric = bool(np.array_equal(self.matrix, self.matrix.T))
-        return op_kernels.gather(self.matrix, a, b, self.symmetric)
+        return gather(self.matrix, a, b, self.symmetric)

@@ -7,7 +7,7 @@ One :meth:`GlobalPlanner.plan` call is Alg. 1:
 3. line 7     ``TrainGP`` and the posterior (mu_i, sigma_i^2) over V_opt          (gp.py)
 4. lines 8-9  ``CalcInfoReward``, Eq. (5)                                          (reward.py)
               (``reward_mode: unsampled``, issue 36: the expected unsampled targets   (unsampled.py))
-5. lines 10-11 D_rem = T_rem / c and ``SolveOP`` from the vehicle position         (op_solver.py)
+5. lines 10-11 D_rem = T_rem / c and ``SolveOP`` from the vehicle position         (op/ils.py)
 6. lines 12-13 v_next = first node of pi*, T_local = c ||e_next||
 
 With ``t_local_mode: dynamics`` (issue 26) lines 10 and 13 price time with the vehicle model
@@ -72,11 +72,11 @@ import numpy as np
 
 from himos_core.planner_api import Directive, PlanStats, has_reached, reach_radius, t_local_of
 from himos_core.world.grid import GridSpec
-from himos_planning.global_planner import op_kernels
 from himos_planning.global_planner.gp import sq_exp_kernel, train_gp
 from himos_planning.global_planner.graph import MACRO, MICRO, MultiResolutionGraph, PairCache
 from himos_planning.global_planner.node_stats import aggregate_node_stats, belief_layers
-from himos_planning.global_planner.op_solver import solve_op
+from himos_planning.global_planner.op.compiled import warm_up
+from himos_planning.global_planner.op.ils import solve_op
 from himos_planning.global_planner.params import GlobalPlannerParams, global_params_from_dict
 from himos_planning.global_planner.reward import calc_info_reward
 from himos_planning.global_planner.time_budget import (dwell_time, expected_unsampled_targets, op_costs, reach_time,
@@ -135,7 +135,7 @@ class GlobalPlanner:
         #: fleet allocation (issue 38): ``taken() -> (node ids, reward factors)`` of the regions
         #: other vehicles have chosen; None for a lone vehicle (himos_planning/fleet.py)
         self.taken = None
-        op_kernels.warm_up()      # the compiled OP moves, once per process (not in the first call)
+        warm_up()                 # the compiled OP moves, once per process (not in the first call)
 
     # -- visited set ----------------------------------------------------------------------
     def mark_visited(self, node_id: int, position: np.ndarray | None = None) -> None:

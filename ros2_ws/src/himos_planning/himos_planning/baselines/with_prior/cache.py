@@ -34,7 +34,7 @@ import numpy as np
 from himos_core.params import Params
 from himos_core.world.grid import SeabedWorld
 from himos_planning.global_planner import MultiResolutionGraph
-from himos_planning.global_planner.op_solver import path_length
+from himos_planning.global_planner.op.problem import path_length
 
 #: Version of the cache files' layout and key; bump it when either changes.
 CACHE_VERSION = 2

@@ -60,7 +60,7 @@ from himos_planning.baselines.with_prior.cache import (STORED, digest, load, rou
 from himos_planning.baselines.with_prior.ortools_op import solve_prior_op_info
 from himos_planning.global_planner import MultiResolutionGraph, solve_op
 from himos_planning.global_planner.node_stats import aggregate_node_stats
-from himos_planning.global_planner.op_solver import path_length
+from himos_planning.global_planner.op.problem import path_length
 from himos_planning.global_planner.reward import calc_info_reward
 
 

@@ -1,14 +1,14 @@
-"""Exact orienteering solvers, the references :func:`~.op_solver.solve_op` is tested against.
+"""Exact orienteering solvers, the references :func:`~.ils.solve_op` is tested against.
 
 :func:`solve_op_brute_force` enumerates every feasible open path (depth-first, pruned by the
 budget and by an optimistic reward bound); :func:`solve_op_exact` is a subset dynamic programme
-(Held-Karp for open paths).  Same problem and result type as :func:`~.op_solver.solve_op`.
+(Held-Karp for open paths).  Same problem and result type as :func:`~.ils.solve_op`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from himos_planning.global_planner.op_solver import _EPS, _GAIN, OPResult, _candidates, _distances, path_length
+from himos_planning.global_planner.op.problem import EPS, GAIN, OPResult, candidates, distances, path_length
 
 __all__ = ["solve_op_brute_force", "solve_op_exact"]
 
@@ -22,8 +22,8 @@ def solve_op_brute_force(start: np.ndarray, points: np.ndarray, rewards: np.ndar
     shorter path.
     """
     rewards = np.asarray(rewards, dtype=np.float64).ravel()
-    points, dist, start_dist = _distances(start, points, dist, start_dist)
-    cand = _candidates(rewards, start_dist, budget)
+    points, dist, start_dist = distances(start, points, dist, start_dist)
+    cand = candidates(rewards, start_dist, budget)
     if cand.size > 12:
         raise ValueError(f"brute force is for at most 12 rewarding nodes, got {cand.size}")
     d = dist[np.ix_(cand, cand)].tolist()
@@ -33,12 +33,12 @@ def solve_op_brute_force(start: np.ndarray, points: np.ndarray, rewards: np.ndar
     best = [0.0, 0.0, ()]
 
     def visit(last: int, used: int, length: float, reward: float, path: tuple) -> None:
-        if reward > best[0] + _GAIN or (abs(reward - best[0]) <= _GAIN and length < best[1] - 1e-10):
+        if reward > best[0] + GAIN or (abs(reward - best[0]) <= GAIN and length < best[1] - 1e-10):
             best[0], best[1], best[2] = reward, length, path
         row = ds if last < 0 else d[last]
-        left = budget - length + _EPS
+        left = budget - length + EPS
         nxt = [j for j in range(n) if not used >> j & 1 and row[j] <= left]
-        if not nxt or reward + sum(r[j] for j in nxt) < best[0] - _GAIN:
+        if not nxt or reward + sum(r[j] for j in nxt) < best[0] - GAIN:
             return
         for j in nxt:
             visit(j, used | 1 << j, length + row[j], reward + r[j], path + (j,))
@@ -57,8 +57,8 @@ def solve_op_exact(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
     is the most rewarding S with min_j L[S, j] <= budget.  O(2^n n^2), for n <= 16.
     """
     rewards = np.asarray(rewards, dtype=np.float64).ravel()
-    points, dist, start_dist = _distances(start, points, dist, start_dist)
-    cand = _candidates(rewards, start_dist, budget)
+    points, dist, start_dist = distances(start, points, dist, start_dist)
+    cand = candidates(rewards, start_dist, budget)
     n = cand.size
     if n > 16:
         raise ValueError(f"the subset DP is for at most 16 rewarding nodes, got {n}")
@@ -80,18 +80,18 @@ def solve_op_exact(start: np.ndarray, points: np.ndarray, rewards: np.ndarray, b
         tot = row[:, None] + d                          # from j to k
         k_best = np.argmin(tot, axis=0)
         val = tot[k_best, np.arange(n)]
-        for k in np.flatnonzero(~bits[m] & (val <= budget + _EPS)):
+        for k in np.flatnonzero(~bits[m] & (val <= budget + EPS)):
             nm = m | 1 << k
             if val[k] < L[nm, k]:
                 L[nm, k] = val[k]
                 back[nm, k] = k_best[k]
     shortest = L.min(axis=1)
-    feasible = shortest <= budget + _EPS
+    feasible = shortest <= budget + EPS
     feasible[0] = True
     reward_of = bits.astype(np.float64) @ r
     score = np.where(feasible, reward_of, -np.inf)
     top = score.max()
-    ties = np.flatnonzero(score >= top - _GAIN)
+    ties = np.flatnonzero(score >= top - GAIN)
     m = int(ties[np.argmin(np.where(ties == 0, 0.0, shortest[ties]))])
     path = []
     if m:
