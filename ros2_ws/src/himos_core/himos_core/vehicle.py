@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from himos_core.params import VehicleParams
+from himos_core.params.problem import VehicleParams
 
 
 def step(x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:

@@ -95,7 +95,7 @@ def transform(parent: str, child: str, stamp: Time, x: float = 0.0, y: float = 0
 
 def static_transforms(frames, stamp: Time, earth=None) -> list[TransformStamped]:
     """map -> odom (identity, see MAP_FRAME) and base_link -> each sensor from ``frames``
-    (:class:`himos_core.params.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
+    (:class:`himos_core.params.problem.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
     of the map frame in ECEF, earth -> map first."""
     out = []
     if earth is not None:

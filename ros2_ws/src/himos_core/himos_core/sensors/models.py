@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from himos_core.params import Params, ScoutingSensorParams
+from himos_core.params import Params
+from himos_core.params.problem import ScoutingSensorParams
 
 
 @dataclass(frozen=True)

@@ -78,7 +78,7 @@ import time
 
 import numpy as np
 
-from himos_core.params import MCTS_SIMS_FIELD
+from himos_core.params.baselines import MCTS_SIMS_FIELD
 from himos_core.planner_api import MissionContext, PlannerTimings
 from himos_core.sensors import flc_model, fls_model
 from himos_planning.baselines import mcts_kernel as kernel

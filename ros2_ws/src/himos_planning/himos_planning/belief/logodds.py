@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from himos_core.params import BeliefParams
+from himos_core.params.problem import BeliefParams
 from himos_core.sensors import ScoutingSensor
 from himos_core.world.grid import GridSpec
 

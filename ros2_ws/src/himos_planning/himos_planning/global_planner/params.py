@@ -1,14 +1,15 @@
 """Parameters of the Global Planner (HIMoS Sec. IV, Alg. 1, Tab. I).
 
-:class:`GlobalPlannerParams` lives with the other sections in :mod:`himos_core.params`: one
-schema and one parser for the one parameter file, whose ``global_planner:`` block says why each
-value.  :func:`global_params_from_dict` is that parser applied to the block.
+:class:`GlobalPlannerParams` lives with the other sections in :mod:`himos_core.params` (in
+:mod:`~himos_core.params.planners`, with the local planner's): one schema and one parser for the
+one parameter file, whose ``global_planner:`` block says why each value.  :func:`global_params_from_dict` is that parser applied to the block.
 """
 from __future__ import annotations
 
 from typing import Any
 
-from himos_core.params import GlobalPlannerParams, ParamError, section_from_dict
+from himos_core.params import ParamError, section_from_dict
+from himos_core.params.planners import GlobalPlannerParams
 
 __all__ = ["GlobalPlannerParams", "global_params_from_dict", "ParamError"]
 

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from himos_core.params import DlcParams, VehicleParams
+from himos_core.params.problem import DlcParams, VehicleParams
 from himos_core.vehicle import reach_time_lower_bound
 from himos_planning.global_planner.graph import MultiResolutionGraph
 

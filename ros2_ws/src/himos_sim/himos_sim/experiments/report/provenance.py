@@ -14,7 +14,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
-from himos_core.params import MCTS_SIMS_FIELD
+from himos_core.params.baselines import MCTS_SIMS_FIELD
 from himos_sim.experiments import labels as L
 
 RUNS_CSV = "runs.csv"
