@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from himos_core.params.checks import ParamError, positive
+from himos_core.params.checks import ParamError, integer_at_least, positive
 
 
 #: planner registry name of each MCTS setting -> the MctsParams field with its simulations per decision
@@ -46,9 +46,7 @@ class MctsParams:
     def check(self) -> None:
         for name, low in (("sims", 0), ("sims_cheap", 1), ("sims_deep", 1), ("depth", 1),
                           ("heading_bins", 8), ("batch", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ParamError(f"mcts.{name} must be an integer >= {low}, got {v!r}")
+            integer_at_least(f"mcts.{name}", getattr(self, name), low)
         for name in ("time_budget_s", "c_uct"):
             positive(f"mcts.{name}", getattr(self, name))
         for name in ("info_weight", "fls_weight"):
@@ -107,6 +105,4 @@ class WithPriorParams:
             raise ParamError(f"with_prior.ils_share must be in (0, 1), got {self.ils_share}")
         for name, low in (("ils_grasp_starts", 1), ("ils_max_iterations", 0), ("ils_patience", 1),
                           ("ortools_solution_limit", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ParamError(f"with_prior.{name} must be an integer >= {low}, got {v!r}")
+            integer_at_least(f"with_prior.{name}", getattr(self, name), low)

@@ -12,6 +12,12 @@ class ParamError(ValueError):
     """A parameter file or value is invalid; the message is one line naming the problem."""
 
 
+def integer_at_least(key: str, value, low: int) -> None:
+    """``key``'s ``value`` must be an integer (a bool is not one) of at least ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ParamError(f"{key} must be an integer >= {low}, got {value!r}")
+
+
 def positive(key: str, value: float) -> None:
     """``key``'s ``value`` must be a positive finite number."""
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

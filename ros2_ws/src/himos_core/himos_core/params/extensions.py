@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from himos_core.params.checks import ParamError, positive
+from himos_core.params.checks import ParamError, integer_at_least, positive
 from himos_core.params.planners import GP_PRIOR_MODES, REWARD_MODES, T_LOCAL_MODES, TIMEOUT_MODES
 
 
@@ -28,8 +28,7 @@ class HimosPlusParams:
             if getattr(self, name) not in modes:
                 raise ParamError(f"himos_plus.{name} must be one of {', '.join(map(repr, modes))}, "
                                  f"got {getattr(self, name)!r}")
-        if isinstance(self.h_fixed, bool) or not isinstance(self.h_fixed, int) or self.h_fixed < 0:
-            raise ParamError(f"himos_plus.h_fixed must be an integer >= 0, got {self.h_fixed!r}")
+        integer_at_least("himos_plus.h_fixed", self.h_fixed, 0)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from himos_core.params.checks import ParamError, positive
+from himos_core.params.checks import ParamError, integer_at_least, positive
 
 
 @dataclass(frozen=True)
@@ -176,9 +176,7 @@ class GlobalPlannerParams:
             raise ParamError(f"{_GP_PREFIX}.gp_jitter must be at most 1e-3 * gp_signal_variance, got {self.gp_jitter!r}")
         for name, low in (("grasp_starts", 1), ("grasp_rcl_size", 1), ("ils_max_iterations", 0),
                           ("ils_patience", 1), ("perturb_max", 1), ("seed", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ParamError(f"{_GP_PREFIX}.{name} must be an integer >= {low}, got {value!r}")
+            integer_at_least(f"{_GP_PREFIX}.{name}", getattr(self, name), low)
 
 
 def _gp_finite(value: Any) -> bool:

@@ -28,6 +28,13 @@ class Moves(SearchState):
             self._triu[k] = np.triu_indices(k, 1)
         return self._triu[k]
 
+    def _run_compiled(self, kernel, seq: np.ndarray, length: float) -> tuple[np.ndarray, float, bool]:
+        """A length-reducing move in its compiled twin (``kernels.two_opt``, ``kernels.relocate``),
+        its work counted as the numpy move counts it."""
+        seq, length, moved, work = kernel(self.E, seq, length, OVERHEAD)
+        self.work += work
+        return seq, length, moved
+
     def two_opt(self, seq: np.ndarray, length: float) -> tuple[np.ndarray, float, bool]:
         """Best-improvement 2-opt on the open path (reversal of seq[i..j], 1 <= i < j <= k)."""
         E = self.E
@@ -36,9 +43,7 @@ class Moves(SearchState):
         if k < 2:
             return seq, length, False
         if self.compiled:
-            seq, length, moved, work = kernels.two_opt(E, seq, length, OVERHEAD)
-            self.work += work
-            return seq, length, moved
+            return self._run_compiled(kernels.two_opt, seq, length)
         iu0, iu1 = self._pairs_ij(k)
         while True:
             el = E[seq[:-1], seq[1:]]                              # k + 1 edges
@@ -65,9 +70,7 @@ class Moves(SearchState):
         if k < 2:
             return seq, length, False
         if self.compiled:
-            seq, length, moved, work = kernels.relocate(E, seq, length, OVERHEAD)
-            self.work += work
-            return seq, length, moved
+            return self._run_compiled(kernels.relocate, seq, length)
         ar = np.arange(k)
         while True:
             v = seq[1:k + 1]
