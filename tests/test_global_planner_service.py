@@ -160,7 +160,7 @@ def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice
     from himos_planning.hierarchy import serve_plan
     from himos_planning.nodes.convert import belief_from_msg, belief_to_msg
     from himos_planning.nodes.global_planner_node import GlobalPlannerNode
-    from himos_planning.nodes.local_planner_node import RESEND_AFTER, ServiceGlobal
+    from himos_planning.nodes.global_client import RESEND_AFTER, ServiceGlobal
 
     class FirstReplyLate(GlobalPlannerNode):
         """Answers its first request only after the client has given up on it."""

@@ -215,7 +215,7 @@ def serve(template: MissionSpec, bag_root: Path, stop: StopRequest, rviz: bool =
     stopped in order and gets its result, CANCELED); exit code 128 + the signal's number.  With
     ``rviz``, one RViz2 follows every goal's mission."""
     from himos_core.ros import topics as T
-    from himos_sim.mission_control import SurveyServer
+    from himos_sim.survey_server import SurveyServer
 
     control = MissionControl(template.namespace, claim=False)
     server = viewer = None

@@ -100,7 +100,7 @@ def vehicle_frame(name: str, prefix: str = "") -> str:
 
 def static_transforms(frames, stamp: Time, earth=None, prefix: str = "", with_map: bool = True) -> list[TransformStamped]:
     """map -> odom (identity, see MAP_FRAME) and base_link -> each sensor from ``frames``
-    (:class:`himos_core.params.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
+    (:class:`himos_core.params.problem.FramesParams`); with ``earth`` = (translation xyz, quaternion xyzw)
     of the map frame in ECEF, earth -> map first.  ``prefix``: a fleet vehicle's frame prefix
     (``auv0``: map -> auv0/odom, auv0/base_link -> auv0/fls, ...); ``with_map``: False leaves out
     earth -> map (a fleet publishes it once, not per vehicle)."""

@@ -7,7 +7,8 @@ what bags and offline tools see by default; nodes create their endpoints with th
 
 Publishers, subscribers, the recorder, replay, evaluation and the tests read this table, so a
 topic is renamed in one place.  The module imports no ROS package (offline tools read bags with
-it); :func:`qos` returns the rclpy profile and :meth:`Topic.msg` the message class, both on demand.
+it); :meth:`Topic.msg` returns the message class on demand, and the rclpy profile a topic is
+published with is :func:`himos_core.ros.common.qos` (the ROS side of the table).
 
 QoS classes (:data:`QOS`, plain data: the rclpy profiles of common.py and the offered QoS a bag
 records are both built from it):
@@ -147,9 +148,3 @@ FLEET_SHARED = frozenset(t.name for t in (CLOCK, TF, TF_STATIC, MISSION_STATUS, 
                                           BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
                                           GRAPH_STATE, DIAGNOSTICS, FLEET_INTENT))
 
-
-def qos(topic: Topic):
-    """The rclpy QoS profile a publisher of ``topic`` offers (imports rclpy)."""
-    from himos_core.ros.common import profile
-
-    return profile(topic.offered_qos)

@@ -43,7 +43,7 @@ from tf2_msgs.msg import TFMessage
 
 from himos_core.health import WARN, Health
 from himos_core.ros import topics as T
-from himos_core.ros.common import LATCHED, LATEST, RELIABLE, ParameterError, resolve_map_path, run_node, steady_clock
+from himos_core.ros.common import LATCHED, LATEST, RELIABLE, ParameterError, qos, resolve_map_path, run_node, steady_clock
 from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transform, body_twist, dlc_to_msg, from_time,
                                     observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time,
                                     vehicle_frame)
@@ -128,8 +128,8 @@ class FleetSimNode(WorldNode):
         self.resent = 0
 
         self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, 10)
-        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, T.qos(T.TF))
-        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, T.qos(T.TF_STATIC))
+        self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, qos(T.TF))
+        self.pub_tf_static = self.create_publisher(TFMessage, T.TF_STATIC.rel, qos(T.TF_STATIC))
         self.pub_status = self.create_publisher(MissionStatus, T.MISSION_STATUS.rel, RELIABLE)
         self.pub_truth_s = self.create_publisher(OccupancyGrid, T.TRUTH_SUBSTRATE.rel, LATCHED)
         self.pub_truth_c = self.create_publisher(OccupancyGrid, T.TRUTH_CORAL.rel, LATCHED)
