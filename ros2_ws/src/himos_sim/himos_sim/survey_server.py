@@ -9,7 +9,7 @@ from pathlib import Path
 
 from himos_core.ros import topics as T
 from himos_core.ros.common import StopRequest
-from himos_sim.mission_control import MissionControl, MissionSpec, Outcome
+from himos_sim.mission_control import POLL, MissionControl, MissionSpec, Outcome
 
 
 class SurveyServer:
