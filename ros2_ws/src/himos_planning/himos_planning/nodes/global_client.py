@@ -28,7 +28,7 @@ def unavailable_directive(pose: np.ndarray) -> Directive:
 class ServiceGlobal:
     """Global backend of HimosPlanner that calls /himos/plan_global and waits for the answer."""
 
-    def __init__(self, node: "LocalPlannerNode", timeout: float):
+    def __init__(self, node, timeout: float):          # node: the local planner node (its client, graph, logger)
         self.node = node
         self.timeout = timeout
         self.failures = 0
