@@ -5,7 +5,7 @@ PY    := $(VENV)/bin/python
 # Keep DDS discovery on this host (see himos_core/ros/env.py).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup demo test reference lock clean
+.PHONY: setup demo test test-quick reference lock clean
 
 setup:
 	@bash scripts/setup.sh
@@ -17,8 +17,17 @@ demo: setup
 	@$(VENV)/bin/himos mission --planner himos --map hard_02 --budget 600 --seed 0 \
 		--bag out/demo/bag --plot out/demo/mission.png
 
+# The whole suite, what CI runs (.ci/run): the tests not marked `ros` on 2 workers (pytest-xdist,
+# HIMOS_TEST_WORKERS), then the `ros` ones - node graphs over DDS, real-time missions - one at a
+# time; both must pass (scripts/run_tests.sh).  About 10 minutes on 2 cores.
 test: setup
 	@bash scripts/run_tests.sh
+
+# The unit and short tests only, under 2 minutes: -m "not ros and not slow" (pytest.ini's markers:
+# `ros` needs the node graph over DDS, `slow` takes more than a few seconds).  Before a commit;
+# `make test` before a merge.  Extra pytest arguments: bash scripts/run_tests.sh --quick -k WORD
+test-quick: setup
+	@bash scripts/run_tests.sh --quick
 
 # The committed reference results (README "Reference results"): hours on 2 cores, resumable -
 # rerunning continues where an interrupted run stopped.

@@ -24,3 +24,23 @@ def ros_context():
     rclpy.init(context=context)
     yield context
     rclpy.try_shutdown(context=context)
+
+
+# -- the `slow` marker kept honest ---------------------------------------------------------------
+#: A test whose call takes longer than this and is not marked `slow` is named at the end of the run
+#: (`make test-quick` leaves out the slow ones; pytest.ini).  Wall seconds, so a loaded machine
+#: names more: the list is a hint for the marker, not a failure.  HIMOS_UNMARKED_SLOW_S sets it.
+UNMARKED_SLOW_S = float(os.environ.get("HIMOS_UNMARKED_SLOW_S", "10"))
+_unmarked_slow: list[tuple[float, str]] = []
+
+
+def pytest_runtest_logreport(report):
+    if report.when == "call" and report.duration > UNMARKED_SLOW_S and "slow" not in report.keywords:
+        _unmarked_slow.append((report.duration, report.nodeid))
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _unmarked_slow:
+        terminalreporter.section(f"slower than {UNMARKED_SLOW_S:g} s but not marked slow")
+        for took, nodeid in sorted(_unmarked_slow, reverse=True):
+            terminalreporter.write_line(f"{took:7.2f}s {nodeid}")
