@@ -68,6 +68,7 @@ def _batch(planner: str, budget: float):
     return run_mission(world, make_planner(planner), np.array(START), budget, 0, load_params(None))
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_lost_observation_and_a_lost_command_are_resent_and_the_mission_equals_batch():
     dropped = []
@@ -119,6 +120,7 @@ class _StatusProbe:
                                       lambda m: self.messages.append(m.message), RELIABLE)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_stalled_planner_is_reported_within_seconds_with_the_update_it_owes():
     import time
@@ -152,6 +154,7 @@ def test_a_stalled_planner_is_reported_within_seconds_with_the_update_it_owes():
     assert out["trajectory"] == batch.trajectory
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_realtime_mission_counts_late_plans_in_its_summary_and_its_bag(tmp_path):
     import re

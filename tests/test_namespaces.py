@@ -64,6 +64,7 @@ def _batch(planner: str, map_name: str, start) -> object:
     return run_mission(world, make_planner(planner), np.array(start), BUDGET, 0, load_params(None))
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_two_missions_share_a_domain_under_two_namespaces(tmp_path):
     from himos_sim.experiments.evaluate import evaluate_bag

@@ -40,6 +40,7 @@ def test_every_entry_point_is_found():
     assert {"himos", "himos_sim_node", "belief_mapper", "global_planner", "local_planner", "himos_recorder"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script,module", SCRIPTS, ids=[n for n, _ in SCRIPTS])
 def test_a_fresh_process_of_each_entry_point_runs_portable_numerics(script, module):
     if numerics.portable_unavailable():
@@ -56,6 +57,7 @@ def test_a_fresh_process_of_each_entry_point_runs_portable_numerics(script, modu
     assert st["numba"]["cpu_name"] == "x86-64-v3" and st["numba"]["features"] == "pinned x86-64-v3"
 
 
+@pytest.mark.slow
 def test_native_numerics_pin_nothing():
     st = _fresh_state("himos_sim.cli", HIMOS_NUMERICS="native")
     assert st["mode"] == "native" and st["problems"] == []

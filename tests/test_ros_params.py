@@ -57,6 +57,7 @@ def _node(cls, overrides=(), cli_args=None):
         raise
 
 
+@pytest.mark.ros
 def test_the_belief_mapper_declares_its_sections_with_descriptors_and_takes_overrides():
     from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
 
@@ -76,6 +77,7 @@ def test_the_belief_mapper_declares_its_sections_with_descriptors_and_takes_over
         rclpy.try_shutdown(context=context)
 
 
+@pytest.mark.ros
 def test_a_ros_params_file_sets_the_local_planners_values(tmp_path):
     from himos_planning.nodes.local_planner_node import LocalPlannerNode
 
@@ -91,6 +93,8 @@ def test_a_ros_params_file_sets_the_local_planners_values(tmp_path):
         rclpy.try_shutdown(context=context)
 
 
+@pytest.mark.slow
+@pytest.mark.ros
 @pytest.mark.timeout(300)
 def test_mission_overrides_reach_every_node_and_the_bag(tmp_path):
     bag = tmp_path / "bag"

@@ -50,6 +50,7 @@ def params(tmp_path_factory) -> str:
     return str(path)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_himos_run_and_the_node_graph_fly_the_imported_site_with_earth_in_tf_static(site_map, params, tmp_path):
     world = load_map(site_map)

@@ -68,6 +68,8 @@ class _TfProbe:
         self.node.create_subscription(Odometry, T.ODOM.name, self.odom.append, T.qos(T.ODOM))
 
 
+@pytest.mark.slow
+@pytest.mark.ros
 @pytest.mark.timeout(300)
 def test_a_mission_publishes_the_tf_tree_and_odometry_with_twist():
     probes = []

@@ -70,6 +70,7 @@ def _random_case(rng):
     return pose, centre, half
 
 
+@pytest.mark.slow
 def test_the_bound_is_never_above_a_simulated_straight_and_turn_time():
     rng = np.random.default_rng(26)
     gaps = []

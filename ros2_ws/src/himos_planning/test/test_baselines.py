@@ -170,6 +170,7 @@ def _reef(size_m: float = 20.0, seed: int = 1) -> SeabedWorld:
     return SeabedWorld(grid, s, s & (rng.random(grid.shape) < 0.05), name="reef")
 
 
+@pytest.mark.slow
 def test_ortools_route_matches_brute_force_on_small_instances():
     # A solution limit, not wall time, ends the search: the same route under any load.  Trial 1
     # first reaches the optimum after 2031 solutions (OR-Tools 9.14); the 60 s time limit is only
@@ -203,6 +204,7 @@ def test_prior_route_respects_the_budget_and_uses_the_true_density():
     assert route.reward >= route.ils_reward - 1e-9 or route.solver == "ils"
 
 
+@pytest.mark.slow
 def test_with_prior_leaves_route_nodes_in_route_order_at_the_tuned_weight():
     # At the parameter file's (tuned) terminal weight many directives end by timeout (35 % on the
     # tuning maps, README departures); the follower must still leave the route in its order.
@@ -214,6 +216,7 @@ def test_with_prior_leaves_route_nodes_in_route_order_at_the_tuned_weight():
     assert follower.marked == planner.prior.ids[:len(follower.marked)].tolist() and len(follower.marked) >= 3
 
 
+@pytest.mark.slow
 def test_with_prior_mission_visits_the_route_in_order():
     # How many route nodes are entered rather than timed out depends on the terminal weight; this
     # test checks the follower and HasReached with the pull that makes arrival the priority
@@ -252,6 +255,7 @@ def _solve(world, params, budget=300.0, start=_START, **kw):
     return plan_prior_route(prior_graph(world.grid, params), world, params, start, budget, **kw)
 
 
+@pytest.mark.slow
 def test_counted_route_repeats_exactly():
     world = _reef(24.0, seed=3)
     a, b = (_solve(world, _counted()) for _ in range(2))
@@ -262,6 +266,7 @@ def test_counted_route_repeats_exactly():
     assert a.length <= a.d_rem + 1e-6 and a.reward >= a.ils_reward
 
 
+@pytest.mark.slow
 def test_transit_matrix_gives_the_callback_search():
     rng = np.random.default_rng(5)
     pts = rng.uniform(0.0, 20.0, size=(60, 2))
@@ -281,6 +286,7 @@ def test_transit_matrix_gives_the_callback_search():
     assert float(rewards[short.route].sum()) == pytest.approx(runs[0][1][3], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_route_cache_round_trip(_route_cache, capsys):
     world = _reef(24.0, seed=3)
     params = _counted()
@@ -342,6 +348,7 @@ def test_route_key_names_what_the_route_depends_on(monkeypatch, tmp_path):
     assert same == base and edited != base
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "other_ids", "wrong_key"])
 def test_corrupt_cache_entry_warns_once_and_solves_again(_route_cache, capsys, damage):
     world = _reef(24.0, seed=3)
@@ -386,6 +393,7 @@ def test_a_bound_safety_net_is_reported_and_not_cached(_route_cache, capsys):
     assert not _route_cache.exists() or not list(_route_cache.glob("*.json"))
 
 
+@pytest.mark.slow
 def test_cache_can_be_switched_off(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("HIMOS_CACHE_DIR", "off")
@@ -399,6 +407,7 @@ def test_cache_can_be_switched_off(monkeypatch, tmp_path):
 
 
 # -- With Prior: the route budget route_c and the re-solve (issue 35) ---------------------------
+@pytest.mark.slow
 def test_route_c_sets_the_route_budget_and_each_directives_t_local():
     world = _reef(24.0, seed=3)
     routes = {c: _solve(world, _counted(route_c=c), budget=300.0) for c in (6.0, 3.0)}
@@ -412,6 +421,7 @@ def test_route_c_sets_the_route_budget_and_each_directives_t_local():
     assert d.t_local == pytest.approx(max(3.0 * e, params.global_planner.t_local_min))
 
 
+@pytest.mark.slow
 def test_with_prior_paper_flies_the_literal_rule_whatever_the_file_says():
     world = _reef(24.0, seed=3)
     params = _counted(route_c=2.5, resolve_ahead_s=30.0)
@@ -475,6 +485,7 @@ def test_the_follower_re_solves_when_ahead_of_schedule_or_exhausted_and_stops_wh
     assert f.resolver is None and f.plan(graph.centre[ids[5]], None, 30.0).exhausted   # and not asked again
 
 
+@pytest.mark.slow
 def test_a_re_solving_mission_records_its_routes_and_leaves_out_the_regions_left():
     world = _reef(20.0, seed=2)
     params = _counted(route_c=12.0, resolve_ahead_s=10.0)      # a short route, soon exhausted

@@ -148,6 +148,7 @@ def test_a_timed_out_region_is_dropped_or_kept_once(mode, visits):
     assert got == visits and planner.local_timeouts == 2
 
 
+@pytest.mark.slow
 def test_a_himos_plus_mission_repeats_from_its_seed():
     from himos_core.world.catalogue import suite_map_path, suite_start_poses
     from himos_core.world.map_io import load_map

@@ -55,6 +55,7 @@ def _mcts_kernels():
     return mcts_kernel, 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("load", [_local_kernels, _op_kernels, _mcts_kernels], ids=["local", "op", "mcts"])
 def test_production_kernels_have_no_fastmath_and_no_fused_multiply_add(load):
     module, at_least = load()

@@ -496,6 +496,7 @@ def test_solver_failure_falls_back_to_a_feasible_candidate():
     assert planner.stats.fallbacks >= 1
 
 
+@pytest.mark.slow
 def test_work_budget_cuts_a_solve_at_the_same_iterate_every_time():
     """The anytime cut counts pair evaluations, not seconds: a cut solve repeats exactly."""
     world, belief, x0 = _mission_snapshot(seed=3)
@@ -557,6 +558,7 @@ def test_windowed_snapshot_equals_pooling_the_whole_map():
     assert np.allclose(whole.lam0_flc, ref, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_horizon_follows_t_local_up_to_the_cap():
     """Sec. V-E: H = floor(T_local,remaining / dt), within [h_min, h_max]; the cap is >= 60 steps."""
     grid = GridSpec(80, 80, 0.25)
@@ -594,6 +596,7 @@ class _FixedDirectives:
                                    np.zeros(0, int), PlanStats.unsolved())
 
 
+@pytest.mark.slow
 def test_directives_a_few_metres_away_are_mostly_reached_within_t_local():
     """Issue 15: on a reef with coral all around, micro regions 3-6 m away are entered within
     T_local = c ||e|| more often than not, despite the detours the candidates tempt.  Judged over

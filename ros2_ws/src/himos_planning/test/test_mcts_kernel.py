@@ -161,6 +161,7 @@ def test_a_decision_equals_the_reference_and_batches_stay_in_the_tree():
     assert done == 200 and p._tree[K.N][0].sum() == 200 and p._tree[K.COUNT][0] <= 201
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_sequential_uct_takes_the_reference_decisions_over_a_whole_minute():
     """60 s (120 decisions) on a paper tuning reef, sequential UCT: the kernel and the numpy

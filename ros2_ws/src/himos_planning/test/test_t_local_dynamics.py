@@ -183,6 +183,7 @@ def test_with_prior_keeps_the_papers_rule_in_both_modes():
     assert d.t_local == pytest.approx(max(6.0 * e, 12.0)) and d.t_reach == d.t_dwell == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_a_short_dynamics_mission_runs_and_repeats_from_its_seed():
     from himos_core.world.catalogue import resolve_map_path, suite_start_poses

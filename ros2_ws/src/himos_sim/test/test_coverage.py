@@ -62,6 +62,7 @@ def test_the_pruned_distances_equal_the_full_ones_below_r_max():
     assert np.array_equal(pruned[near], full[near]) and np.all(np.isinf(pruned[~near]))
 
 
+@pytest.mark.slow
 def test_every_target_the_dlc_saw_counts_as_within_dlc_reach_of_the_recorded_path():
     world = load_map(suite_map_path("medium_01"))
     res = run_mission(world, make_planner("mcts_cheap"), np.array([3.0, 3.0, math.pi / 4]), 200.0, 5, PARAMS)

@@ -199,6 +199,7 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, monkeypatch):
     assert len(bench.load_records(tmp_path)) == 3
 
 
+@pytest.mark.slow
 def test_bench_on_a_dask_cluster_writes_the_same_records(tmp_path, bench_dir):
     distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed (requirements/core.txt)")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
@@ -271,6 +272,7 @@ def _synthesise(bench_dir: Path, out: Path) -> None:
             bench.write_record(out, x)
 
 
+@pytest.mark.slow
 def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     res = tmp_path / "res"
     _synthesise(bench_dir, res)
@@ -326,6 +328,7 @@ def test_report_writes_markdown_and_every_figure(bench_dir, tmp_path):
     assert summed_h > 0 and f"wall times add up to {summed_h:.2f} h (divided among" in md
 
 
+@pytest.mark.slow
 def test_report_regenerates_every_file_byte_for_byte(bench_dir, tmp_path):
     """Issue 24: `himos report` on an unchanged folder writes the same bytes again - in another
     process with another string-hash seed too, which reorders any set iterated without sorting."""
@@ -367,6 +370,7 @@ def test_the_report_names_its_folder_relative_to_its_work_tree(tmp_path, monkeyp
     assert report.folder_label(tmp_path / "loose") == "loose"                # no work tree: the name
 
 
+@pytest.mark.slow
 def test_report_on_missing_data_and_cli_errors(tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -426,6 +430,7 @@ def test_the_budget_panel_uses_only_maps_swept_over_several_budgets():
 OUTCOME = ("total_targets", "sampled", "ratio", "timeline", "trajectory", "planner_name", "budget_s", "key")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("planner", ["boustrophedon", "mcts_cheap"])
 def test_a_budget_independent_planners_short_run_is_the_prefix_of_its_long_run(planner):
     """The claim prefix_record rests on: for a planner whose controls never read the budget, the
@@ -446,6 +451,7 @@ def test_a_budget_independent_planners_short_run_is_the_prefix_of_its_long_run(p
     assert prefix_record(carrier, plan_runs([planner], ["easy_01"], [0], [25.0])[0]) is None   # no row at 25 s
 
 
+@pytest.mark.slow
 def test_bench_cuts_the_shorter_sweep_points_of_budget_independent_planners(tmp_path, capsys):
     out = tmp_path / "b"
     args = ["bench", "--planners", "boustrophedon,himos", "--maps", "easy_01", "--starts", "0",

@@ -39,6 +39,7 @@ class _Straight:
         return np.array([P.vehicle.v_max, 0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_one_vehicle_is_the_lone_mission_draw_for_draw():
     world = load_map(suite_map_path("easy_01"))
     start = suite_start_poses("easy_01")[0]
@@ -99,6 +100,7 @@ def test_another_vehicles_v_next_is_taken_and_its_route_discounted():
     assert taken_by_others([_Other()], 0, 0.5)[0].size == 0        # a vehicle never takes from itself
 
 
+@pytest.mark.slow
 def test_linked_himos_vehicles_share_one_visited_set_and_fly_apart():
     world = load_map(suite_map_path("paper_tune_hard_01"))
     planners = [make_planner("himos"), make_planner("himos"), make_planner("boustrophedon")]
@@ -181,6 +183,7 @@ class _Toward:
                                    np.zeros(0, int), PlanStats.unsolved())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["shared", "independent"])
 def test_two_vehicles_flying_head_on_keep_d_sep_apart_only_when_they_plan_together(mode):
     """Each is sent through the other's start: sharing intents, the local plans keep fleet.d_sep
@@ -201,6 +204,7 @@ def test_two_vehicles_flying_head_on_keep_d_sep_apart_only_when_they_plan_togeth
         assert res.min_separation_m < 0.5 * P.fleet.d_sep, res.min_separation_m
 
 
+@pytest.mark.slow
 def test_himos_bench_flies_fleets_into_run_files_that_himos_verify_re_flies(tmp_path, capsys):
     from himos_sim.experiments import verify as V
     from himos_sim.experiments.records import load_records
@@ -226,6 +230,7 @@ def test_himos_bench_flies_fleets_into_run_files_that_himos_verify_re_flies(tmp_
     assert f"vehicle 1 trajectory (row 2) at t = {row[0]:g} s" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_vehicle_lost_at_half_time_stops_and_leaves_the_allocation_to_the_others(tmp_path, capsys):
     world = load_map(suite_map_path("paper_tune_hard_01"))
     planners = [make_planner("himos"), make_planner("himos")]

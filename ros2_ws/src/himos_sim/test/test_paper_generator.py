@@ -95,6 +95,7 @@ def test_paper_classes_do_not_overlap():
     assert PAPER_REEF_CLASSES["hard"].basin_m2[0] >= 0.15 * 2500
 
 
+@pytest.mark.slow
 def test_bad_paper_generator_arguments():
     with pytest.raises(ValueError, match="unknown difficulty"):
         generate_paper_reef(1, "extreme")

@@ -55,6 +55,7 @@ def test_corals_only_on_hard_substrate_and_plausible_fractions(difficulty, seed)
     assert s["targets"] == pytest.approx(cls.target_probability * s["coral_fraction"] * s["cells"], rel=0.25)
 
 
+@pytest.mark.slow
 def test_generation_scales_to_200_m():
     # Speed is measured by benchmarks/bench_world.py, not asserted here (a shared machine's load
     # made the former 10 s limit flaky: 14 s at load 7).
@@ -166,6 +167,7 @@ def _run(argv):
     return main(argv)
 
 
+@pytest.mark.slow
 def test_cli_list(capsys, shipped):
     assert _run(["maps", "list", "--suite", "compact"]) == 0
     out, err = capsys.readouterr()

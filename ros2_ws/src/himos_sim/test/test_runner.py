@@ -100,6 +100,7 @@ def test_run_cli_rejects_malformed_start(capsys):
     assert "start must be X,Y,YAW" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_result_json_carries_directive_and_horizon_records(tmp_path):
     """Issue 15: every directive (issue time, v_next, level, T_local, outcome) and every local
     solve's horizon H and iteration count are in result.json."""

@@ -313,6 +313,7 @@ def _full(r: dict) -> dict:
             "finished_at": "2026-01-01T00:00:00+00:00", "params_overrides": {}}
 
 
+@pytest.mark.slow
 def test_write_report_has_the_paired_and_claims_sections(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
     monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
@@ -519,6 +520,7 @@ def test_before_after_pairs_like_with_like_by_planner_name():
             "With Prior -0.020 [-0.020, -0.020] over 8 pairs (significant); MCTS (cheap) +0.050") in md
 
 
+@pytest.mark.slow
 def test_report_before_option_writes_the_before_after_section(tmp_path, monkeypatch):
     from types import SimpleNamespace
 
@@ -592,6 +594,7 @@ def test_the_trajectory_figure_takes_the_2500_s_sweep_runs_of_a_hard_map(monkeyp
     assert pick["difficulty"] == "hard" and pick["map"] == "hard_04" and pick["budget_s"] == 2000.0
 
 
+@pytest.mark.slow
 def test_write_report_coverage_section_names_an_unreadable_map_and_goes_on(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
     traj = [[2.5 * i, 3.0 + 1.25 * i, 3.0, 0.0] for i in range(20)]

@@ -26,6 +26,7 @@ def _files(folder: Path) -> dict[str, Path]:
     return {json.loads(p.read_text())["planner"]: p for p in folder.glob("*.json")}
 
 
+@pytest.mark.slow
 def test_identical_runs_pass(flown, capsys):
     assert V.verify(flown, sample=None) == 0
     out = capsys.readouterr().out
@@ -34,6 +35,7 @@ def test_identical_runs_pass(flown, capsys):
     assert out.strip().endswith("2 identical, 0 differ or failed")
 
 
+@pytest.mark.slow
 def test_an_edited_run_file_fails_with_its_first_divergence(flown, tmp_path, capsys):
     folder = tmp_path / "edited"
     folder.mkdir()
@@ -50,6 +52,7 @@ def test_an_edited_run_file_fails_with_its_first_divergence(flown, tmp_path, cap
     assert f"{rec['sampled']} against {rec['sampled']} sampled" in line
 
 
+@pytest.mark.slow
 def test_the_command_exits_1_on_a_difference_and_ignores_solve_times(flown, tmp_path, capsys):
     folder = tmp_path / "timed"
     folder.mkdir()
@@ -63,6 +66,7 @@ def test_the_command_exits_1_on_a_difference_and_ignores_solve_times(flown, tmp_
     assert "DIFFERS - sampled at the end: file" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_missing_map_is_one_line(flown, tmp_path, capsys):
     folder = tmp_path / "nomap"
     folder.mkdir()
