@@ -1,6 +1,8 @@
 """The one-command set-up: idempotent, and its CMake export fix-up is exact."""
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import sysconfig
@@ -14,8 +16,17 @@ import fix_ros_cmake_exports  # noqa: E402
 
 
 def test_second_setup_run_reinstalls_nothing():
-    # The suite runs after `make test` has set everything up, so this is the second run.
-    out = subprocess.run(["bash", str(ROOT / "scripts" / "setup.sh")], capture_output=True, text=True, timeout=120)
+    # The suite runs after `make test` has set everything up, so this is the second run.  In a
+    # session of its own, so that a run out of time ends with everything it started (pip too).
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "setup.sh")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)          # the process group this test started
+        proc.communicate()
+        raise
+    out = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert "setup: python packages up to date" in lines
