@@ -45,14 +45,6 @@ def _batch(planner: str, budget: float, params_file: str):
     return run_mission(world, make_planner(planner), np.array(START), budget, 0, load_params(params_file))
 
 
-@pytest.mark.timeout(300)
-def test_himos_through_the_graph_equals_batch_mode(deterministic_params):
-    graph = run_composed("easy_01", START, 30.0, 0, planner="himos", params_file=deterministic_params, timeout=240)
-    batch = _batch("himos", 30.0, deterministic_params)
-    assert graph["trajectory"] == batch.trajectory          # bit for bit
-    assert graph["timeline"] == batch.timeline
-    assert graph["sampled"] == batch.sampled
-    assert len(graph["trajectory"]) == 61
 
 
 class _Probe:
@@ -75,17 +67,39 @@ class _Probe:
         self.node.create_subscription(LocalPlan, T.LOCAL_PLAN.name, self.plans.append, RELIABLE)
 
 
-@pytest.mark.timeout(300)
-def test_topics_grid_conventions_service_and_status(deterministic_params):
+GRAPH_BUDGET = 30.0
+
+
+@pytest.fixture(scope="module")
+def himos_graph(deterministic_params):
+    """One HIMoS mission through the in-process node graph, with a :class:`_Probe` listening: the
+    tests below only read what it did and published (one mission instead of one per test)."""
     probes = []
 
     def factory(context):
         probes.append(_Probe(context))
         return probes[-1].node
 
-    out = run_composed("easy_01", START, 20.0, 0, planner="himos", params_file=deterministic_params,
+    out = run_composed("easy_01", START, GRAPH_BUDGET, 0, planner="himos", params_file=deterministic_params,
                        timeout=240, extra_nodes=[factory])
-    probe = probes[0]
+    return out, probes[0]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_himos_through_the_graph_equals_batch_mode(himos_graph, deterministic_params):
+    graph, _ = himos_graph
+    batch = _batch("himos", GRAPH_BUDGET, deterministic_params)
+    assert graph["trajectory"] == batch.trajectory          # bit for bit
+    assert graph["timeline"] == batch.timeline
+    assert graph["sampled"] == batch.sampled
+    assert len(graph["trajectory"]) == 61
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_topics_grid_conventions_service_and_status(himos_graph):
+    out, probe = himos_graph
     world = load_map(resolve_map_path("easy_01"))
     for topic, msgs in probe.grids.items():
         g = msgs[-1]
@@ -99,10 +113,10 @@ def test_topics_grid_conventions_service_and_status(deterministic_params):
     # the origin cell: index = row * width + col).
     sub = np.asarray(probe.grids[T.BELIEF_SUBSTRATE.name][-1].data, dtype=np.int16)
     belief = out["local_planner"]  # the graph's own belief reached the planner
-    assert belief.steps == 40
+    assert belief.steps == 2 * GRAPH_BUDGET
     assert sub.max() > 90 and sub.min() < 10
     st = probe.status[-1]
-    assert st.state == st.STATE_FINISHED and st.elapsed == 20.0 and st.total_targets == world.total_targets
+    assert st.state == st.STATE_FINISHED and st.elapsed == GRAPH_BUDGET and st.total_targets == world.total_targets
     assert st.sampled == out["sampled"] and st.confirmation_ratio == pytest.approx(out["sampled"] / world.total_targets)
     assert probe.directives and not probe.directives[0].exhausted      # the service answered
     assert probe.directives[0].t_local > 0 and probe.directives[0].reach_radius > 0
@@ -253,6 +267,7 @@ def _no_leftovers(log_dir: Path, seen: list[psutil.Process] | None = None) -> No
     assert left == [], f"left running after the launcher exited: {left}"
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
     bag, proc = _mission(tmp_path, "--plot", str(tmp_path / "m.png"))
@@ -306,6 +321,7 @@ def _long_realtime_mission(bag: Path) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     bag = tmp_path / "bag"
@@ -341,6 +357,7 @@ def test_a_dying_node_is_reported_and_nothing_hangs(tmp_path):
     _no_leftovers(bag.parent / "bag.logs", seen)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     from himos_planning.recording.bag import read_messages
@@ -373,17 +390,27 @@ def test_killed_recorder_leaves_a_readable_bag(tmp_path):
     _no_leftovers(bag.parent / "bag.logs", seen)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
+    """A SIGKILLed global planner is restarted by the launcher, and the mission goes on to its end:
+    lockstep, so the restart must not deadlock the handshake (one update per stamp, the resent ones
+    recorded twice); the restarted planner's directives steer the vehicle again.  (The one restart
+    test: a real-time twin asserted the same and is gone, issue 39.)"""
+    from himos_planning.recording.bag import read_messages, typestore
+    from himos_sim.experiments.evaluate import evaluate_bag
+
     bag = tmp_path / "bag"
     cmd = [str(HIMOS), "mission", "--planner", "himos", "--map", "easy_01", "--budget", "80", "--bag", str(bag)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
         while _recorded(bag, T.GLOBAL_DIRECTIVE.name) < 1 and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read()
             time.sleep(0.5)
         victim = _launcher_child(proc, bag.parent / "bag.logs", "global_planner", deadline)
         seen = _descendants(proc)
+        n_at_kill = _recorded(bag, T.ODOM.name)
         victim.send_signal(signal.SIGKILL)
         out, err = proc.communicate(timeout=500)
     finally:
@@ -391,15 +418,31 @@ def test_global_planner_restart_mid_mission_lets_it_continue(tmp_path):
     assert "node global_planner exited with code -9; restarting it" in err
     assert proc.returncode == 0, err[-2000:]
     assert "ratio" in out
-    from himos_sim.experiments.evaluate import evaluate_bag
-
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"]["complete"] == "true" and "open_file" not in meta["custom_data"]
     s = evaluate_bag(bag)
-    assert s["final_time_s"] == 80.0 and s["matches_live_run"]
+    assert s["complete"] and s["matches_live_run"]
+    assert s["final_time_s"] == 80.0 and s["final_state"] == "finished"
     assert s["updates"] == 161       # one per stamp; an update the simulator resent is in the bag twice
     assert s["messages"][T.DLC.name] == 161 + s["resent_updates"]
     restarted = json.loads((bag.parent / "bag.logs" / "pids.json").read_text())["children"]["global_planner"]
     assert restarted != victim.pid          # the launcher wrote the restarted planner's pid
     _no_leftovers(bag.parent / "bag.logs", seen)
+    # Directives came after the kill (the bag had recorded odometry up to t_kill then: a lower bound
+    # of the mission time at the kill), and the vehicle moved on after the first of them.
+    store = typestore()
+
+    def stamp(m) -> float:
+        return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+    odom = [store.deserialize_cdr(raw, mt) for _, mt, _, raw in read_messages(bag, {T.ODOM.name})]
+    t_kill = stamp(odom[n_at_kill - 1]) if n_at_kill else 0.0
+    directives = [d for d in (store.deserialize_cdr(raw, mt) for _, mt, _, raw in
+                              read_messages(bag, {T.GLOBAL_DIRECTIVE.name})) if stamp(d) > t_kill]
+    assert directives, "no directive after the restart"
+    t_new = min(stamp(d) for d in directives)
+    moved = [o for o in odom if stamp(o) > t_new + 2.0 and o.twist.twist.linear.x != 0]
+    assert moved, "the vehicle did not move again after the restarted planner's first directive"
 
 
 @pytest.mark.timeout(60)
@@ -424,6 +467,7 @@ def test_invalid_node_parameters_stop_the_node_with_one_line(exe, args, fragment
     assert len(lines) == 1 and fragment in lines[0], proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(60)
 def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
     from rclpy.executors import SingleThreadedExecutor

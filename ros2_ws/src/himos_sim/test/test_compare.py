@@ -32,10 +32,11 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     assert himos(["compare", str(ref), str(cand)]) == 0
     text = (cand / "compare.md").read_text()
     assert text.startswith("# `himos`: dynamics against paper_reference") and "2 pairs; without a twin (left out): 0 runs of candidate 1, 1 run of candidate 0" in text
+    # The tables are the tuning summary's (tuning.mission_lines, whose rows test_tuning.py's
+    # test_the_summary_pairs_the_mission_at_checkpoints_and_reports_directives_and_compute checks
+    # on these very records); here, what compare feeds them: the reference folder is candidate 0
+    # (d = candidate folder - reference folder), and only the paired runs.
     assert "| 500 s | 1 | 2 | 0.200 | 0.100 | -0.100 |" in text and "0/0/2" in text
-    assert "| 1000 s | 1 | 2 | 0.400 | 0.500 | +0.100 |" in text and "| 2000 s | 1 | 2 | 0.700 | 0.800 | +0.100 |" in text
-    # the step curves 0 / 0.2 / 0.4 / 0.6 and 0 / 0.1 / 0.5 / 0.7, 500 s each: areas 600 and 650 target-s per target
-    assert "| mean over the mission | 1 | 2 | 0.300 | 0.325 | +0.025 |" in text
     assert "50.0 % (2 / 4)" in text and "25.0 % (2 / 8)" in text          # timeouts: paired runs only
     cov = text.split("Where the targets were missed")[1]
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.strip("|").split("|")]

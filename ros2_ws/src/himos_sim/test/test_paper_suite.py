@@ -19,7 +19,7 @@ from himos_core.world.catalogue import (ALL_MAPS, PAPER_SUITE, SUITE, TUNING_SET
 from himos_core.world.map_io import load_map
 from himos_sim.world.reef_generator import generate_paper_reef
 from himos_sim.world.reef_stats import island_labels
-from himos_sim.world.suite import budget_stats, map_stats, regenerate_suite
+from himos_sim.world.suite import budget_stats, map_stats
 
 CLASSES = ("easy", "medium", "hard")
 FLS_RANGE_M = 6.0
@@ -77,22 +77,14 @@ def test_suite_names_and_files():
         suite_entry("paper_easy_05")
 
 
+@pytest.mark.slow
 def test_shipped_files_equal_generator_output(shipped):
     for entry, world, _, _ in _all(shipped):
         assert world.name == entry.name and world.meta["seed"] == entry.seed
         assert _same(world, generate_paper_reef(entry.seed, entry.difficulty, 50.0)), entry.name
 
 
-def test_regenerating_every_suite_reproduces_the_shipped_files_byte_for_byte(tmp_path):
-    written = regenerate_suite(tmp_path, "all")
-    assert written == suite_maps(tmp_path, "all") and len(written) == 33
-    for new, old in zip(written, suite_maps(None, "all")):
-        for suffix in (".yaml", ".png"):
-            assert new.with_suffix(suffix).read_bytes() == old.with_suffix(suffix).read_bytes(), new
-        csv = new.stem + "_targets.csv"
-        assert new.with_name(csv).read_bytes() == old.with_name(csv).read_bytes(), new
-
-
+@pytest.mark.slow
 def test_maps_are_50_m_at_025_m_with_coral_inside_hard_substrate(shipped):
     for entry, world, s, _ in _all(shipped):
         assert (s["width_m"], s["height_m"]) == (50.0, 50.0) and world.grid.resolution == 0.25
@@ -100,6 +92,7 @@ def test_maps_are_50_m_at_025_m_with_coral_inside_hard_substrate(shipped):
         assert not np.any(world.targets & ~world.coral_region)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suite", ["paper", "tuning"])
 def test_classes_are_strictly_separated_by_fragmentation_and_far_share(shipped, suite):
     by = {d: [s for e, _, s, _ in shipped[suite] if e.difficulty == d] for d in CLASSES}
@@ -109,6 +102,7 @@ def test_classes_are_strictly_separated_by_fragmentation_and_far_share(shipped, 
         assert max(s["far_share"] for s in by[lo]) < min(s["far_share"] for s in by[hi])
 
 
+@pytest.mark.slow
 def test_hard_maps_have_distant_habitat_and_the_papers_target_count(shipped):
     for entry, _, s, _ in _all(shipped):
         if entry.difficulty == "hard":
@@ -116,6 +110,7 @@ def test_hard_maps_have_distant_habitat_and_the_papers_target_count(shipped):
             assert s["targets"] >= 570, entry.name  # the paper's challenging map: >= 433 / 0.76
 
 
+@pytest.mark.slow
 def test_islands_are_separated_by_more_than_the_fls_range(shipped):
     """Medium and hard maps: the narrowest sand gap between two islands exceeds 6 m.
 
@@ -139,6 +134,7 @@ def test_islands_are_separated_by_more_than_the_fls_range(shipped):
         assert gap == pytest.approx(s["min_gap_m"]), entry.name
 
 
+@pytest.mark.slow
 def test_the_budget_binds_on_medium_and_hard_maps(shipped):
     """No planner is near 100 % at 1000 s on a medium or hard map.
 
@@ -167,6 +163,7 @@ def _rows(out: str) -> dict[str, list[str]]:
     return {ln.split()[0]: ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in names}
 
 
+@pytest.mark.slow
 def test_cli_list_shows_every_suite_with_its_statistics(capsys, shipped):
     assert _run(["maps", "list"]) == 0
     out, err = capsys.readouterr()
@@ -187,6 +184,7 @@ def test_cli_list_shows_every_suite_with_its_statistics(capsys, shipped):
         assert float(cols[12]) == pytest.approx(b["t_sweep_s"], abs=0.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suite, count", [("paper", 12), ("tuning", 9), ("compact", 12)])
 def test_cli_list_selects_a_suite(capsys, suite, count):
     assert _run(["maps", "list", "--suite", suite]) == 0
@@ -194,13 +192,24 @@ def test_cli_list_selects_a_suite(capsys, suite, count):
     assert list(rows) == suite_names(suite) and len(rows) == count
 
 
-def test_cli_regenerate_writes_every_suite_by_default(capsys, tmp_path):
+@pytest.mark.slow
+def test_cli_regenerate_writes_every_suite_by_default_byte_for_byte(capsys, tmp_path):
+    """`himos maps regenerate` (regenerate_suite) writes all 33 maps in the shipped layout, and they
+    reproduce the shipped files byte for byte.  (One regeneration: the function's own test and the
+    command's regenerated the same 33 maps, issue 39.)"""
     assert _run(["maps", "regenerate", "--out", str(tmp_path)]) == 0
     out, _ = capsys.readouterr()
     assert out.count("wrote ") == 33
     assert (tmp_path / "hard_02" / "hard_02.yaml").is_file()
     assert (tmp_path / "paper" / "paper_hard_04" / "paper_hard_04.yaml").is_file()
     assert (tmp_path / "tuning" / "paper_tune_easy_01" / "paper_tune_easy_01.yaml").is_file()
+    written = suite_maps(tmp_path, "all")
+    assert [ln[len("wrote "):] for ln in out.splitlines() if ln.startswith("wrote ")] == [str(p) for p in written]
+    for new, old in zip(written, suite_maps(None, "all")):
+        for suffix in (".yaml", ".png"):
+            assert new.with_suffix(suffix).read_bytes() == old.with_suffix(suffix).read_bytes(), new
+        csv = new.stem + "_targets.csv"
+        assert new.with_name(csv).read_bytes() == old.with_name(csv).read_bytes(), new
     assert _run(["maps", "regenerate", "--suite", "tuning", "--out", str(tmp_path / "t")]) == 0
     assert capsys.readouterr()[0].count("wrote ") == 9
 
