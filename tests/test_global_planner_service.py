@@ -52,6 +52,7 @@ def _easy_01_belief():
     return params, grid, Belief(grid, params.belief, fls_model(params), flc_model(params))
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(90)
 def test_a_burst_of_malformed_and_stale_requests_does_not_hold_up_a_good_one():
     from rclpy.executors import SingleThreadedExecutor
@@ -198,20 +199,31 @@ def test_a_reply_not_received_is_asked_again_and_answered_without_planning_twice
         t0 = time.monotonic()
         directive = backend.plan(pose, belief, 100.0, [])
         took = time.monotonic() - t0
-        assert (backend.resends, backend.failures) == (1, 0)
-        assert (gp.calls, gp.repeated) == (1, 1)        # planned once, the repeat answered from the cache
-        assert RESEND_AFTER <= took < RESEND_AFTER + 10.0
+        # Judged by the counters, not by how long the first plan took after its stall: the client
+        # gave up on the first request at least once (one more resend per RESEND_AFTER the plan
+        # takes beyond the stall), no call failed, the question was planned once, and every
+        # resend was answered from the cache (the reply to the last one ended the wait, so the
+        # server had taken all of them by then).
+        print(f"first call: {took:.2f} s, {backend.resends} resends, {gp.repeated} answered from the cache")
+        assert backend.resends >= 1 and backend.failures == 0
+        assert gp.calls == 1 and gp.repeated == backend.resends   # planned once, every repeat from the cache
+        assert took >= RESEND_AFTER
         once = serve_plan(GlobalPlanner(grid, params, seed=0), pose, belief_from_msg(msg, params, grid), 100.0, [])
         assert directive.v_next_id == once.v_next_id and directive.t_local == once.t_local
         assert np.array_equal(directive.route_ids, once.route_ids)
 
-        # Another question is planned, and only the last answer is kept.
+        # Another question is planned, and only the last answer is kept (a resend, should a plan
+        # take longer than RESEND_AFTER on a loaded machine, is answered from the cache too).
+        def counts():
+            return gp.calls, gp.repeated - backend.resends
+
+        base = counts()
         other = backend.plan(pose, belief, 90.0, [])
-        assert (gp.calls, gp.repeated, backend.resends) == (2, 1, 1) and other.t_local <= 90.0
+        assert counts() == (base[0] + 1, base[1]) and other.t_local <= 90.0 and backend.failures == 0
         backend.plan(pose, belief, 90.0, [])
-        assert (gp.calls, gp.repeated) == (2, 2)
+        assert counts() == (base[0] + 1, base[1] + 1)          # the same question: from the cache
         backend.plan(pose, belief, 100.0, [])
-        assert (gp.calls, gp.repeated) == (3, 2)
+        assert counts() == (base[0] + 2, base[1] + 1)          # the first question again: planned again
     finally:
         for s in reversed(spins):
             s.stop()

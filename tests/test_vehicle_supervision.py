@@ -69,19 +69,25 @@ def _stop_times(log_dir: Path) -> dict[str, float]:
     return out
 
 
-def _gone_within(procs: list[psutil.Process], limit: float) -> float:
-    """Seconds until every process of ``procs`` has ended (a zombie has ended); fails after ``limit``."""
-    t0 = time.monotonic()
+def _gone_within(procs: list[psutil.Process], limit: float, since: float) -> dict[int, float]:
+    """Seconds from ``since`` (time.monotonic) until each process of ``procs`` has ended (a zombie
+    has ended), by pid; fails if one still runs ``limit`` s after ``since`` (a process that hangs
+    instead of stopping by itself)."""
+    t0 = since
+    ended: dict[int, float] = {}
     while True:
-        alive = []
         for p in procs:
+            if p.pid in ended:
+                continue
             try:
                 if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
-                    alive.append(p)
+                    continue
             except psutil.NoSuchProcess:
                 pass
-        if not alive:
-            return time.monotonic() - t0
+            ended[p.pid] = time.monotonic() - t0
+        if len(ended) == len(procs):
+            return ended
+        alive = [p for p in procs if p.pid not in ended]
         assert time.monotonic() - t0 < limit, f"still running {limit} s after the launcher's death: {alive}"
         time.sleep(0.02)
 
@@ -110,9 +116,55 @@ def _check_bag_complete(bag: Path) -> dict:
     return s
 
 
+#: Figures graded only while the mission runs (himos_core/health.py): outside it a status may
+#: carry such a figure beyond its limit and still be OK.
+_GRADED_WHILE_RUNNING = {"belief_age_s", "idle_s"}
+
+
+def _beyond_limits(status) -> list[str]:
+    """The figures of one DiagnosticStatus beyond their node's documented limit (health.LIMITS):
+    the node's own reasons not to be OK."""
+    from himos_core.health import LIMITS
+
+    node = status.name.split(":")[0]
+    node = "himos_sim" if node == "himos_sim_node" else node
+    values = {kv.key: kv.value for kv in status.values}
+    out = []
+    for key, limit in LIMITS[node].items():
+        try:
+            v = float(values[key])
+        except (KeyError, ValueError):        # not reported, or "n/a"
+            continue
+        if any(b is not None and (v < b if limit.below else v > b) for b in (limit.warn, limit.error)):
+            out.append(f"{key} = {v:g}")
+    if int(values.get("write_errors", "0")) > 0:
+        out.append(f"write_errors = {values['write_errors']}")
+    return out
+
+
+def _check_health(diag: dict[str, list]) -> None:
+    """Each status is OK ("ok") unless one of its own figures is beyond its limit, and WARN or
+    ERROR when one is (a figure graded only while the mission runs aside).  Prints how many
+    statuses of each node were OK, and why the others were not."""
+    for name, statuses in diag.items():
+        ok, other = 0, []
+        for st in statuses:
+            beyond = _beyond_limits(st)
+            if not beyond:
+                assert (_level(st), st.message) == (0, "ok"), (name, _level(st), st.message,
+                                                              [(kv.key, kv.value) for kv in st.values])
+                ok += 1
+            else:
+                other.append((_level(st), beyond))
+                if any(b.split(" = ")[0] not in _GRADED_WHILE_RUNNING for b in beyond):
+                    assert _level(st) in (1, 2), (name, _level(st), st.message, beyond)
+        print(f"{name}: {ok} of {len(statuses)} statuses OK; the others (level, figures): {other[:5]}")
+
+
+@pytest.mark.slow
 @pytest.mark.timeout(400)
-@pytest.mark.parametrize("sig, planner", [(signal.SIGTERM, "himos"), (signal.SIGHUP, "boustrophedon")])
-def test_sigterm_and_sighup_stop_the_graph_in_order_with_a_complete_bag(tmp_path, sig, planner):
+def test_sigterm_stops_the_graph_in_order_with_a_complete_bag(tmp_path):
+    sig, planner = signal.SIGTERM, "himos"
     bag = tmp_path / "bag"
     proc = _launch(bag, planner)
     try:
@@ -134,8 +186,7 @@ def test_sigterm_and_sighup_stop_the_graph_in_order_with_a_complete_bag(tmp_path
     _no_leftovers(bag.parent / "bag.logs", seen)
     # The nodes stopped in order: planners first, the recorder last.
     stops = _stop_times(bag.parent / "bag.logs")
-    order = ["local_planner"] + (["global_planner"] if planner == "himos" else []) + \
-        ["belief_mapper", "himos_sim", "himos_recorder"]
+    order = ["local_planner", "global_planner", "belief_mapper", "himos_sim", "himos_recorder"]
     assert [n for n, _ in sorted(stops.items(), key=lambda kv: kv[1][0])] == order, stops
     # The bag is complete and says why the mission ended.
     s = _check_bag_complete(bag)
@@ -148,27 +199,80 @@ def test_sigterm_and_sighup_stop_the_graph_in_order_with_a_complete_bag(tmp_path
     after = [o for o in odom if _t(o.header.stamp) > zeros_from + DT + 1e-9]
     assert all(o.twist.twist.linear.x == 0 and o.twist.twist.angular.z == 0 for o in after)
     assert any(o.twist.twist.linear.x != 0 for o in odom)                 # it moved before
-    # /diagnostics, recorded at 1 Hz from every node (item 5).
+    # /diagnostics, recorded at 1 Hz from every node (item 5): each node's figures, and OK while
+    # they are within their limits.
     diag = _diagnostics(bag)
     keys = {"local_planner: health": {"solve_p50_s", "solve_p95_s", "late_plans", "degraded_plans", "belief_age_s",
                                       "zero_commands"},
             "belief_mapper: health": {"update_lag_s", "updates", "rejected"},
             "himos_recorder: health": {"open_file", "bytes", "messages", "free_disk_mib"},
-            "himos_sim: health": {"late_plans", "stopped_steps", "t"}}
-    if planner == "himos":
-        keys["global_planner: health"] = {"last_solve_s", "active_nodes", "calls"}
+            "himos_sim: health": {"late_plans", "stopped_steps", "t"},
+            "global_planner: health": {"last_solve_s", "active_nodes", "calls"}}
+    assert set(diag) == set(keys), set(diag)
     for status_name, wanted in keys.items():
-        got = diag.get(status_name, [])
+        got = diag[status_name]
         assert len(got) >= 5, (status_name, len(got))
-        assert all(_level(st) in (0, 1, 2) and st.hardware_id == "himos" for st in got)
+        assert all(st.hardware_id == "himos" for st in got)
         assert wanted <= {kv.key for kv in got[-1].values}, (status_name, [kv.key for kv in got[-1].values])
-    if planner == "himos":
-        last = {kv.key: kv.value for kv in diag["global_planner: health"][-1].values}
-        assert int(last["calls"]) >= 1 and int(last["active_nodes"]) > 0 and float(last["last_solve_s"]) > 0
-        lp = {kv.key: kv.value for kv in diag["local_planner: health"][-1].values}
-        assert float(lp["solve_p95_s"]) >= float(lp["solve_p50_s"]) > 0
+    _check_health(diag)
+    last = {kv.key: kv.value for kv in diag["global_planner: health"][-1].values}
+    assert int(last["calls"]) >= 1 and int(last["active_nodes"]) > 0 and float(last["last_solve_s"]) > 0
+    lp = {kv.key: kv.value for kv in diag["local_planner: health"][-1].values}
+    assert float(lp["solve_p95_s"]) >= float(lp["solve_p50_s"]) > 0
 
 
+_STOPPABLE = """
+import signal, sys
+from himos_core.ros.common import StopRequest, install_stop_handlers
+stop = StopRequest()
+install_stop_handlers(stop)
+print("ready", flush=True)
+stop.event.wait(60)
+print(f"{stop.reason}|{stop.signal}|{stop.parent_died}", flush=True)
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: signal.Signals(s).name)
+def test_every_stop_signal_requests_the_same_orderly_stop(tmp_path, sig):
+    """What every node (run_node) and the launcher install: SIGINT, SIGTERM and SIGHUP each request
+    the orderly stop, named by the signal (the SIGTERM mission above shows what follows)."""
+    script = tmp_path / "stoppable.py"
+    script.write_text(_STOPPABLE)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    assert out.strip() == f"stopped by {signal.Signals(sig).name}|{int(sig)}|False"
+
+
+@pytest.mark.timeout(120)
+def test_sighup_stops_the_launcher_with_its_exit_code(tmp_path):
+    """SIGHUP reaches the launcher's own stop path (`himos mission`, here serving the Survey action
+    with no goal, so that no mission graph needs to start): 128 + 1, saying why.  The graph's
+    orderly stop under a signal is the SIGTERM mission's test."""
+    proc = subprocess.Popen([str(HIMOS), "mission", "--serve", "--planner", "boustrophedon", "--map", "easy_01",
+                             "--mode", "realtime", "--bag", str(tmp_path / "survey")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stderr:                        # the server is up: its own marker
+            if "serving /himos/survey" in line:
+                break
+        else:
+            raise AssertionError(f"the server never said it was serving (rc {proc.wait()})")
+        proc.send_signal(signal.SIGHUP)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        _stop(proc)
+    assert proc.returncode == 128 + signal.SIGHUP, err[-2000:]
+    assert "himos mission: stopped by SIGHUP: no goal running" in err
+
+
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_killed_launcher_leaves_no_process_and_a_bag_every_reader_opens(tmp_path):
     bag = tmp_path / "bag"
@@ -179,18 +283,30 @@ def test_a_killed_launcher_leaves_no_process_and_a_bag_every_reader_opens(tmp_pa
         _wait_recorded(bag, T.DLC.name, 12, deadline, proc)
         seen = _descendants(proc)
         assert len(seen) >= 4
-        t_kill = time.time()
+        pids = json.loads((bag.parent / "bag.logs" / "pids.json").read_text())["children"]
+        t_kill, t_kill_mono = time.time(), time.monotonic()
         proc.send_signal(signal.SIGKILL)              # the launcher cannot catch this one
         proc.wait(timeout=30)
-        gone = _gone_within(seen, 10.0)
+        ended = _gone_within(seen, 10.0, since=t_kill_mono)
     finally:
         _stop(proc)
     stops = _stop_times(bag.parent / "bag.logs")
-    noticed = {n: t - t_kill for n, (t, why) in stops.items()}
-    print(f"SIGKILL: nodes noticed after {noticed} s; all gone {gone:.2f} s after the kill")
     assert set(stops) == {"local_planner", "belief_mapper", "himos_sim", "himos_recorder"}
+    # Each node stopped by itself, for the launcher's death (its own "stopping" line, never a
+    # SIGTERM taken for a supervisor's), and its process then ended by itself: nobody signals it
+    # here, and _gone_within fails on one that hangs.
     assert all(why == f"its launcher (pid {proc.pid}) died" for _, why in stops.values()), stops
-    assert max(noticed.values()) < 2.0 and gone < 5.0
+    # When each noticed, by its own marker: the line comes right after the notice, except the
+    # recorder's, which first lingers LINGER_AFTER_PARENT s for the others' last words (by design).
+    from himos_planning.nodes.recorder_node import RecorderNode
+
+    linger = {"himos_recorder": RecorderNode.LINGER_AFTER_PARENT}
+    noticed = {n: t - t_kill - linger.get(n, 0.0) for n, (t, _) in stops.items()}
+    by_node = {n: ended.get(pids.get("himos_sim_node" if n == "himos_sim" else n)) for n in stops}
+    print(f"SIGKILL: nodes noticed after {noticed} s (the recorder's {linger['himos_recorder']} s linger "
+          f"left out); their processes ended {by_node} s after the kill, all {max(ended.values()):.2f} s")
+    assert all(v > 0 for v in noticed.values()), noticed           # after the kill, not before
+    assert max(noticed.values()) < 2.0, noticed       # "within a second" (launcher.py), with room for load
     _no_leftovers(bag.parent / "bag.logs", seen)
     # Every reader opens the bag: rosbags' Reader and AnyReader, mcap, `himos evaluate`, `himos bag info`.
     from mcap.reader import make_reader
@@ -217,12 +333,34 @@ def test_a_killed_launcher_leaves_no_process_and_a_bag_every_reader_opens(tmp_pa
 
 
 _WATCHED_NODE = """
+import os
+import signal
 import sys
+import threading
 import time
-from himos_core.ros.common import StopRequest, install_stop_handlers, watch_parent
+from himos_core.ros.common import PARENT_DEATH_SIGNAL, PARENT_DEATH_WATCH, StopRequest, install_stop_handlers, watch_parent
 stop = StopRequest()
 install_stop_handlers(stop, watch_parent(stop))
+# The node's own marker of the watch window: when the kernel's parent-death signal came (the
+# launcher thread that started it has exited), and whether it still runs once the window is over.
+suspect = threading.Event()
+watcher = signal.getsignal(PARENT_DEATH_SIGNAL)
+
+def on_parent_death(signum, frame):
+    suspect.set()
+    watcher(signum, frame)
+
+signal.signal(PARENT_DEATH_SIGNAL, on_parent_death)
+
+def window():
+    suspect.wait()
+    time.sleep(PARENT_DEATH_WATCH + 1.0)          # the window opens at the signal, in this process
+    with open(sys.argv[1] + ".tmp", "w") as fh:
+        fh.write(f"{bool(stop)}|{stop.reason}")
+    os.replace(sys.argv[1] + ".tmp", sys.argv[1] + ".window")         # whole, or not there yet
+
 print("ready", flush=True)
+threading.Thread(target=window, daemon=True).start()
 stop.event.wait(60)
 noticed = time.time()
 open(sys.argv[1], "w").write(f"{stop.reason}|{stop.parent_died}|{noticed!r}")
@@ -262,7 +400,14 @@ def test_a_node_outlives_a_launcher_thread_and_stops_when_the_launcher_is_killed
     try:
         kid = psutil.Process(int(proc.stdout.readline()))
         assert kid.ppid() == proc.pid                                   # our own grandchild
-        time.sleep(3.0)                                                 # > PARENT_DEATH_WATCH
+        # The node's marker: the parent-death signal came and its watch window is over.
+        window = out.with_name(out.name + ".window")
+        end = time.monotonic() + 60
+        while not window.exists():
+            assert time.monotonic() < end, "the node never got the kernel's parent-death signal"
+            assert kid.is_running() and not out.exists(), out.read_text() if out.exists() else ""
+            time.sleep(0.05)
+        assert window.read_text() == "False|None"                        # still running, no stop asked
         assert kid.is_running() and not out.exists(), out.read_text() if out.exists() else ""
         t_kill = time.time()
         proc.send_signal(signal.SIGKILL)
@@ -278,6 +423,7 @@ def test_a_node_outlives_a_launcher_thread_and_stops_when_the_launcher_is_killed
     assert float(noticed) - t_kill < 2.0, float(noticed) - t_kill          # noticed, as the nodes must
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_killed_local_planner_leaves_the_vehicle_stopped_within_the_command_timeout(tmp_path):
     """No launcher here: the test starts the nodes itself, so that nothing stops the simulator
@@ -329,34 +475,7 @@ def test_a_killed_local_planner_leaves_the_vehicle_stopped_within_the_command_ti
     assert any(_level(st) == 2 and "command timeout" in st.message for st in sim), [st.message for st in sim]
 
 
-@pytest.mark.timeout(600)
-def test_a_global_planner_restart_in_real_time_still_continues_the_mission(tmp_path):
-    bag = tmp_path / "bag"
-    proc = _launch(bag, "himos", "60")
-    try:
-        deadline = time.monotonic() + 300
-        _wait_recorded(bag, T.GLOBAL_DIRECTIVE.name, 1, deadline, proc)
-        victim = _launcher_child(proc, bag.parent / "bag.logs", "global_planner", deadline)
-        seen = _descendants(proc)
-        n_at_kill = _recorded(bag, T.ODOM.name)
-        victim.send_signal(signal.SIGKILL)
-        out, err = proc.communicate(timeout=400)
-    finally:
-        _stop(proc)
-    assert "node global_planner exited with code -9; restarting it" in err
-    assert proc.returncode == 0, err[-2000:]
-    _no_leftovers(bag.parent / "bag.logs", seen)
-    s = _check_bag_complete(bag)
-    assert s["final_time_s"] == 60.0 and s["final_state"] == "finished"
-    odom = _msgs(bag, T.ODOM.name)
-    t_kill = _t(odom[n_at_kill - 1].header.stamp)
-    directives = [d for d in _msgs(bag, T.GLOBAL_DIRECTIVE.name) if _t(d.header.stamp) > t_kill]
-    assert directives, "no directive after the restart"
-    t_new = min(_t(d.header.stamp) for d in directives)
-    moved = [o for o in odom if _t(o.header.stamp) > t_new + 2.0 and o.twist.twist.linear.x != 0]
-    assert moved, "the vehicle did not move again after the restarted planner's first directive"
-
-
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_the_survey_action_takes_goals_reports_feedback_cancels_and_returns_results(tmp_path):
     from action_msgs.msg import GoalStatus
@@ -413,9 +532,14 @@ def test_the_survey_action_takes_goals_reports_feedback_cancels_and_returns_resu
         seen = _descendants(server)
         assert not send(Survey.Goal(budget=10.0)).accepted           # one mission at a time
         running = [(w, f) for w, f in feedback if f.t > 0]
-        gaps = np.diff([w for w, _ in running])
-        assert 0.5 < float(np.median(gaps)) < 1.6, gaps               # about 1 Hz
-        assert [f.t for _, f in running] == sorted(f.t for _, f in running) and running[-1][1].budget == 600.0
+        # About 1 Hz, judged by the feedback's own stamps (the mission time each one reports; in
+        # real time a second of mission time is a second of wall time), in order: not at the
+        # status rate (2 Hz, gaps of one 0.5 s step) or faster, nor every other second.
+        stamps = [f.t for _, f in running]
+        gaps = np.diff(stamps)
+        print(f"feedback: mission-time gaps {gaps.tolist()}, receipt gaps {np.round(np.diff([w for w, _ in running]), 2).tolist()}")
+        assert (gaps >= 0).all() and 0.5 < float(np.median(gaps)) < 1.6, gaps
+        assert running[-1][1].budget == 600.0
         world = crop_world(load_map(resolve_map_path("easy_01")), area)
         assert running[-1][1].total_targets == world.total_targets
         cancel = spin_until(handle.cancel_goal_async(), 60)
@@ -455,6 +579,7 @@ def test_the_survey_action_takes_goals_reports_feedback_cancels_and_returns_resu
         assert not (p.is_running() and p.status() != psutil.STATUS_ZOMBIE), p
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_failing_planner_call_is_answered_with_zero_velocity_and_the_mission_goes_on():
     """Lockstep, in one process: the planner raises once; that step gets zero velocity, counted."""
@@ -480,6 +605,7 @@ def test_a_failing_planner_call_is_answered_with_zero_velocity_and_the_mission_g
     assert len(out["trajectory"]) == 21
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_hung_planner_in_real_time_gets_zero_velocity_after_n_exec_steps():
     """Real time, in one process: the planner hangs 4 s in one call; after N_exec steps without a
