@@ -17,13 +17,14 @@ demo: setup
 	@$(VENV)/bin/himos mission --planner himos --map hard_02 --budget 600 --seed 0 \
 		--bag out/demo/bag --plot out/demo/mission.png
 
-# The whole suite, what CI runs (.ci/run): the tests not marked `ros` on 2 workers (pytest-xdist,
-# HIMOS_TEST_WORKERS), then the `ros` ones - node graphs over DDS, real-time missions - one at a
-# time; both must pass (scripts/run_tests.sh).  About 10 minutes on 2 cores.
+# The whole suite, what CI runs (.ci/run): the tests not marked `ros`, then the `ros` ones - node
+# graphs over DDS, real-time missions - alone; both runs must pass (scripts/run_tests.sh).  Under
+# 10 minutes on 2 cores.  HIMOS_TEST_WORKERS=2 spreads the first run over 2 processes
+# (pytest-xdist); on this 2-core machine that measured no faster, so one is the default.
 test: setup
 	@bash scripts/run_tests.sh
 
-# The unit and short tests only, under 2 minutes: -m "not ros and not slow" (pytest.ini's markers:
+# The unit and short tests only, about 1 minute: -m "not ros and not slow" (pytest.ini's markers:
 # `ros` needs the node graph over DDS, `slow` takes more than a few seconds).  Before a commit;
 # `make test` before a merge.  Extra pytest arguments: bash scripts/run_tests.sh --quick -k WORD
 test-quick: setup

@@ -3,13 +3,18 @@
 #
 #   scripts/run_tests.sh            the whole suite (make test, CI), in two pytest runs, both of
 #                                   which must pass:
-#                                     1. every test not marked `ros`, spread over HIMOS_TEST_WORKERS
-#                                        processes (pytest-xdist; default 2, the machine's cores;
-#                                        1 = no xdist), a module's tests together on one worker;
+#                                     1. every test not marked `ros`, on HIMOS_TEST_WORKERS processes
+#                                        (default 1; 2 or more: pytest-xdist, a module's tests
+#                                        together on one worker);
 #                                     2. the `ros` tests - node graphs over DDS, real-time missions,
 #                                        checks against the wall clock - one at a time, alone.
 #   scripts/run_tests.sh --quick    the unit and short tests (make test-quick): not `ros`, not
 #                                   `slow`, on HIMOS_TEST_WORKERS processes.
+#
+# One worker is the default because two measured no faster on the 2-core machine (issue 39: with
+# the background campaign running, 2 workers took 141-146 s where one took 119 s on four
+# CPU-bound modules, and 55 s against 59 s on the quick tests); try HIMOS_TEST_WORKERS=2 on a
+# machine with cores to spare.
 #   scripts/run_tests.sh ARGS...    one plain pytest run of ARGS (a file, -k, -m ...), one at a time.
 #
 # pytest's exit code 5 ("no tests collected") is a failure in every run here: a run that collects
@@ -18,7 +23,7 @@ set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 PY="$ROOT/.venv/bin/python"
-WORKERS="${HIMOS_TEST_WORKERS:-2}"
+WORKERS="${HIMOS_TEST_WORKERS:-1}"
 
 # pytest with the given arguments; its exit code, 5 turned into a failure.
 run() {
