@@ -67,6 +67,7 @@ def _mcts_kernels():
     return mcts_kernel, 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("load", [_local_kernels, *(_op_kernels(s) for s in (*OP_KERNELS, "gather")), _mcts_kernels],
                          ids=["local", *(f"op_{s}" for s in OP_KERNELS), "graph_gather", "mcts"])
 def test_production_kernels_have_no_fastmath_and_no_fused_multiply_add(load):
