@@ -7,6 +7,7 @@
   <maintainer email="himos@example.org">HIMoS developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>himos_core</exec_depend>
   <exec_depend>himos_msgs</exec_depend>
