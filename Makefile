@@ -18,8 +18,8 @@ demo: setup
 		--bag out/demo/bag --plot out/demo/mission.png
 
 # The whole suite, what CI runs (.ci/run): the tests not marked `ros`, then the `ros` ones - node
-# graphs over DDS, real-time missions - alone; both runs must pass (scripts/run_tests.sh).  Under
-# 10 minutes on 2 cores.  HIMOS_TEST_WORKERS=2 spreads the first run over 2 processes
+# graphs over DDS, real-time missions - alone; both runs must pass (scripts/run_tests.sh).  13.3 min
+# on 2 cores beside a 3-process tuning campaign (load 3.5-5; the goal is 10 on idle cores).  HIMOS_TEST_WORKERS=2 spreads the first run over 2 processes
 # (pytest-xdist); on this 2-core machine that measured no faster, so one is the default.
 test: setup
 	@bash scripts/run_tests.sh
