@@ -199,7 +199,7 @@ def test_prior_route_respects_the_budget_and_uses_the_true_density():
     world = _reef()
     graph = prior_graph(world.grid, PARAMS)
     route = plan_prior_route(graph, world, PARAMS, np.array([3.0, 3.0, 0.0]), 300.0, time_limit_s=1.0)
-    assert route.d_rem == pytest.approx(300.0 / PARAMS.global_planner.c)
+    assert route.d_rem == pytest.approx(300.0 / PARAMS.with_prior.route_c)     # D = T_total / route_c (issue 35)
     assert route.length <= route.d_rem + 1e-6
     assert path_length(np.array([3.0, 3.0]), graph.centre[route.ids], np.arange(len(route.ids))) <= route.d_rem + 1e-6
     # every routed region holds hard substrate; with blocky 2 m patches the reward is 1 per region

@@ -170,7 +170,7 @@ def test_the_op_with_node_costs_finds_the_optimum_and_without_them_is_unchanged(
         assert np.array_equal(a.route, b.route) and (a.iterations, a.work, a.length) == (b.iterations, b.work, b.length)
 
 
-def test_with_prior_keeps_the_papers_rule_in_both_modes():
+def test_with_prior_keeps_its_route_rule_in_both_modes():
     from himos_planning.baselines.with_prior.follower import RouteFollower
     from himos_planning.baselines.with_prior.route import PriorRoute, prior_graph
 
@@ -181,7 +181,8 @@ def test_with_prior_keeps_the_papers_rule_in_both_modes():
                        solve_s=0.0, solver="ils", ils_reward=1.0, ortools_reward=1.0)
     d = RouteFollower(graph, route, DYN).plan(np.array([1.0, 1.0, 3.0]), None, 600.0)
     e = float(np.hypot(*(graph.centre[ids[0]] - [1.0, 1.0])))
-    assert d.t_local == pytest.approx(max(6.0 * e, 12.0)) and d.t_reach == d.t_dwell == 0.0
+    # T_local = route_c ||e_next|| (issue 35: the route's own factor), whatever the t_local_mode
+    assert d.t_local == pytest.approx(max(DYN.with_prior.route_c * e, 12.0)) and d.t_reach == d.t_dwell == 0.0
 
 
 @pytest.mark.slow

@@ -215,13 +215,17 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   # 100 s count, so the 100 s search is a prefix of the counted one.  0 = GLS until time_limit_s.
   ortools_solution_limit: 750
   safety_limit_s: 1000.0    # chosen: wall-clock net of the counted solve, ~6x its slowest tuning solve (~175 s niced at load 5)
-  # Open (issue 35): the route's time-allocation factor.  D = T_total / route_c is the route's
+  # Tuned (issue 35): the route's time-allocation factor.  D = T_total / route_c is the route's
   # length budget and T_local = route_c ||e_next|| each directive's.  The paper's c = 6 is HIMoS's
   # factor for a route re-planned at every arrival; solved once, offline, under 2000 / 6 = 333 m,
-  # the route is 40 % of what the vehicle flies (820 m median in the first reference set).
-  # Tuning (tuning_with_prior_route.yaml, results/tuning_with_prior_route) is under way; until it ends the
-  # value is the paper's, so with_prior flies what with_prior_paper flies.
-  route_c: 6.0
+  # the route is 40 % of what the vehicle flies (823 m).  tuning_with_prior_route.yaml (6 tuning maps
+  # x starts 0, 2, 2000 s, 72 runs at b13be8d; results/tuning_with_prior_route/summary.md), final
+  # ratio, d vs 6, 95 % t, W/T/L:  6: 0.781 | 4: 0.870 +0.088 [-0.014, +0.191] 8/2/2 |
+  # 3: 0.859 +0.078 [-0.012, +0.167] | 2.5: 0.868 +0.087 [-0.011, +0.185] | 2: 0.896 +0.115
+  # [+0.028, +0.202] 9/0/3 (the one significant) | re-solve at 100 s ahead: 0.810 +0.028 [-0.024, +0.081].
+  # Routes 333 / 500 / 590 / 590 / 590 m (below 3 all rewarding regions fit: the factor then sets
+  # T_local), within FLS range of the path 0.815 -> 0.972.  with_prior_paper keeps 6.
+  route_c: 2.0
   # Open (issue 35): re-solve the route on the true prior from the current pose with the time
   # left when it is exhausted or the vehicle is this many seconds ahead of its schedule; 0 = never.
   resolve_ahead_s: 0.0
