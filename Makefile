@@ -17,10 +17,10 @@ demo: setup
 	@$(VENV)/bin/himos mission --planner himos --map hard_02 --budget 600 --seed 0 \
 		--bag out/demo/bag --plot out/demo/mission.png
 
-# The whole suite, what CI runs (.ci/run): the tests not marked `ros`, then the `ros` ones - node
-# graphs over DDS, real-time missions - alone; both runs must pass (scripts/run_tests.sh).  13.3 min
-# on 2 cores beside a 3-process tuning campaign (load 3.5-5; the goal is 10 on idle cores).  HIMOS_TEST_WORKERS=2 spreads the first run over 2 processes
-# (pytest-xdist); on this 2-core machine that measured no faster, so one is the default.
+# The whole suite, what CI runs (.ci/run): the tests not marked `ros` and the `ros` ones marked
+# `lockstep`, then the other `ros` ones - real-time missions, wall-clock checks - alone; both runs must
+# pass (scripts/run_tests.sh).  HIMOS_TEST_WORKERS (default auto: the idle cores, at most 2) spreads
+# the first run over processes (pytest-xdist).  Times: docs/development.md.
 test: setup
 	@bash scripts/run_tests.sh
 

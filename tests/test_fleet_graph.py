@@ -39,6 +39,7 @@ def deterministic_params(tmp_path_factory) -> str:
     return str(path)
 
 
+@pytest.mark.lockstep
 def test_the_fleet_graph_puts_each_vehicle_under_its_namespace_and_shares_the_rest():
     graph = fleet_graph(planner="himos", map_path="easy_01", starts=STARTS, budget=10.0, seed=0)
     by = {(s.namespace, s.name): s for s in graph}
@@ -57,6 +58,7 @@ def test_the_fleet_graph_puts_each_vehicle_under_its_namespace_and_shares_the_re
     assert lp1.ros_args[:2] == ["-r", "__ns:=/auv1"]
 
 
+@pytest.mark.lockstep
 def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_batch_order():
     view = TeamView(k=1, n=3, route_discount=0.5, dt=0.5, planner=None)
     assert view.needed(0.0) == {0: 0.0}                        # vehicle 2 has not flown a step yet
@@ -81,6 +83,7 @@ def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_bat
     assert others[1].tolist() == [[2.0, 0.0]] * 3               # vehicle 2: no plan yet, its pose held
 
 
+@pytest.mark.lockstep
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("planner, lose", [("himos", None), ("mcts_cheap", None), ("himos", {0: 10.0})])
@@ -120,6 +123,7 @@ def _bag_topics(bag) -> dict:
     return {topic: len(s) for topic, s in stamps.items()}
 
 
+@pytest.mark.lockstep
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namespace(tmp_path, deterministic_params):
@@ -152,6 +156,9 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
     assert counts["/himos/belief/substrate"] > 0 and "/himos/odom" not in counts
 
 
+# Not `lockstep`: the launcher kills the lost vehicle's nodes when the status it reads says T, so
+# the kill lands at a wall-clock moment; once, beside a CPU-bound test, /auv0 then never answered the
+# update at T + 1.5 s (issue 38's note; the simulator's stall line now names the node that holds it up).
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(tmp_path, deterministic_params):
@@ -181,6 +188,7 @@ def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(t
     assert not [n for n in json.loads((logs / "pids.json").read_text())["children"] if n.startswith("auv1.")]
 
 
+@pytest.mark.lockstep
 @pytest.mark.parametrize("extra, fragment", [
     (["--vehicles", "2", "--starts", "3,3,0;4,3,0"], "closer than fleet.d_sep"),
     (["--vehicles", "5"], "corner start poses"),

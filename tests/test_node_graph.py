@@ -86,6 +86,7 @@ def himos_graph(deterministic_params):
 
 
 @pytest.mark.slow
+@pytest.mark.lockstep
 @pytest.mark.timeout(300)
 def test_himos_through_the_graph_equals_batch_mode(himos_graph, deterministic_params):
     graph, _ = himos_graph
@@ -97,6 +98,7 @@ def test_himos_through_the_graph_equals_batch_mode(himos_graph, deterministic_pa
 
 
 @pytest.mark.slow
+@pytest.mark.lockstep
 @pytest.mark.timeout(300)
 def test_topics_grid_conventions_service_and_status(himos_graph):
     out, probe = himos_graph
@@ -268,6 +270,7 @@ def _no_leftovers(log_dir: Path, seen: list[psutil.Process] | None = None) -> No
 
 
 @pytest.mark.slow
+@pytest.mark.lockstep
 @pytest.mark.timeout(400)
 def test_separate_process_mission_bag_reads_back_and_evaluates(tmp_path):
     bag, proc = _mission(tmp_path, "--plot", str(tmp_path / "m.png"))

@@ -58,6 +58,7 @@ def _node(cls, overrides=(), cli_args=None):
 
 
 @pytest.mark.ros
+@pytest.mark.lockstep
 def test_the_belief_mapper_declares_its_sections_with_descriptors_and_takes_overrides():
     from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
 
@@ -78,6 +79,7 @@ def test_the_belief_mapper_declares_its_sections_with_descriptors_and_takes_over
 
 
 @pytest.mark.ros
+@pytest.mark.lockstep
 def test_a_ros_params_file_sets_the_local_planners_values(tmp_path):
     from himos_planning.nodes.local_planner_node import LocalPlannerNode
 
@@ -95,6 +97,7 @@ def test_a_ros_params_file_sets_the_local_planners_values(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.ros
+@pytest.mark.lockstep
 @pytest.mark.timeout(300)
 def test_mission_overrides_reach_every_node_and_the_bag(tmp_path):
     bag = tmp_path / "bag"

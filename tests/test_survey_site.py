@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.lockstep]   # lockstep graphs: no wall-clock bound
 
 pytest.importorskip("rclpy", reason="rclpy is not installed (run `make setup`)")
 pytest.importorskip("rasterio", reason="rasterio is not installed (run `make setup`)")

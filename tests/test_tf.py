@@ -71,6 +71,7 @@ class _TfProbe:
 
 @pytest.mark.slow
 @pytest.mark.ros
+@pytest.mark.lockstep
 @pytest.mark.timeout(300)
 def test_a_mission_publishes_the_tf_tree_and_odometry_with_twist():
     probes = []

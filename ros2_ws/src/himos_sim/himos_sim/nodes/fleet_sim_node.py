@@ -48,7 +48,7 @@ from himos_core.ros.convert import (BASE_FRAME, FRAME, ODOM_FRAME, base_transfor
                                     observation_to_msg, occupancy_grid, static_transforms, to_pose, to_time,
                                     vehicle_frame)
 from himos_core.ros.diagnostics import NodeDiagnostics
-from himos_core.ros.lockstep import GRAPH_QOS, start_blockers
+from himos_core.ros.lockstep import GRAPH_QOS, start_blockers, who_is_late
 from himos_core.ros.params import declare_params
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import DlcSample, MissionStatus, NodeState, ScoutingObservation
@@ -260,9 +260,12 @@ class FleetSimNode(WorldNode):
             self.get_logger().info(f"resent the update at t = {self.t:.1f} s after {waited:.1f} s")
         if waited >= self.stall_report and time.monotonic() - self._reported_at >= self.stall_report:
             self._reported_at = time.monotonic()
-            missing = [f"/{ns}" for k, ns in enumerate(self.fleet) if k not in self._commands and self.flying(k, self.t)]
-            self._stall = (f"stalled {waited:.0f} s at t = {self.t:.1f} s: no command yet from "
-                           f"{', '.join(missing)}")
+            missing = [ns for k, ns in enumerate(self.fleet) if k not in self._commands and self.flying(k, self.t)]
+            # who holds each one up, and what it said it was doing (its NodeState detail)
+            late = [who_is_late(self._graph, self.t, ("belief_mapper", f"{ns}/local_planner")) for ns in missing]
+            why = [f"/{ns}" + ("" if w is None else f" ({w[0]} has not answered" + (f": {w[1]})" if w[1] else ")"))
+                   for ns, w in zip(missing, late)]
+            self._stall = f"stalled {waited:.0f} s at t = {self.t:.1f} s: no command yet from {', '.join(why)}"
             self.get_logger().warning(self._stall)
             self.publish_status(self._stall)
 
