@@ -84,6 +84,28 @@ def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_bat
 
 
 @pytest.mark.lockstep
+def test_in_real_time_the_team_view_waits_for_nobody_and_takes_the_newest_word():
+    view = TeamView(k=0, n=3, route_discount=0.5, dt=0.5, planner=None, lost={2: 3.0}, realtime=True)
+    assert view.ready(1.0) and view.needed(1.0) == {}          # nothing heard yet: plan alone
+    assert view.others(1.0, 2).shape == (0, 2, 2)
+    d_old = type("D", (), {"exhausted": False, "v_next_id": 4, "route_ids": np.array([5])})()
+    d_new = type("D", (), {"exhausted": False, "v_next_id": 8, "route_ids": np.array([9])})()
+    view.add_intent(Intent(1, 2.0, d_new, new_visits=((3, np.array([0.0, 0.0])),)))
+    view.add_intent(Intent(1, 1.5, d_old, new_visits=((2, np.array([0.0, 0.0])),)))   # arrives late
+    view.add_intent(Intent(2, 1.0, d_old, new_visits=((1, np.array([0.0, 0.0])),)))
+    view.add_pose(1, 1.5, [1.0, 1.0, 0.0])
+    view.add_pose(1, 2.0, [2.0, 2.0, 0.0])
+    view.catch_up(1.0)
+    assert [i for i, _ in view.visits] == [1, 2, 3]           # every visit heard, oldest stamp first
+    view.catch_up(4.0)
+    assert [i for i, _ in view.visits] == [1, 2, 3]           # merged once
+    ids, f = view.taken(2.5)
+    assert ids.tolist() == [8, 9, 4, 5] and f.tolist() == [0.0, 0.5, 0.0, 0.5]   # vehicle 1's newest, 2's
+    assert view.taken(3.0)[0].tolist() == [8, 9]              # vehicle 2 is lost at 3 s: out
+    assert view.others(3.0, 2).tolist() == [[[2.0, 2.0]] * 2]  # vehicle 1's newest pose held (no plan)
+
+
+@pytest.mark.lockstep
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("planner, lose", [("himos", None), ("mcts_cheap", None), ("himos", {0: 10.0})])
@@ -188,11 +210,49 @@ def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(t
     assert not [n for n in json.loads((logs / "pids.json").read_text())["children"] if n.startswith("auv1.")]
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(400)
+def test_a_real_time_fleet_flies_on_the_wall_clock_and_counts_each_vehicles_late_plans(tmp_path):
+    """Not `lockstep`: real time, so it runs alone.  The goal of 0 late plans in 600 s is the
+    benchmark's (benchmarks/bench_fleet_realtime.py); here a plan may be late, but every one is counted."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+
+    himos = Path(sys.executable).parent / "himos"
+    starts = ";".join(",".join(repr(v) for v in s) for s in STARTS)
+    bag = tmp_path / "bag"
+    run = subprocess.run([str(himos), "mission", "--vehicles", "2", "--starts", starts, "--planner", "himos",
+                          "--map", "easy_01", "--budget", "15", "--mode", "realtime", "--bag", str(bag),
+                          "--log-dir", str(tmp_path / "logs")], capture_output=True, text=True, timeout=380)
+    assert run.returncode == 0, run.stderr[-2000:]
+    total = re.search(r"late plans: (\d+) of 2 x 30 vehicle steps", run.stdout)
+    each = re.search(r"late plans /auv0 (\d+), /auv1 (\d+)", run.stdout)
+    assert total and each, run.stdout
+    assert int(each.group(1)) + int(each.group(2)) == int(total.group(1))
+    print(f"late plans: /auv0 {each.group(1)}, /auv1 {each.group(2)} of 30 steps each")
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        conns = [c for c in reader.connections if c.topic == T.MISSION_STATUS.name]
+        statuses = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+        cmds = [c for c in reader.connections if c.topic == T.CMD_VEL.under("auv1")]
+        stamps = [reader.deserialize(raw, c.msgtype).header.stamp for c, _, raw in reader.messages(connections=cmds)]
+    final = [s for s in statuses if s.state == 1][-1]
+    assert final.late_plans == int(total.group(1)) and final.elapsed == 15.0
+    for ns in ("auv0", "auv1"):
+        assert counts[T.CMD_VEL.under(ns)] >= 25 and counts[T.LOCAL_PLAN.under(ns)] >= 30 // 4 - 1, counts
+    # planned ahead: commands for steps beyond the one being flown (realtime.py, lookahead = N_exec)
+    assert max(s.sec + s.nanosec * 1e-9 for s in stamps) >= 14.0
+    assert counts[T.FLEET_INTENT.name] >= 2 * 25          # each vehicle told the other at each step
+
+
 @pytest.mark.lockstep
 @pytest.mark.parametrize("extra, fragment", [
     (["--vehicles", "2", "--starts", "3,3,0;4,3,0"], "closer than fleet.d_sep"),
     (["--vehicles", "5"], "corner start poses"),
-    (["--vehicles", "2", "--mode", "realtime"], "lockstep only"),
     (["--vehicles", "2", "--namespace", "auv7"], "no --namespace"),
     (["--vehicles", "3", "--starts", "3,3,0;10,3,0"], "--starts gives 2 poses"),
     (["--vehicles", "2", "--lose", "5@3"], "cannot lose vehicle 5"),

@@ -10,6 +10,7 @@ without an in-process global planner (With Prior's route, MCTS, Boustrophedon) f
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -132,18 +133,26 @@ class TeamView:
 
     In batch, vehicle k plans at step t after vehicles 0..k-1 have planned step t and before
     k+1..N-1 do.  So the view waits for the intents of j < k stamped t and of j > k stamped t - dt
-    (:meth:`ready`), and extends the fleet's one visited list in that order (:meth:`catch_up`)."""
+    (:meth:`ready`), and extends the fleet's one visited list in that order (:meth:`catch_up`).
 
-    def __init__(self, k: int, n: int, route_discount: float, dt: float, planner, lost: dict | None = None) -> None:
+    ``realtime``: a real-time graph waits for nobody - every vehicle plans ahead on its own clock
+    (realtime.py), so the view is always ready and gives each other vehicle's newest intent and
+    pose, and the visits of every intent heard since the last step, oldest first.  The intents
+    arrive on the executor's thread while the planner reads them on its worker's, hence the lock."""
+
+    def __init__(self, k: int, n: int, route_discount: float, dt: float, planner, lost: dict | None = None,
+                 realtime: bool = False) -> None:
         self.k, self.n, self.route_discount, self.dt = k, n, float(route_discount), float(dt)
         #: vehicle -> the mission time it is lost (the mission's scenario, as run_fleet's ``lost``): from
         #: then on it plans no step, and it leaves the allocation and the separation constraint
         self.lost = {int(j): float(t) for j, t in (lost or {}).items()}
+        self.realtime = bool(realtime)
         self.planner = planner
         self.intents: dict[int, dict[float, Intent]] = {j: {} for j in range(n) if j != k}
         self.poses: dict[int, dict[float, np.ndarray]] = {j: {} for j in range(n) if j != k}
         self.visits: list = []                 # the fleet's one visited list (link_fleet's ``shared``)
         self._merged: dict[int, float] = {}    # j -> stamp of the last intent merged into ``visits``
+        self._lock = threading.Lock()
 
     def flying(self, j: int, t: float) -> bool:
         """Vehicle j plans step ``t`` (run_fleet's ``alive`` at that step)."""
@@ -151,9 +160,14 @@ class TeamView:
 
     def needed(self, t: float) -> dict[int, float]:
         """The stamp of the intent needed from each other vehicle before planning step ``t``: the
-        step it planned last before this vehicle's (none from a vehicle that planned no such step)."""
+        step it planned last before this vehicle's (none from a vehicle that planned no such step).
+        Real time: the newest stamp heard from each vehicle still flying."""
         out = {}
         for j in self.intents:
+            if self.realtime:
+                if self.intents[j] and self.flying(j, t):
+                    out[j] = max(self.intents[j])
+                continue
             s = t if j < self.k else t - self.dt
             if s > -1e-9 and self.flying(j, s):
                 out[j] = s
@@ -161,13 +175,15 @@ class TeamView:
 
     def add_intent(self, intent: Intent) -> None:
         if intent.vehicle in self.intents:
-            self.intents[intent.vehicle][round(intent.t, 9)] = intent
-            self._prune(self.intents[intent.vehicle])
+            with self._lock:
+                self.intents[intent.vehicle][round(intent.t, 9)] = intent
+                self._prune(self.intents[intent.vehicle])
 
     def add_pose(self, j: int, t: float, pose) -> None:
         if j in self.poses:
-            self.poses[j][round(t, 9)] = np.asarray(pose, dtype=float)
-            self._prune(self.poses[j])
+            with self._lock:
+                self.poses[j][round(t, 9)] = np.asarray(pose, dtype=float)
+                self._prune(self.poses[j])
 
     @staticmethod
     def _prune(by_t: dict, keep: int = 8) -> None:
@@ -175,41 +191,56 @@ class TeamView:
             del by_t[old]
 
     def ready(self, t: float) -> bool:
-        """Every intent and pose the step at ``t`` needs has arrived."""
+        """Every intent and pose the step at ``t`` needs has arrived (real time: always)."""
+        if self.realtime:
+            return True
         return all(round(s, 9) in self.intents[j] for j, s in self.needed(t).items()) and \
             all(round(t, 9) in p for j, p in self.poses.items() if self.flying(j, t))
 
     def catch_up(self, t: float) -> None:
         """Extend the fleet's visited list with the others' visits up to this step, in batch order:
-        j > k's of step t - dt, then j < k's of step t."""
-        for j, s in sorted(self.needed(t).items(), key=lambda js: (js[1], js[0])):
-            key = round(s, 9)
-            if self._merged.get(j, -1.0) >= key:
-                continue
-            self.visits.extend(self.intents[j][key].new_visits)
-            self._merged[j] = key
+        j > k's of step t - dt, then j < k's of step t (real time: every intent not merged yet, by stamp)."""
+        with self._lock:
+            if self.realtime:
+                new = sorted((s, j) for j, by_t in self.intents.items() for s in by_t if s > self._merged.get(j, -1.0))
+                for s, j in new:
+                    self.visits.extend(self.intents[j][s].new_visits)
+                    self._merged[j] = s
+                return
+            for j, s in sorted(self.needed(t).items(), key=lambda js: (js[1], js[0])):
+                key = round(s, 9)
+                if self._merged.get(j, -1.0) >= key:
+                    continue
+                self.visits.extend(self.intents[j][key].new_visits)
+                self._merged[j] = key
 
     def _current(self, j: int, t: float) -> Intent | None:
         s = self.needed(t).get(j)
         return None if s is None else self.intents[j].get(round(s, 9))
 
+    def _pose(self, j: int, t: float) -> np.ndarray:
+        by_t = self.poses[j]
+        return by_t[max(by_t)] if self.realtime else by_t[round(t, 9)]
+
     def taken(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         directives = [None] * self.n
-        for j in self.intents:
-            if not self.flying(j, t):
-                continue
-            it = self._current(j, t)
-            directives[j] = None if it is None else it.directive
+        with self._lock:
+            for j in self.intents:
+                if not self.flying(j, t):
+                    continue
+                it = self._current(j, t)
+                directives[j] = None if it is None else it.directive
         return taken_from(directives, self.k, self.route_discount)
 
     def others(self, t: float, horizon: int) -> np.ndarray:
         rows = []
-        for j in sorted(self.intents):
-            if not self.flying(j, t):
-                continue
-            it = self._current(j, t)
-            plan_t, plan_xy = (None, None) if it is None else (it.plan_t, it.plan_xy)
-            rows.append(predict_from(plan_t, plan_xy, t, horizon, self.dt, self.poses[j][round(t, 9)]))
+        with self._lock:
+            for j in sorted(self.intents):
+                if not self.flying(j, t) or (self.realtime and not self.poses[j]):
+                    continue
+                it = self._current(j, t)
+                plan_t, plan_xy = (None, None) if it is None else (it.plan_t, it.plan_xy)
+                rows.append(predict_from(plan_t, plan_xy, t, horizon, self.dt, self._pose(j, t)))
         return np.stack(rows) if rows else np.zeros((0, horizon, 2))
 
     def link(self, t_of_step, service=None) -> bool:

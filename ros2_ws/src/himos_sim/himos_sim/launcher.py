@@ -99,7 +99,7 @@ def add_subcommand(sub) -> None:
                    "missions share one ROS domain (set ROS_DOMAIN_ID for them)")
     p.add_argument("--vehicles", type=int, default=1,
                    help="a fleet (issue 38): N vehicles under /auv0 .. /auv{N-1}, one simulator and one belief "
-                        "mapper; lockstep; the starts default to the map's corners")
+                        "mapper; lockstep or --mode realtime; the starts default to the map's corners")
     p.add_argument("--starts", type=parse_poses, default=None, metavar="'X,Y,YAW;X,Y,YAW;...'",
                    help="a fleet's start poses, one per vehicle")
     p.add_argument("--lose", action="append", default=[], metavar="K@T",
@@ -196,8 +196,10 @@ def report(out: Outcome, args, spec: MissionSpec) -> int:
         from himos_core.params import load_params
 
         steps = int(round(args.budget / load_params(args.params or None).vehicle.dt))
-        print(f"late plans: {out.late} of {steps} steps" + (f"; vehicle stopped by the command timeout on "
-                                                            f"{out.stopped_steps}" if out.stopped_steps else ""))
+        n = len(spec.starts) if spec.starts else spec.vehicles
+        of = f"{steps} steps" if n == 1 else f"{n} x {steps} vehicle steps"
+        print(f"late plans: {out.late} of {of}" + (f"; vehicle stopped by the command timeout on "
+                                                   f"{out.stopped_steps}" if out.stopped_steps else ""))
     if out.resent:
         print(f"updates resent: {out.resent}")
     if args.bag:

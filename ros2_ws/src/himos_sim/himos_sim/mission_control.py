@@ -200,8 +200,6 @@ def _fleet(spec: MissionSpec, world, map_path):
         raise ValueError(f"--vehicles {spec.vehicles} but --starts gives {n} poses")
     if n < 1:
         raise ValueError(f"--vehicles must be at least 1, got {n}")
-    if spec.mode != "lockstep":
-        raise ValueError("a fleet's node graph runs in lockstep only (--mode realtime is one vehicle's)")
     if spec.namespace:
         raise ValueError("a fleet puts its vehicles under /auv0, /auv1, ...: give no --namespace with --vehicles")
     if spec.start:
@@ -220,7 +218,7 @@ def _fleet(spec: MissionSpec, world, map_path):
     return fleet_graph(planner=spec.planner, map_path=str(map_path), starts=starts, budget=float(spec.budget),
                        seed=int(spec.seed), params_file=spec.params_file or "",
                        bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER], overrides=spec.overrides,
-                       lose=spec.lose)
+                       lose=spec.lose, mode=spec.mode)
 
 
 def _label(node) -> str:

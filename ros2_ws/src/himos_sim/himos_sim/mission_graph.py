@@ -99,10 +99,12 @@ def fleet_namespaces(n: int) -> list[str]:
 
 def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int, params_file: str = "",
                 bag: str | None = None, extra_waits=(), overrides: dict | None = None,
-                lose: dict | None = None) -> list[NodeSpec]:
+                lose: dict | None = None, mode: str = "lockstep") -> list[NodeSpec]:
     """The nodes of a fleet mission (issue 38), in start order: the fleet's simulator and the one
     belief mapper at the root, then for each vehicle (``/auv0``, ``/auv1``, ...) its global
-    planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`) and local planner.  Lockstep only.
+    planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`) and local planner.  ``mode``: lockstep
+    (equals ``himos run --vehicles N``) or realtime (every vehicle on the wall clock, planning ahead;
+    TeamView then waits for nobody).
 
     Vehicle k's nodes plan in the fleet's order (himos_planning/fleet.py TeamView), reach the
     shared topics through remappings (:data:`_FLEET_REMAPS`) and announce themselves as
@@ -111,7 +113,8 @@ def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int
     planner, so each knows from when a vehicle plans and senses no more; the launcher kills the lost
     vehicle's nodes then."""
     names = fleet_namespaces(len(starts))
-    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": True, **(overrides or {})}
+    common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep",
+              **(overrides or {})}
     if lose:
         common["lose"] = [f"{int(k)}@{float(t)!r}" for k, t in sorted(lose.items())]
     service = planner in GLOBAL_SERVICE_PLANNERS
@@ -130,11 +133,11 @@ def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int
             waits.append(f"{ns}/global_planner")
         vehicles.append(NodeSpec("local_planner", "himos_planning", "local_planner",
                                  {**common, "planner": planner, "budget": float(budget), "seed": int(seed),
-                                  "mode": "lockstep", "vehicles": names, "vehicle_index": k},
+                                  "mode": mode, "vehicles": names, "vehicle_index": k},
                                  namespace="/" + ns, remaps=_FLEET_REMAPS))
         waits.append(f"{ns}/local_planner")
     sim = NodeSpec(SIM_NODE, "himos_sim", "himos_fleet_sim_node",
                    {**common, "vehicles": names, "starts": [float(v) for s in starts for v in s],
-                    "budget": float(budget), "seed": int(seed), "mode": "lockstep",
+                    "budget": float(budget), "seed": int(seed), "mode": mode,
                     "wait_for_nodes": waits + [n.name for n in recorder]})
     return [*recorder, sim, mapper, *vehicles]

@@ -266,14 +266,12 @@ class LocalPlannerNode(HimosNode):
         if self.get_namespace().strip("/") != self.fleet[k]:
             raise ParameterError(f"vehicle {k} of the fleet is /{self.fleet[k]}, but this node runs in "
                                  f"{self.get_namespace()}")
-        if self.mode != "lockstep":
-            raise ParameterError("a fleet's node graph runs in lockstep only (mode: realtime is one vehicle's)")
         try:
             lost = parse_lost(self.get_parameter("lose").value, len(self.fleet))
         except ValueError as exc:
             raise ParameterError(f"parameter 'lose': {exc}") from None
         return TeamView(k, len(self.fleet), self.params.fleet.route_discount, self.params.vehicle.dt, self.planner,
-                        lost=lost)
+                        lost=lost, realtime=self.mode == "realtime")
 
     def on_intent(self, msg: FleetIntent) -> None:
         try:
@@ -392,7 +390,8 @@ class LocalPlannerNode(HimosNode):
     def _realtime_update(self, t: float, pose: np.ndarray, belief) -> None:
         dt = self.params.vehicle.dt
         if self.driver is None:
-            planner = GuardedPlanner(self.planner, self.guard, dt, self._zero_commanded)
+            planner = GuardedPlanner(self.planner if self.team is None else _FleetStep(self), self.guard, dt,
+                                     self._zero_commanded)
             self.driver = AheadDriver(planner, step_fn(), dt, self.lookahead, self.budget, self._send_ahead)
         elif self.driver.error is not None:
             raise RuntimeError(f"planner failed in the real-time worker: {self.driver.error!r}")
@@ -476,6 +475,29 @@ class LocalPlannerNode(HimosNode):
             cand.points = [Point(x=float(x), y=float(y)) for x, y in snap.cand_xy]
             out.markers.append(cand)
         return out
+
+
+class _FleetStep:
+    """A fleet vehicle's planner in real time, as the worker thread calls it: each step planned
+    ahead first takes in the visits the others reported (TeamView.catch_up), then tells them its
+    intent, as the lockstep step does around ``control``; the rest is the planner's own."""
+
+    def __init__(self, node: LocalPlannerNode) -> None:
+        object.__setattr__(self, "_node", node)
+
+    def control(self, t: float, pose: np.ndarray, belief) -> np.ndarray:
+        node = self._node
+        node.team.catch_up(t)
+        node._t_step, n_visits = t, len(node.team.visits)
+        u = node.planner.control(t, pose, belief)
+        node._publish_intent(t, node.team.visits[n_visits:])
+        return u
+
+    def __getattr__(self, name):
+        return getattr(self._node.planner, name)
+
+    def __setattr__(self, name, value):              # e.g. the driver's ``deadline``
+        setattr(self._node.planner, name, value)
 
 
 def main(args=None) -> int:

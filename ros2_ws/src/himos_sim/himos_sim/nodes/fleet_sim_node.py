@@ -14,17 +14,26 @@ auv0/odom -> auv0/base_link -> auv0/fls, ... : REP-105 per vehicle, frame prefix
 grids and /himos/mission/status, whose ``sampled`` is the team's (a target sampled by one vehicle
 counts once: one DLC history for the fleet, as in batch).
 
-Lockstep only: the fleet steps once the command stamped with the current step has come from
-every vehicle (an update no command answers within ``resend_after`` is published again, unchanged); the vehicles are stepped in the fleet's order, then all sense, in that order, from
-one generator seeded with the mission seed - draw for draw the batch runner's loop, so a fleet
-mission through the node graph equals ``himos run --vehicles N`` (a test checks).  The least
-distance between two vehicles over the mission is kept (``min_separation_m``).
+Time modes (parameter ``mode``), as the one vehicle's simulator (sim_node.py):
+
+* ``lockstep``: the fleet steps once the command stamped with the current step has come from
+  every vehicle (an update no command answers within ``resend_after`` is published again,
+  unchanged); the vehicles are stepped in the fleet's order, then all sense, in that order, from
+  one generator seeded with the mission seed - draw for draw the batch runner's loop, so a fleet
+  mission through the node graph equals ``himos run --vehicles N`` (a test checks).
+* ``realtime``: a 2 Hz wall-clock timer, started once every vehicle has sent its first command,
+  steps every vehicle with the command stamped for that step; a vehicle whose command is not there
+  has a late plan (counted per vehicle) and holds its previous command while it is younger than
+  vehicle.cmd_timeout, then stops.  MissionStatus.late_plans is the fleet's sum; its message
+  names each vehicle's.
+
+The least distance between two vehicles over the mission is kept (``min_separation_m``).
 
 A vehicle lost (parameter ``lose``, ``K@T`` items, as ``himos run --lose``) senses at the step it
 is lost, then neither senses, moves nor is waited for; the launcher kills its nodes then.
 
 Parameters: map, vehicles (namespaces), starts (x, y, yaw per vehicle, flat), lose, budget, seed,
-params_file, mode (lockstep), wait_for_nodes, stall_report, and the parameter file's world,
+params_file, mode (lockstep | realtime), wait_for_nodes, stall_report, and the parameter file's world,
 vehicle, sensors and frames values.  Invalid parameters stop the node with one error line.
 """
 from __future__ import annotations
@@ -73,8 +82,8 @@ class FleetSimNode(WorldNode):
         self.declare_parameter("resend_after", 2.0)
         self.declare_parameter("lose", [""])
         self.mode = self.get_parameter("mode").value
-        if self.mode != "lockstep":
-            raise ParameterError("a fleet's simulator runs in lockstep only (parameter 'mode')")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ParameterError(f"parameter 'mode' must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
         if not self.fleet or len(set(self.fleet)) != len(self.fleet):
             raise ParameterError(f"parameter 'vehicles' must name each vehicle's namespace once, got {self.fleet!r}")
@@ -126,6 +135,17 @@ class FleetSimNode(WorldNode):
         self._stall = ""
         self._last_update: list = []          # (publisher, message) of the last update, for a resend
         self.resent = 0
+        # real time (module docstring): per vehicle, the commands by step, the last one flown and
+        # the step it was for, and the late and stopped steps
+        n = len(self.sims)
+        self._ahead: list[dict[int, np.ndarray]] = [{} for _ in range(n)]
+        self._latest = [np.zeros(3) for _ in range(n)]
+        self._latest_k = [0] * n
+        self._heard = [False] * n
+        self.late = [0] * n
+        self.stopped = [0] * n
+        self.cmd_timeout = self.params.vehicle.cmd_timeout
+        self._tick = None
 
         self.pub_clock = self.create_publisher(Clock, T.CLOCK.rel, 10)
         self.pub_tf = self.create_publisher(TFMessage, T.TF.rel, qos(T.TF))
@@ -160,7 +180,7 @@ class FleetSimNode(WorldNode):
         self.pub_truth_c.publish(occupancy_grid(g, np.where(self.world.targets.ravel(), 100, 0), stamp))
         self.get_logger().info(
             f"{self.world.name}: {self.world.total_targets} targets, {len(self.fleet)} vehicles "
-            f"({', '.join('/' + ns for ns in self.fleet)}), budget {self.budget:.0f} s, lockstep; "
+            f"({', '.join('/' + ns for ns in self.fleet)}), budget {self.budget:.0f} s, {self.mode}; "
             f"waiting for {', '.join(self.wait_for) or 'nobody'}")
         self._t_created = time.monotonic()
         self._start_timer = self.create_timer(0.1, self._first_update, clock=steady_clock())
@@ -228,6 +248,9 @@ class FleetSimNode(WorldNode):
             self.rejected += 1
             self.get_logger().warning(f"rejected command of /{self.fleet[k]} with non-finite values {u.tolist()}")
             return
+        if self.mode == "realtime":
+            self._realtime_command(k, int(round(t / self.dt)), u)
+            return
         if self.finished or not self.started or int(round(t / self.dt)) != self.steps:
             return      # before the start, after the end, or a duplicate of a step already flown
         if not self.flying(k, self.t):
@@ -241,6 +264,48 @@ class FleetSimNode(WorldNode):
             else:
                 sim.t, sim.steps = sim.t + self.dt, sim.steps + 1     # lost: the clock goes on without it
         self._commands.clear()
+        self.steps += 1
+        self.t = self.sims[0].t
+        self.publish_update()
+
+    # -- real time -----------------------------------------------------------------------------
+    def _realtime_command(self, k: int, step: int, u: np.ndarray) -> None:
+        if self.finished or not self.started or step < self.steps:
+            return
+        self._ahead[k][step] = u
+        self._heard[k] = True
+        if self._tick is None and all(self._heard[j] or not self.flying(j, self.t) for j in range(len(self.sims))):
+            # the fleet's clock starts once every planner is up, as one vehicle's with its first command
+            self._tick = self.create_timer(self.dt, self._realtime_step)
+
+    def _realtime_step(self) -> None:
+        if self.finished:
+            self.publish_status()
+            return
+        k_now = self.steps
+        for j, sim in enumerate(self.sims):      # in the fleet's order, as in lockstep
+            ahead = self._ahead[j]
+            u = ahead.pop(k_now, None)
+            for old in [i for i in ahead if i < k_now]:
+                del ahead[old]
+            if not self.flying(j, self.t):
+                sim.t, sim.steps = sim.t + self.dt, sim.steps + 1
+                continue
+            if u is None:
+                self.late[j] += 1
+                if (k_now - self._latest_k[j]) * self.dt >= self.cmd_timeout - 1e-9:
+                    if not self.stopped[j] or self.stopped[j] % 20 == 0:
+                        self.get_logger().warning(
+                            f"/{self.fleet[j]}: no command for t = {k_now * self.dt:.1f} s, the last one is older "
+                            f"than cmd_timeout = {self.cmd_timeout:g} s: vehicle stopped")
+                    self.stopped[j] += 1
+                    u = np.zeros(3)
+                else:
+                    u = self._latest[j]
+            else:
+                self._latest_k[j] = k_now
+            self._latest[j] = u
+            sim.step(u)
         self.steps += 1
         self.t = self.sims[0].t
         self.publish_update()
@@ -281,11 +346,16 @@ class FleetSimNode(WorldNode):
         st.total_targets = self.world.total_targets
         st.confirmation_ratio = self.sampled / max(self.world.total_targets, 1)
         st.resent_updates = self.resent
+        st.late_plans = sum(self.late)
+        st.stopped_steps = sum(self.stopped)
+        late = ", ".join(f"/{ns} {n}" for ns, n in zip(self.fleet, self.late)) if self.mode == "realtime" else ""
         sep = "" if not math.isfinite(self.min_separation) else f"min separation {self.min_separation:.2f} m"
         gone = "; ".join(f"/{self.fleet[k]} lost at {t_lost:g} s" for k, t_lost in sorted(self.lost.items())
                          if not self.flying(k, self.t))
         st.message = "; ".join(x for x in (message, sep, gone, f"{self.rejected} commands rejected" if self.rejected
-                                           else "") if x)
+                                           else "", f"late plans {late}" if late else "",
+                                           f"{sum(self.stopped)} steps stopped by the command timeout"
+                                           if sum(self.stopped) else "") if x)
         self.pub_status.publish(st)
 
     def on_stop(self, reason: str) -> None:
@@ -302,6 +372,10 @@ class FleetSimNode(WorldNode):
         h.value("min_separation_m", self.min_separation if math.isfinite(self.min_separation) else "n/a")
         h.value("rejected_commands", self.rejected)
         h.value("resent_updates", self.resent)
+        if self.mode == "realtime":
+            for ns, n_late, n_stop in zip(self.fleet, self.late, self.stopped):
+                h.value(f"late_plans_{ns}", n_late)
+                h.value(f"stopped_steps_{ns}", n_stop)
         if self._stall and not self.finished:
             h.raise_to(WARN, self._stall)
         if not self.started:
