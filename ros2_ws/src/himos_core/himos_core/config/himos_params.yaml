@@ -212,7 +212,10 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   # 63-258 solutions at load 4-6 (<= ~360 on a free core) and beat the ILS route on 2 of 18 pairs
   # (at solutions 122 and 181); the counted search also did at 988.  Limit 200 matched the 100 s
   # route on all 18 pairs, 1000 beat it on one; 750 is the smallest candidate >= 2x the free-core
-  # 100 s count, so the 100 s search is a prefix of the counted one.  0 = GLS until time_limit_s.
+  # 100 s count, so the 100 s search is a prefix of the counted one.  Re-checked at route_c 2
+  # (issue 35: D = 1000 m; 9 tuning maps x start 0, with_prior_route_tuning_c2.json): the 100 s
+  # GLS got 155-685 solutions (load 1.6-4.7) and never beat the ILS route, every limit >= 100
+  # matched it on 9 of 9, and the counted solve took 53-191 s.  0 = GLS until time_limit_s.
   ortools_solution_limit: 750
   safety_limit_s: 1000.0    # chosen: wall-clock net of the counted solve, ~6x its slowest tuning solve (~175 s niced at load 5)
   # Tuned (issue 35): the route's time-allocation factor.  D = T_total / route_c is the route's
