@@ -17,7 +17,7 @@ from himos_core.params import load_params  # noqa: E402
 from himos_core.ros import topics as T  # noqa: E402
 from himos_core.world.catalogue import resolve_map_path  # noqa: E402
 from himos_core.world.map_io import load_map  # noqa: E402
-from himos_planning.fleet import Intent, TeamView, taken_from  # noqa: E402
+from himos_planning.fleet import Intent, TeamStep, TeamView, taken_from  # noqa: E402
 from himos_planning.planners import make_planner  # noqa: E402
 from himos_sim.mission_graph import fleet_graph  # noqa: E402
 from himos_sim.nodes.composed import run_composed_fleet  # noqa: E402
@@ -103,6 +103,22 @@ def test_in_real_time_the_team_view_waits_for_nobody_and_takes_the_newest_word()
     assert ids.tolist() == [8, 9, 4, 5] and f.tolist() == [0.0, 0.5, 0.0, 0.5]   # vehicle 1's newest, 2's
     assert view.taken(3.0)[0].tolist() == [8, 9]              # vehicle 2 is lost at 3 s: out
     assert view.others(3.0, 2).tolist() == [[[2.0, 2.0]] * 2]  # vehicle 1's newest pose held (no plan)
+    # the real-time worker's step: catch up, plan (which marks a region visited), tell the others
+    said, steps = [], []
+
+    class Planner:
+        deadline = None
+
+        def control(self, t, pose, belief):
+            view.visits.append((11, np.zeros(2)))
+            return np.ones(3)
+
+    view.add_intent(Intent(1, 2.5, d_new, new_visits=((4, np.zeros(2)),)))
+    step = TeamStep(Planner(), view, lambda t, new: said.append((t, [i for i, _ in new])), steps.append)
+    assert step.control(3.0, np.zeros(3), None).tolist() == [1.0, 1.0, 1.0]
+    assert steps == [3.0] and said == [(3.0, [11])] and [i for i, _ in view.visits] == [1, 2, 3, 4, 11]
+    step.deadline = 7.0                                         # the driver's attributes reach the planner
+    assert step._p[0].deadline == 7.0
 
 
 @pytest.mark.lockstep

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["Intent", "TeamView", "parse_lost", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
+__all__ = ["Intent", "TeamStep", "TeamView", "parse_lost", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
 
 
 def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
@@ -258,3 +258,29 @@ class TeamView:
         gp.taken = lambda: self.taken(t_of_step())
         p.visits = self.visits
         return True
+
+
+class TeamStep:
+    """A fleet vehicle's planner as the real-time worker calls it (realtime.py): each step planned
+    ahead first takes in the visits the others reported (:meth:`TeamView.catch_up`), then tells them
+    its intent (``publish(t, new_visits)``), as the lockstep step does around ``control``;
+    ``on_step(t)`` hears which step is being planned.  Everything else is the planner's own."""
+
+    def __init__(self, planner, team: TeamView, publish, on_step=None) -> None:
+        object.__setattr__(self, "_p", (planner, team, publish, on_step))
+
+    def control(self, t: float, pose: np.ndarray, belief) -> np.ndarray:
+        planner, team, publish, on_step = self._p
+        team.catch_up(t)
+        if on_step is not None:
+            on_step(t)
+        n_visits = len(team.visits)
+        u = planner.control(t, pose, belief)
+        publish(t, team.visits[n_visits:])
+        return u
+
+    def __getattr__(self, name):
+        return getattr(self._p[0], name)
+
+    def __setattr__(self, name, value):              # e.g. the driver's ``deadline``
+        setattr(self._p[0], name, value)

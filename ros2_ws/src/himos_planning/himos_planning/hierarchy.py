@@ -69,6 +69,8 @@ class HimosPlanner:
         #: a fleet (issue 38): ``others(t, H) -> (n, H, 2)``, the other vehicles' predicted positions
         #: at t + dt .. t + H dt, which the local plan keeps fleet.d_sep from (himos_planning/fleet.py)
         self.others = None
+        #: ``separation_margin(t, H) -> (n, H)``: metres added to d_sep where ``others`` is uncertain
+        self.separation_margin = None
 
     def make_global(self, ctx: MissionContext):
         return GlobalPlanner(ctx.grid, ctx.params, seed=ctx.seed)
@@ -163,7 +165,9 @@ class HimosPlanner:
             else:
                 v_next, t_local_rem = d.v_next, d.t_local - (t - self.t_directive)
             plan = self.local.plan(pose, belief, v_next, t_local_rem, u_prev=self._u_prev, deadline=self.deadline,
-                                   others=None if self.others is None else (lambda H, t=t: self.others(t, H)))
+                                   others=None if self.others is None else (lambda H, t=t: self.others(t, H)),
+                                   margin=None if self.separation_margin is None else
+                                   (lambda H, t=t: self.separation_margin(t, H)))
             self.timings.local_solve_s.append(plan.solve_time)
             self.plans.append((t, plan))
             self._buffer.extend(plan.u[: self.local.params.local_planner.n_exec])

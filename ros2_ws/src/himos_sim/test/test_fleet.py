@@ -205,6 +205,32 @@ def test_two_vehicles_flying_head_on_keep_d_sep_apart_only_when_they_plan_togeth
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("widened", [True, False])
+def test_over_a_slow_link_crossing_vehicles_keep_d_sep_from_where_the_other_could_be(widened, monkeypatch):
+    """Two vehicles whose paths cross at (10, 10) at about the same time.  Over micromodem the
+    other's position is an intent up to seconds old: held, it lets the two close to 1.6 m; widened
+    by v_max x its age (FleetLink.margins) the plans keep d_sep from the disk the other is in (5.0 m).
+    The unwidened case shows the test can fail."""
+    from himos_planning.hierarchy import HimosPlanner
+    from himos_sim.channel import parse_channel
+    from himos_sim.runner.fleet_link import FleetLink
+
+    if not widened:
+        monkeypatch.setattr(FleetLink, "margins", lambda self, k, t, H: np.zeros((self.n - 1, H)))
+    grid = GridSpec(80, 80, 0.25)
+    world = SeabedWorld(grid, np.zeros(grid.shape, bool), np.zeros(grid.shape, bool), name="sand")
+    starts = [(4.0, 10.0, 0.0), (10.0, 4.0, np.pi / 2)]
+    planners = [HimosPlanner(backend_factory=lambda ctx, g=(16.5, 10.0): _Toward(g)),
+                HimosPlanner(backend_factory=lambda ctx, g=(10.0, 16.5): _Toward(g))]
+    res = run_fleet(world, planners, starts, 40.0, 0, P, mode="channel", channel=parse_channel("micromodem"))
+    print(f"min separation {res.min_separation_m:.2f} m (d_sep {P.fleet.d_sep} m, widened {widened})")
+    if widened:
+        assert res.min_separation_m >= 0.97 * P.fleet.d_sep, res.min_separation_m
+    else:
+        assert res.min_separation_m < 0.97 * P.fleet.d_sep, res.min_separation_m
+
+
+@pytest.mark.slow
 def test_himos_bench_flies_fleets_into_run_files_that_himos_verify_re_flies(tmp_path, capsys):
     from himos_sim.experiments import verify as V
     from himos_sim.experiments.records import load_records

@@ -116,12 +116,14 @@ class LocalPlanner:
 
     def plan(self, pose: np.ndarray, belief: Belief, v_next: np.ndarray | None, t_local_remaining: float,
              u_prev: np.ndarray | None = None, deadline: float | None = None,
-             others=None) -> LocalPlan:
+             others=None, margin=None) -> LocalPlan:
         """Plan from ``pose`` towards ``v_next`` (None: information only) within the local budget;
         ``deadline``: monotonic time by which the plan is needed (real time only, module docstring).
         ``others(H) -> (n, H, 2)``: a fleet's other vehicles' predicted positions at steps 1..H; the
         plan then keeps ``fleet.d_sep`` from them (a constraint of the NLP, and a candidate that
-        comes closer than the vehicles already are is not executed while another keeps clear)."""
+        comes closer than the vehicles already are is not executed while another keeps clear).
+        ``margin(H) -> (n, H)``: metres added to ``d_sep`` per other vehicle and step, where its
+        position is known only roughly (a fleet over a slow link: runner/fleet_link.py)."""
         t_start = time.perf_counter()
         params, lp, veh = self.params, self.params.local_planner, self.params.vehicle
         x0 = np.asarray(pose, dtype=float)
@@ -136,7 +138,8 @@ class LocalPlanner:
         if q is not None:
             # d_sep^2, or the squared distance now where the vehicles are already closer (never closer still)
             now = np.sum((q - x0[None, None, :2]) ** 2, axis=2)
-            sep_lower = np.minimum(params.fleet.d_sep ** 2, now[:, :1] * 0.999).repeat(H, axis=1).reshape(-1)
+            m = np.zeros(q.shape[:2]) if margin is None else np.asarray(margin(H), dtype=float).reshape(q.shape[:2])
+            sep_lower = np.minimum((params.fleet.d_sep + m) ** 2, now[:, :1] * 0.999).reshape(-1)
         reach = veh.v_max * H * veh.dt + params.sensors.fls.range + lp.cull_sigmas / lp.gamma_d \
             + self.grid.resolution * lp.pool_factor
         snap = snapshot(belief, lp.delta, lp.pool_factor, centre=x0, radius=reach)

@@ -64,7 +64,7 @@ from himos_core.ros.lockstep import GraphMember, fleet_member
 from himos_core.world.map_io import load_map
 from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, LocalPlan, MissionStatus
 from himos_msgs.srv import PlanGlobal
-from himos_planning.fleet import TeamView, intent_of, parse_lost
+from himos_planning.fleet import TeamStep, TeamView, intent_of, parse_lost
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.global_client import ServiceGlobal
 from himos_planning.nodes.convert import (belief_from_msg, directive_to_msg, intent_from_msg,
@@ -390,8 +390,9 @@ class LocalPlannerNode(HimosNode):
     def _realtime_update(self, t: float, pose: np.ndarray, belief) -> None:
         dt = self.params.vehicle.dt
         if self.driver is None:
-            planner = GuardedPlanner(self.planner if self.team is None else _FleetStep(self), self.guard, dt,
-                                     self._zero_commanded)
+            planner = self.planner if self.team is None else \
+                TeamStep(self.planner, self.team, self._publish_intent, lambda t: setattr(self, "_t_step", t))
+            planner = GuardedPlanner(planner, self.guard, dt, self._zero_commanded)
             self.driver = AheadDriver(planner, step_fn(), dt, self.lookahead, self.budget, self._send_ahead)
         elif self.driver.error is not None:
             raise RuntimeError(f"planner failed in the real-time worker: {self.driver.error!r}")
@@ -475,29 +476,6 @@ class LocalPlannerNode(HimosNode):
             cand.points = [Point(x=float(x), y=float(y)) for x, y in snap.cand_xy]
             out.markers.append(cand)
         return out
-
-
-class _FleetStep:
-    """A fleet vehicle's planner in real time, as the worker thread calls it: each step planned
-    ahead first takes in the visits the others reported (TeamView.catch_up), then tells them its
-    intent, as the lockstep step does around ``control``; the rest is the planner's own."""
-
-    def __init__(self, node: LocalPlannerNode) -> None:
-        object.__setattr__(self, "_node", node)
-
-    def control(self, t: float, pose: np.ndarray, belief) -> np.ndarray:
-        node = self._node
-        node.team.catch_up(t)
-        node._t_step, n_visits = t, len(node.team.visits)
-        u = node.planner.control(t, pose, belief)
-        node._publish_intent(t, node.team.visits[n_visits:])
-        return u
-
-    def __getattr__(self, name):
-        return getattr(self._node.planner, name)
-
-    def __setattr__(self, name, value):              # e.g. the driver's ``deadline``
-        setattr(self._node.planner, name, value)
 
 
 def main(args=None) -> int:

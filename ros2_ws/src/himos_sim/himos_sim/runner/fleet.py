@@ -166,7 +166,7 @@ def run_fleet(world: SeabedWorld, planners: Sequence[Planner], starts: Sequence[
         from himos_sim.runner.fleet_link import FleetLink
 
         link = FleetLink(channel, seed, len(sims), world.grid, params.belief, starts, params.fleet.route_discount,
-                         params.vehicle.dt)
+                         params.vehicle.dt, params.vehicle.v_max, params.local_planner.n_exec)
         link.link(planners)
     dt = params.vehicle.dt
     n_steps = int(math.floor(budget / dt + 1e-9))

@@ -15,7 +15,9 @@ arrives (or not) as the channel's preset says; a receiver merges evidence once p
 sequence) in any order (EvidenceLedger) and keeps each other vehicle's last known intent.  Each
 vehicle then plans on :func:`~himos_planning.belief.evidence.merged_belief` of its own belief and
 what it heard, allocates against the others' last known intents (their v_next taken, their route
-discounted, as in the shared mode) and keeps ``d_sep`` from their last known positions, held.
+discounted, as in the shared mode) and keeps ``d_sep`` from their last known positions, held,
+widened by how far each could have gone since: v_max x (the intent's age + the steps until the
+next re-plan), the age capped at ``MARGIN_AGE_CAP`` (:meth:`FleetLink.margins`).
 Its visited set is its own.  The ``ideal`` preset delivers everything at once: the bound for a
 link that costs nothing.
 """
@@ -34,6 +36,9 @@ from himos_sim.channel import AcousticChannel, ChannelPreset
 INTENT_PERIOD = 4.0      # s between two intents with an unchanged directive (a position refresh: 2 micromodem frames)
 BACKLOG_S = 30.0         # s of airtime a link's queue may hold before the lowest priority is dropped
 PRIORITY = ("intent", "dlc", "flc", "fls")
+# s: an intent older than two periods means the link is down; a wider disk says nothing more, and the
+# planner's other rule (never closer than now) already holds it off
+MARGIN_AGE_CAP = 2 * INTENT_PERIOD
 
 
 @dataclass(frozen=True)
@@ -51,11 +56,12 @@ class FleetLink:
     """The channel mode's state for one fleet mission (module docstring)."""
 
     def __init__(self, preset: ChannelPreset, seed: int, n: int, grid, belief_params, starts, route_discount: float,
-                 dt: float):
+                 dt: float, v_max: float = 0.0, n_exec: int = 0):
         self.channel = AcousticChannel(preset, seed)
         self.p = preset
         self.n = n
         self.route_discount, self.dt = float(route_discount), float(dt)
+        self.v_max, self.n_exec = float(v_max), int(n_exec)
         l0 = math.log(belief_params.prior / (1.0 - belief_params.prior))
         self.remote = [EvidenceLedger(grid.size, l0, belief_params.l_min, belief_params.l_max) for _ in range(n)]
         self.known: list[dict[int, KnownIntent]] = [
@@ -155,11 +161,22 @@ class FleetLink:
         rows = [np.repeat(self.known[k][j].xy[None, :], horizon, axis=0) for j in sorted(self.known[k])]
         return np.stack(rows) if rows else np.zeros((0, horizon, 2))
 
+    def margins(self, k: int, t: float, horizon: int) -> np.ndarray:
+        """Metres added to d_sep around each other vehicle's held position (n x H, the order of
+        :meth:`others`): where it could have flown at v_max since its intent was sent, until this
+        vehicle's next plan (``n_exec`` steps) - the disk its true position is in."""
+        steps = np.minimum(np.arange(1, horizon + 1), self.n_exec) * self.dt
+        rows = [self.v_max * (min(max(t - self.known[k][j].sent_t, 0.0), MARGIN_AGE_CAP) + steps)
+                for j in sorted(self.known[k])]
+        return np.stack(rows) if rows else np.zeros((0, horizon))
+
     def link(self, planners) -> None:
         """Give each planner the others' last known intents and positions (call after reset)."""
         for k, p in enumerate(planners):
             if hasattr(p, "others"):
                 p.others = (lambda t, H, k=k: self.others(k, t, H))
+                if hasattr(p, "separation_margin"):
+                    p.separation_margin = (lambda t, H, k=k: self.margins(k, t, H))
             gp = getattr(getattr(p, "backend", None), "global_planner", None)
             if gp is not None and hasattr(gp, "taken"):
                 gp.taken = (lambda k=k: self.taken(k))
