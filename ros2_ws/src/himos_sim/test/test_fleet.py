@@ -306,3 +306,28 @@ def test_the_fleet_report_pairs_a_team_with_one_vehicle_of_n_times_its_time(tmp_
     assert (tmp_path / "fleet" / "fleet.png").stat().st_size > 5000 and "1 x 2000 s" in (tmp_path / "fleet" / "fleet.md").read_text()
     assert himos(["fleet-report", str(tmp_path / "single"), str(tmp_path / "fleet")]) == 2
     assert "no himos fleet run" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_himos_bench_loses_a_vehicle_at_half_time_and_himos_verify_re_flies_it(tmp_path, capsys):
+    from himos_sim.experiments import verify as V
+    from himos_sim.experiments.records import load_records
+
+    out = tmp_path / "lose"
+    common = ["bench", "--planners", "himos", "--maps", "easy_01", "--starts", "0", "--budgets", "10", "--no-sweep",
+              "--vehicles", "2", "--workers", "1", "--out", str(out)]
+    assert himos([*common, "--lose", "1@half"]) == 0
+    (rec,) = load_records(out)
+    assert rec["key"].endswith("__v2-lose1at5") and rec["lose"] == [[1, 5.0]]
+    assert rec["per_vehicle"][1]["lost_at"] == 5.0 and rec["per_vehicle"][0]["lost_at"] is None
+    assert rec["per_vehicle"][1]["trajectory"][-1][0] <= 5.0       # it sensed last at the step it was lost
+    capsys.readouterr()
+    assert V.verify(out, sample=None) == 0 and ": identical (" in capsys.readouterr().out
+    # bad input: one line each, before any run
+    for extra, fragment in ((["--lose", "2@half"], "cannot lose vehicle 2"), (["--lose", "1@soon"], "VEHICLE@TIME"),
+                            (["--lose", "0@half", "--lose", "1@3"], "at least one must fly")):
+        assert himos([*common, *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and fragment in err[0], err
+    assert himos(["bench", "--planners", "himos", "--maps", "easy_01", "--lose", "1@half", "--out", str(out)]) == 2
+    assert "needs a fleet" in capsys.readouterr().err

@@ -290,9 +290,30 @@ def add_subcommand(sub) -> None:
                         "or a belief each over an acoustic link (--channel)")
     p.add_argument("--channel", default="", metavar="PRESET[:LOSS]",
                    help="with --fleet-mode channel: the link (default micromodem; micromodem:0.3 = 30 %% loss)")
+    p.add_argument("--lose", action="append", default=[], metavar="VEHICLE@TIME",
+                   help="with --vehicles: lose that vehicle at that mission time [s], or at 'half' of each budget "
+                        "(e.g. 1@half); repeatable")
     p.add_argument("--dry-run", action="store_true", help="list the runs still to do and exit")
     numerics.add_argument(p)
     p.set_defaults(func=main)
+
+
+def parse_bench_lose(items, vehicles: int) -> list[tuple[int, float | str]]:
+    """``--lose`` items (VEHICLE@TIME, TIME a number of seconds or 'half'); one-line ValueError."""
+    from himos_planning.fleet import parse_lost
+
+    out = []
+    for item in items:
+        k, _, t = str(item).partition("@")
+        if vehicles < 2:
+            raise ValueError("--lose needs a fleet (--vehicles 2 or more)")
+        if t == "half":
+            out.append((int(parse_lost([f"{k}@0"], vehicles).popitem()[0]), "half"))
+        else:
+            out += list(parse_lost([item], vehicles).items())
+    if len({k for k, _ in out}) == vehicles:
+        raise ValueError("--lose loses every vehicle: at least one must fly")
+    return out
 
 
 def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
@@ -343,7 +364,8 @@ def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     overrides = quick["overrides"] if quick else []
     common = dict(seeds=args.seeds, params_path=args.params, overrides=overrides,
                   keep_trajectories=args.keep_trajectories, vehicles=args.vehicles, fleet_mode=args.fleet_mode,
-                  channel=(args.channel or "micromodem") if args.fleet_mode == "channel" else "")
+                  channel=(args.channel or "micromodem") if args.fleet_mode == "channel" else "",
+                  lose=parse_bench_lose(args.lose, args.vehicles))
     sweep = not args.no_sweep and (not args.quick or args.sweep_only or args.sweep_maps is not None
                                    or args.sweep_budgets is not None)
     specs: list[RunSpec] = []

@@ -72,6 +72,7 @@ class RunSpec:
     fleet_mode: str = "shared"
     fleet_starts: tuple[tuple[float, float, float], ...] = ()
     channel: str = ""                 # fleet_mode 'channel': the link, 'micromodem' or 'micromodem:0.3'
+    lose: tuple[tuple[int, float], ...] = ()   # (vehicle, mission time it is lost), ``himos run --lose``
 
     @property
     def key(self) -> str:
@@ -80,6 +81,8 @@ class RunSpec:
             key += f"__v{self.vehicles}" + ("" if self.fleet_mode == "shared" else f"-{self.fleet_mode}")
             if self.channel:
                 key += "-" + self.channel.replace(":", "-")
+            if self.lose:
+                key += "-lose" + "-".join(f"{k}at{t:g}" for k, t in self.lose)
         return f"{key}__{self.variant}" if self.variant else key
 
 
@@ -189,9 +192,10 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
               budgets: Sequence[float], seeds: Sequence[int] | None = None,
               params_path: str | None = None, overrides: Sequence[tuple[str, float]] = (),
               keep_trajectories: bool = False, vehicles: int = 1, fleet_mode: str = "shared",
-              channel: str = "") -> list[RunSpec]:
+              channel: str = "", lose: Sequence[tuple[int, float | str]] = ()) -> list[RunSpec]:
     """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all.
-    ``vehicles`` > 1: each start index is a fleet's start set (:func:`fleet_start_set`)."""
+    ``vehicles`` > 1: each start index is a fleet's start set (:func:`fleet_start_set`); ``lose``:
+    (vehicle, time) pairs, time ``'half'`` = half of each budget."""
     specs = []
     for m in maps:
         info = map_info(m)
@@ -210,6 +214,7 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
                             overrides=tuple(overrides),
                             trajectory_dt_s=0.0 if keep_trajectories else TRAJECTORY_DT_S,
                             vehicles=int(vehicles), fleet_mode=fleet_mode, channel=channel,
+                            lose=tuple(sorted((int(k), float(b) / 2 if t == "half" else float(t)) for k, t in lose)),
                             fleet_starts=fleet_start_set(info.starts, i, vehicles) if vehicles > 1 else ()))
     return specs
 

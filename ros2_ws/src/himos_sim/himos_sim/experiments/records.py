@@ -121,6 +121,7 @@ def _base_record(spec: RunSpec) -> dict:
         **({"vehicles": spec.vehicles, "fleet_mode": spec.fleet_mode,
             "fleet_starts": [list(s) for s in spec.fleet_starts]} if spec.vehicles > 1 else {}),
         **({"channel": spec.channel} if spec.channel else {}),
+        **({"lose": [[k, t] for k, t in spec.lose]} if spec.lose else {}),
     }
 
 
@@ -199,7 +200,8 @@ def _execute_fleet(spec: RunSpec, params, world, t0: float) -> dict:
 
     planners = [make_planner(spec.planner) for _ in spec.fleet_starts]
     res = run_fleet(world, planners, [list(s) for s in spec.fleet_starts], spec.budget_s, spec.seed, params,
-                    mode=spec.fleet_mode, channel=parse_channel(spec.channel) if spec.channel else None)
+                    mode=spec.fleet_mode, channel=parse_channel(spec.channel) if spec.channel else None,
+                    lost=dict(spec.lose))
 
     def thin_traj(rows):
         return [[float(t), round(x, 3), round(y, 3), round(yaw, 4)] for t, x, y, yaw in _thin(rows, spec.trajectory_dt_s)]
@@ -208,7 +210,8 @@ def _execute_fleet(spec: RunSpec, params, world, t0: float) -> dict:
                     "directives": v["directives"], "local_solves": v["local_solves"],
                     "local_solve_s": [round(float(x), 6) for x in v["local_solve_s"]],
                     "global_solve_s": [round(float(x), 6) for x in v["global_solve_s"]],
-                    "clipped_commands": v["clipped_commands"], "boundary_hits": v["boundary_hits"]}
+                    "clipped_commands": v["clipped_commands"], "boundary_hits": v["boundary_hits"],
+                    **({"lost_at": v["lost_at"]} if spec.lose else {})}
                    for v in res.per_vehicle]
     rec = _base_record(spec)
     rec.update(

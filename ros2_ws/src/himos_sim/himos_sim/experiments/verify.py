@@ -42,6 +42,7 @@ def spec_from_record(rec: dict) -> RunSpec:
         trajectory_dt_s=float(rec.get("trajectory_dt_s", 0.0)), timeline_dt_s=float(rec.get("timeline_dt_s", 0.0)),
         variant=rec.get("variant") or "", vehicles=int(rec.get("vehicles", 1)),
         fleet_mode=rec.get("fleet_mode", "shared"), channel=rec.get("channel", ""),
+        lose=tuple((int(k), float(t)) for k, t in rec.get("lose") or ()),
         fleet_starts=tuple(tuple(float(v) for v in s) for s in rec.get("fleet_starts") or ()))
 
 
