@@ -218,3 +218,30 @@ def test_seeds_multiply_the_runs_and_the_tail_names_the_worst_run(tmp_path):
             runs: {maps: [paper_tune_hard_01], starts: [0], seeds: [-1], budget_s: 60}
             planners: {himos: [{}]}
         """))
+
+
+@pytest.mark.slow
+def test_a_fleets_open_value_is_tuned_by_the_same_procedure(tmp_path):
+    """runs.vehicles (issue 38): every run a fleet run, the summary pairs the teams' ratios."""
+    path = _write(tmp_path, """
+        runs: {maps: [paper_tune_easy_01], starts: [0], budget_s: 10, vehicles: 2}
+        planners:
+          himos: [{}, {fleet.route_discount: 1.0}]
+    """)
+    shipped = tuning.load_tuning(tuning.default_path().with_name("tuning_fleet.yaml"))
+    assert shipped.vehicles == 2 and set(shipped.maps) <= {m.name for m in TUNING_SET}
+    plan = tuning.load_tuning(path)
+    assert plan.vehicles == 2 and all(s.vehicles == 2 and s.key.endswith(("__v2", "__v2__tune1"))
+                                      for s in tuning.tuning_specs(plan))
+    out = tmp_path / "out"
+    assert himos(["tune", "--file", str(path), "--out", str(out), "--workers", "1"]) == 0
+    recs = bench.load_records(out)
+    assert len(recs) == 2 and all(r["vehicles"] == 2 and not r["error"] for r in recs)
+    text = (out / "summary.md").read_text()
+    assert "2 vehicles (shared" in text and "| 1 | fleet.route_discount = 1.0 | 1 |" in text
+    for bad, fragment in (("vehicles: 0", "runs.vehicles must be"), ("vehicles: 1, fleet_mode: split", "fleet_mode")):
+        with pytest.raises(tuning.TuningError, match=fragment):
+            tuning.load_tuning(_write(tmp_path, f"""
+                runs: {{maps: [paper_tune_easy_01], starts: [0], budget_s: 10, {bad}}}
+                planners: {{himos: [{{}}]}}
+            """))

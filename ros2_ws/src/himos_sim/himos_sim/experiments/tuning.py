@@ -16,6 +16,10 @@ the wall time of the global and local solves (issue 26's report) - and the direc
 the graph (:func:`directive_lines`): timeouts, T_local, and how much longer a reached directive
 took than its reach-time bound; and where each candidate's runs missed their targets
 (:func:`.coverage.candidate_lines`).
+
+A fleet's open values (issue 38) are tuned the same way: ``runs.vehicles: N`` (and optionally
+``runs.fleet_mode``, default ``shared``) makes every run a fleet run of ``himos bench --vehicles N``,
+start index i the start set i, and the summary pairs the team's ratios.
 """
 from __future__ import annotations
 
@@ -47,6 +51,8 @@ class TuningPlan:
     budget_s: float
     candidates: dict[str, tuple[tuple[tuple[str, float], ...], ...]]   # planner -> candidates
     seeds: tuple[int, ...] = ()       # empty: each map/start's derived seed (as himos bench)
+    vehicles: int = 1                 # a fleet's tuning (issue 38): every run flies N vehicles
+    fleet_mode: str = "shared"
 
 
 def default_path() -> Path:
@@ -84,6 +90,12 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
         raise TuningError(f"{path}: runs.seeds must be non-negative, got {list(seeds)}")
     if not budget > 0:
         raise TuningError(f"{path}: runs.budget_s must be positive, got {budget}")
+    vehicles, fleet_mode = runs.get("vehicles", 1), runs.get("fleet_mode", "shared")
+    if not (isinstance(vehicles, int) and vehicles >= 1):
+        raise TuningError(f"{path}: runs.vehicles must be a whole number >= 1, got {vehicles!r}")
+    if fleet_mode not in ("shared", "independent", "split") or (fleet_mode != "shared" and vehicles < 2):
+        raise TuningError(f"{path}: runs.fleet_mode must be shared, independent or split, with vehicles >= 2; "
+                          f"got {fleet_mode!r} with {vehicles}")
     base = load_params()
     cands: dict[str, tuple] = {}
     for planner, items in raw["planners"].items():
@@ -104,7 +116,7 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
     if len(set(sizes.values())) > 1:
         raise TuningError(f"{path}: every planner with open values needs the same number of candidates "
                           f"(the same tuning budget); got {sizes}")
-    return TuningPlan(maps, starts, budget, cands, seeds)
+    return TuningPlan(maps, starts, budget, cands, seeds, vehicles, fleet_mode)
 
 
 def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> list[bench.RunSpec]:
@@ -117,7 +129,8 @@ def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> lis
     for planner, cands in plan.candidates.items():
         if planners and planner not in planners:
             continue
-        for s in bench.plan_runs([planner], list(plan.maps), list(plan.starts), [plan.budget_s], list(plan.seeds) or None):
+        for s in bench.plan_runs([planner], list(plan.maps), list(plan.starts), [plan.budget_s], list(plan.seeds) or None,
+                                 vehicles=plan.vehicles, fleet_mode=plan.fleet_mode):
             specs += [replace(s, overrides=ov, variant=f"tune{k}" if k else "") for k, ov in enumerate(cands)]
     return specs
 
@@ -138,10 +151,12 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
     ``figure_dir``, a planner with several candidates also gets ``curves_<planner>.png`` there
     (figures.candidate_curves: ratio and paired difference over the mission)."""
     ok = [r for r in records if not r.get("error") and float(r["budget_s"]) == plan.budget_s
-          and r["map"] in plan.maps]
+          and r["map"] in plan.maps and int(r.get("vehicles", 1)) == plan.vehicles
+          and r.get("fleet_mode", "shared") == plan.fleet_mode]
+    fleet = f"{plan.vehicles} vehicles ({plan.fleet_mode}, start index i = start set i); " if plan.vehicles > 1 else ""
     lines = ["# Tuning summary", "",
              f"Runs: {', '.join(plan.maps)}; starts {', '.join(map(str, plan.starts))}; "
-             + (f"seeds {', '.join(map(str, plan.seeds))}; " if plan.seeds else "") + f"{plan.budget_s:g} s. "
+             + (f"seeds {', '.join(map(str, plan.seeds))}; " if plan.seeds else "") + fleet + f"{plan.budget_s:g} s. "
              "Candidate 0 is the parameter file; d = candidate - candidate 0 on the same map/start/seed; "
              "significant = the 95 % t interval excludes 0.", ""]
     for planner, cands in plan.candidates.items():
