@@ -331,3 +331,19 @@ def test_himos_bench_loses_a_vehicle_at_half_time_and_himos_verify_re_flies_it(t
         assert len(err) == 1 and fragment in err[0], err
     assert himos(["bench", "--planners", "himos", "--maps", "easy_01", "--lose", "1@half", "--out", str(out)]) == 2
     assert "needs a fleet" in capsys.readouterr().err
+
+
+def test_the_fleet_benchmark_is_one_selection_and_no_fleet_run_is_cut_from_a_lone_one(tmp_path, capsys):
+    out = tmp_path / "fb"
+    assert himos(["bench", "--fleet-benchmark", "--dry-run", "--out", str(out)]) == 0
+    text = capsys.readouterr()
+    lines = [ln.strip() for ln in (text.out + text.err).splitlines() if ln.startswith("  ")]
+    keys = [ln.split()[0] for ln in lines]
+    alone = [k for k in keys if k.startswith("himos__") and "budget2000s" in k and "__v" not in k]
+    assert len(alone) == 4 * 4                               # every hard map x every start set
+    suffixes = {k.split("__")[-1] for k in keys if "__v" in k}
+    assert suffixes == {"v2", "v4", "v2-independent", "v2-split", "v2-channel-ideal", "v2-channel-micromodem",
+                        "v2-channel-micromodem-0.3", "v2-lose1at500"}
+    assert len(keys) == 13 * 16 and not [ln for ln in lines if "cut from" in ln]   # a split fleet is flown
+    assert himos(["bench", "--fleet-benchmark", "--vehicles", "2", "--dry-run", "--out", str(out)]) == 2
+    assert "cannot be combined with --vehicles" in capsys.readouterr().err

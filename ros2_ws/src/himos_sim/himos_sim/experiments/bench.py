@@ -24,7 +24,7 @@ from himos_sim.experiments.protocol import (ABLATION_PLANNERS, BENCH_SUITES, DEF
                                             PROTOCOL_BUDGET_S, PROTOCOL_PLANNERS, QUICK_OUT, RECORD_VERSION,
                                             REFERENCE_OUT, SWEEP_BUDGETS_S, RunSpec, _fmt_budget, dedupe,
                                             derive_seed, expand_maps, hardest_maps, map_info,
-                                            mcts_check_selection, plan_runs, quick_selection, records_suite,
+                                            fleet_benchmark_selection, mcts_check_selection, plan_runs, quick_selection, records_suite,
                                             reference_selection, run_key)
 from himos_sim.experiments.records import (_apply_overrides, _base_record, code_version, execute_run, load_records,  # noqa: F401
                                            prefix_record, read_status, run_path, write_record)
@@ -172,7 +172,7 @@ def _split_prefixes(specs: Sequence[RunSpec], todo: list[RunSpec], out_dir: Path
     fly, derived = [], []
     todo_keys = {s.key for s in todo}
     for s in todo:
-        carrier = longest.get(mission(s))
+        carrier = None if s.vehicles > 1 else longest.get(mission(s))   # nor is a fleet cut from a lone run
         if carrier is None or carrier.key == s.key:
             fly.append(s)
         elif carrier.key in todo_keys or read_status(run_path(out_dir, carrier.key)) == "ok":
@@ -265,6 +265,11 @@ def add_subcommand(sub) -> None:
                         "0 at 2000 s for the four planners (mcts_cheap for mcts), the budget sweep on the "
                         "hardest map from start 0, the HIMoS ablations on the four hard maps; selection "
                         "options cannot be combined with it")
+    p.add_argument("--fleet-benchmark", action="store_true",
+                   help="issue 38's fleet benchmark on every hard map of --suite x every start set: HIMoS alone at "
+                        "2000 and 1000 s, 2 x 1000 s and 4 x 500 s sharing, 2 x 1000 s independent, over the ideal "
+                        "and micromodem links (10 %%, 30 %% loss), losing vehicle 1 at half time, MCTS sharing and "
+                        "split lawnmowers (with their lone 2000 s runs); himos fleet-report pairs them")
     p.add_argument("--mcts-check", action="store_true",
                    help="mcts (600 simulations) and mcts_cheap on every hard map of --suite from every "
                         "start at 2000 s, and mcts_deep (2400) on the two hardest from starts 0 and 1: the "
@@ -319,6 +324,20 @@ def parse_bench_lose(items, vehicles: int) -> list[tuple[int, float | str]]:
 def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     from himos_planning.planners import PLANNERS
 
+    if args.fleet_benchmark:
+        chosen = [o for o in ("planners", "maps", "starts", "budgets", "sweep_maps", "sweep_budgets")
+                  if getattr(args, o) is not None] + [o for o in ("quick", "mcts_check", "reference") if getattr(args, o)] \
+            + (["vehicles"] if args.vehicles != 1 else []) + (["lose"] if args.lose else [])
+        if chosen:
+            raise ValueError(f"--fleet-benchmark is a fixed selection; it cannot be combined with "
+                             f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
+        specs = []
+        for sel in fleet_benchmark_selection(args.suite or DEFAULT_SUITE):
+            specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
+                               params_path=args.params, keep_trajectories=args.keep_trajectories,
+                               vehicles=sel.get("vehicles", 1), fleet_mode=sel.get("fleet_mode", "shared"),
+                               channel=sel.get("channel", ""), lose=sel.get("lose", ()))
+        return dedupe(specs)
     if args.mcts_check:
         chosen = [o for o in ("planners", "maps", "starts", "budgets", "sweep_maps", "sweep_budgets")
                   if getattr(args, o) is not None] + [o for o in ("quick",) if getattr(args, o)]

@@ -266,6 +266,31 @@ def reference_selection(registry: Iterable[str]) -> list[dict]:
     ]
 
 
+#: The fleet benchmark (issue 38): what each part of it answers, and the runs that answer it.
+FLEET_BUDGET_S = 1000.0
+
+
+def fleet_benchmark_selection(suite: str = DEFAULT_SUITE) -> list[dict]:
+    """What ``--fleet-benchmark`` runs, on every hard map of ``suite`` x every start set: HIMoS
+    alone at 2000 s (and at 1000 s, what one vehicle does in the team's time), 2 x 1000 s and
+    4 x 500 s sharing one belief, 2 x 1000 s independent, over the ideal and the micromodem links
+    (10 % and 30 % frame loss), and losing vehicle 1 at half time; the fleet baselines MCTS over the
+    shared belief and lawnmowers on a split map, with their lone 2000 s runs.  Issue 38's goals pair
+    these (``himos fleet-report``)."""
+    hard = expand_maps("hard", suite)
+    base = {"maps": hard, "starts": None}
+    two = {**base, "budgets": [FLEET_BUDGET_S], "vehicles": 2}
+    return [{**base, "planners": ["himos", "mcts", "boustrophedon"], "budgets": [2 * FLEET_BUDGET_S]},
+            {**base, "planners": ["himos"], "budgets": [FLEET_BUDGET_S]},
+            {**two, "planners": ["himos", "mcts"], "fleet_mode": "shared"},
+            {**base, "planners": ["himos"], "budgets": [FLEET_BUDGET_S / 2], "vehicles": 4, "fleet_mode": "shared"},
+            {**two, "planners": ["himos"], "fleet_mode": "independent"},
+            {**two, "planners": ["boustrophedon"], "fleet_mode": "split"},
+            *({**two, "planners": ["himos"], "fleet_mode": "channel", "channel": ch}
+              for ch in ("ideal", "micromodem", "micromodem:0.3")),
+            {**two, "planners": ["himos"], "fleet_mode": "shared", "lose": [(1, "half")]}]
+
+
 def mcts_check_selection(suite: str = DEFAULT_SUITE) -> list[dict]:
     """What ``--mcts-check`` runs: ``mcts`` (600 simulations, the faithful setting) and
     ``mcts_cheap`` on every hard map of ``suite`` from every start at the protocol budget - the
