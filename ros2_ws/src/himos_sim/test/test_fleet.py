@@ -347,3 +347,35 @@ def test_the_fleet_benchmark_is_one_selection_and_no_fleet_run_is_cut_from_a_lon
     assert len(keys) == 13 * 16 and not [ln for ln in lines if "cut from" in ln]   # a split fleet is flown
     assert himos(["bench", "--fleet-benchmark", "--vehicles", "2", "--dry-run", "--out", str(out)]) == 2
     assert "cannot be combined with --vehicles" in capsys.readouterr().err
+
+
+def test_the_fleet_report_measures_each_goal_on_its_paired_missions():
+    from himos_sim.experiments import fleet_report as FR
+
+    def team(i, ratio, vehicles=2, budget=1000.0, mode="shared", channel="", lose=False, sep=5.0):
+        r = _run("himos", "m", i, 10 + i, budget, ratio, vehicles=vehicles, mode=mode,
+                 key=f"{vehicles}-{mode}-{channel}-{lose}-{budget}-{i}")
+        r.update(channel=channel, min_separation_m=sep, **({"lose": [[1, budget / 2]]} if lose else {}))
+        return r
+
+    recs = ([_run("himos", "m", i, 10 + i, 2000.0, 0.80) for i in range(2)]
+            + [team(i, 0.78) for i in range(2)]                                  # 0.975 of one vehicle: met
+            + [team(i, 0.64, vehicles=4, budget=500.0) for i in range(2)]       # 0.80: not met
+            + [team(0, 0.70, mode="independent"), team(1, 0.72, mode="independent")]
+            + [team(i, 0.70, mode="channel", channel="ideal") for i in range(2)]
+            + [team(0, 0.60, mode="channel", channel="micromodem:0.3", sep=2.5),
+               team(1, 0.69, mode="channel", channel="micromodem:0.3")]
+            + [team(i, 0.70, lose=True) for i in range(2)])
+    lines = FR.goal_lines(recs, "himos", d_sep=3.0)
+    row = {ln.split(" | ")[0].lstrip("| "): ln for ln in lines[2:]}
+    assert row["2 x 1000 s reach 0.95 of 1 x 2000 s"].endswith("| 2 | 0.975 | 0.95 | yes |")
+    assert row["4 x 500 s reach 0.90 of 1 x 2000 s"].endswith("| 2 | 0.800 | 0.90 | no |")
+    # 0.78 / 0.70 and 0.78 / 0.72: 1.100 on average, just the 10 %
+    assert row["sharing is 10 % ahead of independence (2 x 1000 s)"].endswith("| 2 | 1.099 | 1.10 | no |")
+    assert row["30 % frame loss keeps 0.90 of the ideal link (2 x 1000 s)"].endswith("| 2 | 0.921 | 0.90 | yes |")
+    assert row["losing vehicle 1 at half time keeps 0.85 of the unharmed team"].endswith("| 2 | 0.897 | 0.85 | yes |")
+    assert row["a lossy link (30 %) never below independent vehicles: worst d"].endswith("| 2 | -0.100 | >= 0 | no |")
+    assert row["no run closer than d_sep = 3 m: least separation, runs below"].endswith("| 2.50 m, 1 | >= 3 m, 0 | no |")
+    # a team that lost a vehicle is not one of the teams paired with one vehicle of N times the time
+    assert {n: len(v) for n, v in FR.pair_team_with_one(recs, recs, "himos").items()} == {2: 2, 4: 2}
+    assert FR.goal_lines(recs[:2], "himos", 3.0)[2].endswith("| 0 | not flown | 0.95 | - |")

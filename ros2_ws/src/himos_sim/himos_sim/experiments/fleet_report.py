@@ -24,7 +24,22 @@ import numpy as np
 from himos_sim.experiments import stats as S
 from himos_sim.experiments.records import load_records
 
-__all__ = ["pair_team_with_one", "team_lines", "team_curves"]
+__all__ = ["pair_team_with_one", "team_lines", "team_curves", "goal_lines", "GOALS"]
+
+#: Issue 38's goals, each (name, the runs compared, the share or bound it must reach): a team
+#: configuration is (vehicles, fleet_mode, channel, loses a vehicle) at a budget; ``lone`` is one
+#: vehicle.  "share" goals compare the per-mission ratio of the two (mean over the paired missions).
+GOALS = (
+    ("2 x 1000 s reach 0.95 of 1 x 2000 s", ((2, "shared", "", False), 1000.0), ("lone", 2000.0), 0.95),
+    ("4 x 500 s reach 0.90 of 1 x 2000 s", ((4, "shared", "", False), 500.0), ("lone", 2000.0), 0.90),
+    ("sharing is 10 % ahead of independence (2 x 1000 s)", ((2, "shared", "", False), 1000.0),
+     ((2, "independent", "", False), 1000.0), 1.10),
+    ("30 % frame loss keeps 0.90 of the ideal link (2 x 1000 s)", ((2, "channel", "micromodem:0.3", False), 1000.0),
+     ((2, "channel", "ideal", False), 1000.0), 0.90),
+    ("losing vehicle 1 at half time keeps 0.85 of the unharmed team", ((2, "shared", "", True), 1000.0),
+     ((2, "shared", "", False), 1000.0), 0.85),
+)
+
 
 
 def _mission(r: dict) -> tuple:
@@ -40,7 +55,8 @@ def pair_team_with_one(fleet: Sequence[dict], single: Sequence[dict], planner: s
     out: dict[int, list] = defaultdict(list)
     for r in sorted(fleet, key=lambda r: r["key"]):
         n = int(r.get("vehicles", 1))
-        if r.get("error") or n < 2 or r["planner"] != planner or r.get("fleet_mode", "shared") != "shared":
+        if r.get("error") or n < 2 or r["planner"] != planner or r.get("fleet_mode", "shared") != "shared" \
+                or r.get("lose"):       # a team that lost a vehicle is the goals' own comparison, not this one
             continue
         same = lone.get(_mission(r), {})
         longer = same.get(n * float(r["budget_s"]))
@@ -70,6 +86,46 @@ def team_lines(pairs: dict[int, list]) -> list[str]:
         ratio = team / np.maximum(np.array([lo["ratio"] for _, lo, _ in rows]), 1e-9)
         out.append(f"| team / one vehicle with {n}x the time (mean of the per-mission ratios) | {len(rows)} | "
                    f"{ratio.mean():.3f} | - | - |")
+    return out
+
+
+def _config(r: dict):
+    n = int(r.get("vehicles", 1))
+    return "lone" if n == 1 else (n, r.get("fleet_mode", "shared"), r.get("channel", ""), bool(r.get("lose")))
+
+
+def goal_lines(records: Sequence[dict], planner: str, d_sep: float) -> list[str]:
+    """Markdown: each of :data:`GOALS` measured on the paired missions of ``records`` (fleet and
+    lone runs together; a pair = same map, start index and seed), plus: a lossy link never below
+    independent vehicles (the worst paired difference) and no run closer than ``d_sep``."""
+    by: dict[tuple, dict] = defaultdict(dict)
+    for r in records:
+        if not r.get("error") and r["planner"] == planner:
+            by[(_config(r), float(r["budget_s"]))][(r["map"], int(r["start_index"]), int(r["seed"]))] = r
+    out = ["| goal | pairs | measured | target | met |", "|---|:---:|:---:|:---:|:---:|"]
+
+    def paired(a, b):
+        common = sorted(set(by.get(a, {})) & set(by.get(b, {})))
+        return np.array([[by[a][m]["ratio"], by[b][m]["ratio"]] for m in common]).reshape(-1, 2)
+
+    for name, a, b, target in GOALS:
+        x = paired(a, b)
+        if not len(x):
+            out.append(f"| {name} | 0 | not flown | {target:.2f} | - |")
+            continue
+        share = float(np.mean(x[:, 0] / np.maximum(x[:, 1], 1e-9)))
+        out.append(f"| {name} | {len(x)} | {share:.3f} | {target:.2f} | {'yes' if share >= target else 'no'} |")
+    x = paired(((2, "channel", "micromodem:0.3", False), 1000.0), ((2, "independent", "", False), 1000.0))
+    if len(x):
+        worst = float(np.min(x[:, 0] - x[:, 1]))
+        out.append(f"| a lossy link (30 %) never below independent vehicles: worst d | {len(x)} | {worst:+.3f} | "
+                   f">= 0 | {'yes' if worst >= 0 else 'no'} |")
+    seps = [float(r["min_separation_m"]) for r in records if not r.get("error") and r.get("min_separation_m") is not None
+            and r["planner"] == planner]
+    if seps:
+        below = sum(s < d_sep for s in seps)
+        out.append(f"| no run closer than d_sep = {d_sep:g} m: least separation, runs below | {len(seps)} | "
+                   f"{min(seps):.2f} m, {below} | >= {d_sep:g} m, 0 | {'yes' if not below else 'no'} |")
     return out
 
 
@@ -126,8 +182,12 @@ def main(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out or args.fleet)
     png = team_curves(pairs, out / "fleet.png")
-    lines = [f"# {args.planner}: the team against one vehicle", ""] + team_lines(pairs) + ["", f"![ratio over vehicle-seconds]({png.name})", ""]
+    from himos_core.params import load_params
+
+    goals = goal_lines(load_records(args.fleet) + load_records(args.single), args.planner, load_params(None).fleet.d_sep)
+    lines = [f"# {args.planner}: the team against one vehicle", ""] + team_lines(pairs) + \
+        ["", f"![ratio over vehicle-seconds]({png.name})", "", "## Issue 38's goals", ""] + goals + [""]
     (out / "fleet.md").write_text("\n".join(lines))
-    print("\n".join(team_lines(pairs)))
+    print("\n".join(team_lines(pairs) + [""] + goals))
     print(f"wrote {out / 'fleet.md'} and {png}")
     return 0
