@@ -245,3 +245,16 @@ def test_a_fleets_open_value_is_tuned_by_the_same_procedure(tmp_path):
                 runs: {{maps: [paper_tune_easy_01], starts: [0], budget_s: 10, {bad}}}
                 planners: {{himos: [{{}}]}}
             """))
+
+
+def test_the_directive_yield_counts_the_time_under_directives_that_gathered_nothing():
+    rec = {"budget_s": 100.0, "timeline": [[0.0, 0], [10.0, 0], [20.0, 4], [60.0, 4], [100.0, 9]],
+           "directives": [{"t": 0.0, "t_end": 10.0}, {"t": 10.0, "t_end": 20.0}, {"t": 20.0, "t_end": 60.0},
+                          {"t": 60.0, "t_end": None}]}
+    y = tuning.directive_yield(rec)
+    # idle: 0-10 s and 20-60 s = 50 of 100 s; before 50 s: 10 + 30 s; gains 0, 4, 0, 5 -> median 2
+    assert y == {"idle_share": 0.5, "idle_early_s": 40.0, "per_directive": 2.0}
+    assert tuning.directive_yield({"budget_s": 10.0, "timeline": [[0.0, 0]], "directives": []}) is None
+    rows = [{**rec, "variant": ""}, {**rec, "variant": "tune1", "timeline": [[0.0, 0], [100.0, 10]]}]
+    lines = tuning.yield_lines(rows, [(), ()], 100.0)
+    assert lines[-2] == "| 0 | 1 | 50.0 % | 40 s | 2.00 |" and lines[-1].startswith("| 1 | 1 | 0.0 % | 0 s |")

@@ -255,6 +255,42 @@ def directive_lines(rows: Sequence[dict], cands) -> list[str]:
     return out
 
 
+def directive_yield(rec: dict) -> dict | None:
+    """What one run's directives gathered (issue 36: where the mission time went): the share of the
+    time under a directive during which the count sampled did not grow, that time before half the
+    budget, and the targets sampled per directive (median); None without directives.  The count is
+    the record's timeline (its own sampling interval), so a directive shorter than it may be judged
+    by its neighbours' samples."""
+    dirs = [d for d in rec.get("directives") or [] if d.get("t") is not None]
+    tl = np.asarray(rec.get("timeline") or [], dtype=float).reshape(-1, 2)
+    if not dirs or len(tl) < 2:
+        return None
+    budget = float(rec["budget_s"])
+    t0 = np.array([float(d["t"]) for d in dirs])
+    t1 = np.array([budget if d.get("t_end") is None else float(d["t_end"]) for d in dirs])
+    gain = np.interp(t1, tl[:, 0], tl[:, 1]) - np.interp(t0, tl[:, 0], tl[:, 1])
+    idle = gain < 0.5
+    span = np.maximum(t1 - t0, 0.0)
+    early = np.clip(np.minimum(t1, budget / 2) - t0, 0.0, None)
+    return {"idle_share": float(span[idle].sum() / max(span.sum(), 1e-9)), "idle_early_s": float(early[idle].sum()),
+            "per_directive": float(np.median(gain))}
+
+
+def yield_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
+    """Markdown: per candidate, the means of :func:`directive_yield` over its runs."""
+    out = ["", "What the directives gathered (means over the candidate's runs; a directive is idle when the "
+           "count sampled did not grow while it held):", "",
+           f"| candidate | runs | time under idle directives | idle before {budget_s / 2:g} s | "
+           "targets per directive (median) |", "|---|:---:|:---:|:---:|:---:|"]
+    for k in range(len(cands)):
+        ys = [y for r in rows if _candidate(r) == k for y in [directive_yield(r)] if y is not None]
+        if ys:
+            out.append(f"| {k} | {len(ys)} | {100 * np.mean([y['idle_share'] for y in ys]):.1f} % | "
+                       f"{np.mean([y['idle_early_s'] for y in ys]):.0f} s | "
+                       f"{np.mean([y['per_directive'] for y in ys]):.2f} |")
+    return out
+
+
 def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
     """Markdown: candidate k against 0 at each checkpoint, then each candidate's directives, compute
     and path coverage."""
@@ -304,6 +340,7 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
                    f"{cell(mean('local_s'), '.0f')} | {cell(mean('run_wall_s'), '.0f')} |")
     if any(r.get("directives") for r in rows):
         out += directive_lines(rows, cands)
+        out += yield_lines(rows, cands, budget_s)
     if any((r.get("planner_info") or {}).get("routes") for r in rows):
         out += route_lines(rows, cands)
     return out + COV.candidate_lines(rows, len(cands), _candidate)
