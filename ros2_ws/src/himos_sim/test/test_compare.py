@@ -59,3 +59,30 @@ def test_compare_pairs_the_option_with_the_reference_at_checkpoints(tmp_path, ca
     assert himos(["compare", str(ref), str(cand), "--planner", "mcts"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-2].endswith("missing: no such folder") and err[-1] == "himos compare: no finished 'mcts' runs in dynamics"
+
+
+def test_compare_pairs_another_planners_tuning_candidate_with_the_reference(tmp_path, capsys):
+    """Issue 35's question: With Prior at its tuned route_c (variant tune4 of its tuning folder)
+    against HIMoS on the same missions."""
+    from dataclasses import replace
+
+    specs = bench.plan_runs(["himos"], ["paper_hard_01"], [0, 1], [2000.0])
+    ref, cand = tmp_path / "himos_runs", tmp_path / "with_prior_tuning"
+    _folder(ref, specs, dyn=False)                                       # HIMoS at 0.7
+    cand.mkdir()
+    for s in specs:
+        for variant, ratio in (("", 0.5), ("tune4", 0.68)):
+            rec = bench._base_record(replace(s, planner="with_prior", variant=variant))
+            rec.update(error=None, ratio=ratio, sampled=int(1000 * ratio), total_targets=1000,
+                       timeline=[[0.0, 0], [2000.0, int(1000 * ratio)]])
+            (cand / f"{rec['key']}.json").write_text(json.dumps(rec))
+    args = ["compare", str(ref), str(cand), "--candidate-planner", "with_prior", "--out", str(tmp_path / "wp.md")]
+    assert himos([*args, "--candidate-variant", "tune4"]) == 0
+    text = (tmp_path / "wp.md").read_text()
+    assert text.startswith("# `with_prior` against `himos`: with_prior_tuning against himos_runs") and "2 pairs" in text
+    assert "| 2000 s | 1 | 2 | 0.700 | 0.680 | -0.020 |" in text
+    assert himos([*args, "--candidate-variant", ""]) == 0
+    assert "| 2000 s | 1 | 2 | 0.700 | 0.500 | -0.200 |" in (tmp_path / "wp.md").read_text()
+    capsys.readouterr()
+    assert himos([*args, "--candidate-variant", "tune9"]) == 2
+    assert "no finished 'with_prior' runs (variant 'tune9')" in capsys.readouterr().err

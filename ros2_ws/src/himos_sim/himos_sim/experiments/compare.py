@@ -12,6 +12,11 @@ directives by level of the graph; and where each folder's runs missed their targ
 (:mod:`.coverage`), if the runs have trajectories.
 
     himos compare REFERENCE_DIR CANDIDATE_DIR [--planner himos] [--out FILE]
+
+Two planners, or one tuning candidate, compare the same way (issue 35: With Prior as an upper
+bound against HIMoS): ``--candidate-planner with_prior --candidate-variant tune4`` takes the
+candidate folder's runs of that planner and tuning variant (``""``: candidate 0), and
+``--reference-variant`` does the same for the reference folder.
 """
 from __future__ import annotations
 
@@ -28,13 +33,22 @@ from himos_sim.experiments.tuning import CHECKPOINTS, _candidate, mission_lines
 
 
 def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner: str,
-                  labels: tuple[str, str], figure: Path | None = None) -> list[str]:
+                  labels: tuple[str, str], figure: Path | None = None, candidate_planner: str | None = None,
+                  variants: tuple[str | None, str | None] = (None, None)) -> list[str]:
     """Markdown: ``planner``'s finished runs of ``candidate`` paired with those of ``reference``;
-    with ``figure``, that PNG is drawn too (figures.candidate_curves) and linked."""
-    ref = [r for r in reference if r["planner"] == planner and not r.get("error")]
-    cand = [r for r in candidate if r["planner"] == planner and not r.get("error")]
+    with ``figure``, that PNG is drawn too (figures.candidate_curves) and linked.
+    ``candidate_planner``: the candidate folder's planner, when it is another; ``variants``: only
+    the runs of that tuning variant in each folder (None: all)."""
+    cand_planner = candidate_planner or planner
+
+    def mine(records, name, variant):
+        return [r for r in records if r["planner"] == name and not r.get("error")
+                and (variant is None or (r.get("variant") or "") == variant)]
+
+    ref, cand = mine(reference, planner, variants[0]), mine(candidate, cand_planner, variants[1])
     if not cand:
-        raise ValueError(f"no finished {planner!r} runs in {labels[1]}")
+        which = "" if variants[1] is None else f" (variant {variants[1]!r})"
+        raise ValueError(f"no finished {cand_planner!r} runs{which} in {labels[1]}")
     budget = Counter(float(r["budget_s"]) for r in cand).most_common(1)[0][0]
     ref = [r for r in ref if float(r["budget_s"]) == budget]
     cand = [r for r in cand if float(r["budget_s"]) == budget]
@@ -47,7 +61,8 @@ def compare_lines(reference: Sequence[dict], candidate: Sequence[dict], planner:
     def n(k, what):
         return f"{k} {what}{'' if k == 1 else 's'}"
 
-    md = [f"# `{planner}`: {labels[1]} against {labels[0]}", "",
+    title = f"`{planner}`" if cand_planner == planner else f"`{cand_planner}` against `{planner}`"
+    md = [f"# {title}: {labels[1]} against {labels[0]}", "",
           f"Candidate 0 = `{labels[0]}` ({n(len(ref), 'run')} at {budget:g} s, code {commits_text(ref)}); candidate 1 = "
           f"`{labels[1]}` ({n(len(cand), 'run')}, code {commits_text(cand)}). Paired on map, start index, budget and "
           f"seed (the same seabed, start pose and sensor noise): {n(len(pairing.pairs), 'pair')}; without a twin "
@@ -72,6 +87,12 @@ def add_subcommand(sub) -> None:
     p.add_argument("reference_dir", metavar="REFERENCE_DIR", help="results folder of candidate 0 (e.g. results/paper_reference)")
     p.add_argument("candidate_dir", metavar="CANDIDATE_DIR", help="results folder of candidate 1 (the option)")
     p.add_argument("--planner", default="himos", help="planner name in both folders (default: himos)")
+    p.add_argument("--candidate-planner", default=None,
+                   help="the candidate folder's planner, if another (e.g. with_prior against himos)")
+    p.add_argument("--reference-variant", default=None, metavar="VARIANT",
+                   help="only the reference folder's runs of this tuning variant ('' = candidate 0, tune4, ...)")
+    p.add_argument("--candidate-variant", default=None, metavar="VARIANT",
+                   help="only the candidate folder's runs of this tuning variant")
     p.add_argument("--out", default=None, help="markdown file to write (default: CANDIDATE_DIR/compare.md)")
     p.set_defaults(func=main)
 
@@ -86,7 +107,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         out = Path(args.out) if args.out else dirs[1] / "compare.md"
         md = compare_lines(load_records(dirs[0]), load_records(dirs[1]), args.planner, labels,
-                           figure=out.with_suffix(".png"))
+                           figure=out.with_suffix(".png"), candidate_planner=args.candidate_planner,
+                           variants=(args.reference_variant, args.candidate_variant))
     except ValueError as exc:
         print(f"himos compare: {exc}", file=sys.stderr)
         return 2
