@@ -258,3 +258,36 @@ def test_the_directive_yield_counts_the_time_under_directives_that_gathered_noth
     rows = [{**rec, "variant": ""}, {**rec, "variant": "tune1", "timeline": [[0.0, 0], [100.0, 10]]}]
     lines = tuning.yield_lines(rows, [(), ()], 100.0)
     assert lines[-2] == "| 0 | 1 | 50.0 % | 40 s | 2.00 |" and lines[-1].startswith("| 1 | 1 | 0.0 % | 0 s |")
+
+
+def test_a_files_goals_are_judged_per_candidate(tmp_path):
+    path = _write(tmp_path, """
+        runs: {maps: [paper_tune_hard_01], starts: [0, 1, 2], budget_s: 2000}
+        goals: {not_worse_at_end: -0.01, better_at: [1000, mission], worst_at_least: 0.75}
+        planners:
+          himos: [{}, {global_planner.reward_mode: unsampled}, {global_planner.gp_prior_mode: empirical}]
+    """)
+    plan = tuning.load_tuning(path)
+    assert dict(plan.goals) == {"not_worse_at_end": -0.01, "better_at": (1000.0, "mission"), "worst_at_least": 0.75}
+    recs = []
+    for s in tuning.tuning_specs(plan):
+        k = tuning._candidate({"variant": s.variant})
+        # candidate 1: ahead from 1000 s on in every pair (+0.10, +0.11, +0.12); candidate 2: ahead early, behind
+        # at the end, one run at 0.70
+        base = 0.80 + 0.01 * s.start_index
+        mid, end = {0: (0.5, base), 1: (0.6 + 0.01 * s.start_index, base + 0.10 + 0.01 * s.start_index),
+                    2: (0.6, base - 0.10 + 0.01 * s.start_index)}[k]
+        rec = bench._base_record(s)
+        rec.update(error=None, ratio=end, sampled=int(1000 * end), total_targets=1000,
+                   timeline=[[0.0, 0], [1000.0, int(1000 * mid)], [2000.0, int(1000 * end)]])
+        recs.append(rec)
+    text = "\n".join(tuning.summarise(recs, plan))
+    goals = text.split("Goals (the file's")[1]
+    assert "| candidate | pairs | 2000 s: CI low > -0.01 | 1000 s: CI low > 0 | mission mean: CI low > 0 | worst >= 0.75 | all |" in goals
+    assert "| 1 | 3 | yes | yes | yes | yes | yes |" in goals and "| 2 | 3 | no | yes | " in goals
+    with pytest.raises(tuning.TuningError, match="goals must be a mapping"):
+        tuning.load_tuning(_write(tmp_path, """
+            runs: {maps: [paper_tune_hard_01], starts: [0], budget_s: 60}
+            goals: {faster: yes}
+            planners: {himos: [{}]}
+        """))

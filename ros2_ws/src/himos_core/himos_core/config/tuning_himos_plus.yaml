@@ -9,6 +9,10 @@ runs:
          paper_tune_hard_01, paper_tune_hard_02, paper_tune_hard_03]
   starts: [0, 1, 2, 3]
   budget_s: 2000.0
+goals:                      # issue 36's, judged per candidate in the summary
+  not_worse_at_end: -0.01   # at 2000 s the 95 % interval's lower end above -0.01
+  better_at: [1000, mission]   # significantly ahead at 1000 s and over the mission
+  worst_at_least: 0.75
 planners:
   himos:
     - {}

@@ -17,6 +17,11 @@ the graph (:func:`directive_lines`): timeouts, T_local, and how much longer a re
 took than its reach-time bound; and where each candidate's runs missed their targets
 (:func:`.coverage.candidate_lines`).
 
+A file may state ``goals`` (issue 36's, for example), judged per candidate against candidate 0 in
+the summary (:func:`goal_lines`): ``not_worse_at_end`` (the 95 % interval's lower end of d at the
+budget must be above it), ``better_at`` (times in seconds, or ``mission`` for the mean over the
+mission, where d must be significantly positive) and ``worst_at_least`` (the worst run's ratio).
+
 A fleet's open values (issue 38) are tuned the same way: ``runs.vehicles: N`` (and optionally
 ``runs.fleet_mode``, default ``shared``) makes every run a fleet run of ``himos bench --vehicles N``,
 start index i the start set i, and the summary pairs the team's ratios.
@@ -53,6 +58,7 @@ class TuningPlan:
     seeds: tuple[int, ...] = ()       # empty: each map/start's derived seed (as himos bench)
     vehicles: int = 1                 # a fleet's tuning (issue 38): every run flies N vehicles
     fleet_mode: str = "shared"
+    goals: tuple[tuple[str, object], ...] = ()   # (name, value), module docstring
 
 
 def default_path() -> Path:
@@ -116,7 +122,16 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
     if len(set(sizes.values())) > 1:
         raise TuningError(f"{path}: every planner with open values needs the same number of candidates "
                           f"(the same tuning budget); got {sizes}")
-    return TuningPlan(maps, starts, budget, cands, seeds, vehicles, fleet_mode)
+    goals = raw.get("goals") or {}
+    known = {"not_worse_at_end", "better_at", "worst_at_least"}
+    if not isinstance(goals, dict) or set(goals) - known:
+        raise TuningError(f"{path}: goals must be a mapping of {', '.join(sorted(known))}; got {goals!r}")
+    try:
+        checked = tuple(sorted((k, tuple(v if v == "mission" else float(v) for v in goals[k]) if k == "better_at"
+                                else float(goals[k])) for k in goals))
+    except (TypeError, ValueError):
+        raise TuningError(f"{path}: goals: numbers, and better_at a list of seconds or 'mission'") from None
+    return TuningPlan(maps, starts, budget, cands, seeds, vehicles, fleet_mode, checked)
 
 
 def tuning_specs(plan: TuningPlan, planners: Sequence[str] | None = None) -> list[bench.RunSpec]:
@@ -177,7 +192,7 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
                          + ("-" if st is None else f"{st.mean:+.3f}") + f" | {ci} | "
                          + ("-" if st is None else f"{st.wins}/{st.ties}/{st.losses}") + " |")
         if len(cands) > 1:
-            lines += [""] + mission_lines(rows, cands, plan.budget_s)
+            lines += [""] + mission_lines(rows, cands, plan.budget_s) + goal_lines(rows, cands, plan)
             if figure_dir is not None and rows:
                 png, notes = candidates.candidate_curves(rows, [candidate_label(ov) for ov in cands], _candidate,
                                                          plan.budget_s, Path(figure_dir) / f"curves_{planner}.png",
@@ -344,6 +359,43 @@ def mission_lines(rows: Sequence[dict], cands, budget_s: float) -> list[str]:
     if any((r.get("planner_info") or {}).get("routes") for r in rows):
         out += route_lines(rows, cands)
     return out + COV.candidate_lines(rows, len(cands), _candidate)
+
+
+def goal_lines(rows: Sequence[dict], cands, plan: TuningPlan) -> list[str]:
+    """Markdown: each candidate against the file's ``goals`` (module docstring), met or not."""
+    goals = dict(plan.goals)
+    if not goals:
+        return []
+    cols, tests = [], []
+    if "not_worse_at_end" in goals:
+        lim = goals["not_worse_at_end"]
+        cols.append(f"{plan.budget_s:g} s: CI low > {lim:+g}")
+        tests.append(lambda pr: _ci_low(pr.diffs()) > lim)
+    for at in goals.get("better_at", ()):
+        if at == "mission":
+            cols.append("mission mean: CI low > 0")
+            tests.append(lambda pr: _ci_low(pr.diffs(S.mean_ratio_over_mission)) > 0)
+        else:
+            cols.append(f"{at:g} s: CI low > 0")
+            tests.append(lambda pr, t=at: _ci_low(pr.diffs(lambda r: S.ratio_at(r, t))) > 0)
+    if "worst_at_least" in goals:
+        cols.append(f"worst >= {goals['worst_at_least']:g}")
+        tests.append(lambda pr: min(p["ratio"] for p, _ in pr.pairs) >= goals["worst_at_least"])
+    out = ["", "Goals (the file's, each candidate against candidate 0 on its paired runs):", "",
+           "| candidate | pairs | " + " | ".join(cols) + " | all |", "|---|:---:|" + ":---:|" * (len(cols) + 1)]
+    for k in range(1, len(cands)):
+        pr = S.pair_candidates(rows, k, _candidate)
+        if len(pr.pairs) < 2:
+            continue
+        met = [bool(t(pr)) for t in tests]
+        out.append(f"| {k} | {len(pr.pairs)} | " + " | ".join("yes" if m else "no" for m in met)
+                   + f" | {'yes' if all(met) else 'no'} |")
+    return out
+
+
+def _ci_low(d) -> float:
+    st = S.paired_stats(d)
+    return -np.inf if st.ci_t is None else float(st.ci_t[0])
 
 
 def tail_lines(rows: Sequence[dict], cands) -> list[str]:
