@@ -321,34 +321,37 @@ def parse_bench_lose(items, vehicles: int) -> list[tuple[int, float | str]]:
     return out
 
 
+def _refuse_combined(args: argparse.Namespace, flag: str, options, flags, extra=()) -> None:
+    """One line if a fixed selection (``flag``) is given any of ``options`` (set when not None),
+    ``flags`` (set when true) or ``extra`` (names already found set)."""
+    chosen = [o for o in options if getattr(args, o) is not None] + [o for o in flags if getattr(args, o)] + list(extra)
+    if chosen:
+        raise ValueError(f"{flag} is a fixed selection; it cannot be combined with "
+                         f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
+
+
+def _plan_selections(args: argparse.Namespace, selections) -> list[RunSpec]:
+    """The runs of a fixed selection's parts (dicts of plan_runs' arguments), deduplicated."""
+    specs = []
+    for sel in selections:
+        specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
+                           params_path=args.params, keep_trajectories=args.keep_trajectories,
+                           vehicles=sel.get("vehicles", 1), fleet_mode=sel.get("fleet_mode", "shared"),
+                           channel=sel.get("channel", ""), lose=sel.get("lose", ()))
+    return dedupe(specs)
+
+
 def specs_from_args(args: argparse.Namespace, stream: TextIO) -> list[RunSpec]:
     from himos_planning.planners import PLANNERS
 
+    selection = ("planners", "maps", "starts", "budgets", "sweep_maps", "sweep_budgets")
     if args.fleet_benchmark:
-        chosen = [o for o in ("planners", "maps", "starts", "budgets", "sweep_maps", "sweep_budgets")
-                  if getattr(args, o) is not None] + [o for o in ("quick", "mcts_check", "reference") if getattr(args, o)] \
-            + (["vehicles"] if args.vehicles != 1 else []) + (["lose"] if args.lose else [])
-        if chosen:
-            raise ValueError(f"--fleet-benchmark is a fixed selection; it cannot be combined with "
-                             f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
-        specs = []
-        for sel in fleet_benchmark_selection(args.suite or DEFAULT_SUITE):
-            specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
-                               params_path=args.params, keep_trajectories=args.keep_trajectories,
-                               vehicles=sel.get("vehicles", 1), fleet_mode=sel.get("fleet_mode", "shared"),
-                               channel=sel.get("channel", ""), lose=sel.get("lose", ()))
-        return dedupe(specs)
+        _refuse_combined(args, "--fleet-benchmark", selection, ("quick", "mcts_check", "reference"),
+                         (["vehicles"] if args.vehicles != 1 else []) + (["lose"] if args.lose else []))
+        return _plan_selections(args, fleet_benchmark_selection(args.suite or DEFAULT_SUITE))
     if args.mcts_check:
-        chosen = [o for o in ("planners", "maps", "starts", "budgets", "sweep_maps", "sweep_budgets")
-                  if getattr(args, o) is not None] + [o for o in ("quick",) if getattr(args, o)]
-        if chosen:
-            raise ValueError(f"--mcts-check is a fixed selection; it cannot be combined with "
-                             f"{', '.join('--' + o.replace('_', '-') for o in chosen)}")
-        specs = []
-        for sel in mcts_check_selection(args.suite or DEFAULT_SUITE):
-            specs += plan_runs(sel["planners"], sel["maps"], sel["starts"], sel["budgets"], seeds=args.seeds,
-                               params_path=args.params, keep_trajectories=args.keep_trajectories)
-        return dedupe(specs)
+        _refuse_combined(args, "--mcts-check", selection, ("quick",))
+        return _plan_selections(args, mcts_check_selection(args.suite or DEFAULT_SUITE))
     if args.reference:
         chosen = [o for o in ("suite", "planners", "maps", "starts", "budgets", "seeds", "sweep_maps", "sweep_budgets")
                   if getattr(args, o) is not None] + [o for o in ("quick", "no_sweep", "sweep_only")
