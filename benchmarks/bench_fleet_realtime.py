@@ -106,7 +106,9 @@ def report(args, bag: Path, wall, loads: list, lines: list) -> int:
     for ns in namespaces:
         m = re.search(rf"/{ns} (\d+)", final.message)
         per[ns]["late_plans"] = int(m.group(1)) if m else None
-    steps = int(round(args.budget / 0.5))
+    from himos_core.params import load_params
+
+    steps = int(round(args.budget / load_params(None).vehicle.dt))
     record = {"settings": vars(args), "wall_s": wall, "late_plans": int(final.late_plans),
               "vehicle_steps": steps * args.vehicles, "stopped_steps": int(final.stopped_steps),
               "sampled": int(final.sampled), "total_targets": int(final.total_targets), "per_vehicle": per,
