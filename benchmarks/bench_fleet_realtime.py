@@ -50,6 +50,9 @@ def main() -> int:
 
     if args.from_bag:
         bag, wall, loads, lines = Path(args.from_bag), None, [], []
+        if not bag.exists():
+            print(f"bench_fleet_realtime: no bag {bag}", file=sys.stderr)
+            return 2
         old = RESULTS / f"{args.name}.json"
         if old.exists():     # the record of the run that flew this bag keeps its wall time and loads
             prev = json.loads(old.read_text())
