@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import textwrap
+from dataclasses import replace
 
 import pytest
 
@@ -218,6 +219,32 @@ def test_seeds_multiply_the_runs_and_the_tail_names_the_worst_run(tmp_path):
             runs: {maps: [paper_tune_hard_01], starts: [0], seeds: [-1], budget_s: 60}
             planners: {himos: [{}]}
         """))
+
+
+def test_derived_among_the_seeds_keeps_an_earlier_rounds_runs(tmp_path):
+    """'derived' = the map/start's derived seed, so a round with more seeds re-uses the runs of one
+    flown without a seed list (issue 36's tail: 3 seeds per start, the first the derived one)."""
+    from himos_sim.experiments.protocol import derive_seed
+
+    path = _write(tmp_path, """
+        runs: {maps: [paper_tune_hard_01], starts: [0, 1], seeds: [derived, 1, 2], budget_s: 60}
+        planners:
+          himos: [{}, {global_planner.reward_mode: unsampled}]
+    """)
+    plan = tuning.load_tuning(path)
+    specs = tuning.tuning_specs(plan)
+    assert plan.seeds == (None, 1, 2) and len(specs) == 2 * 2 * 3
+    earlier = {s.key for s in tuning.tuning_specs(replace(plan, seeds=()))}
+    assert earlier < {s.key for s in specs}
+    assert sorted({(s.start_index, s.seed) for s in specs}) == sorted(
+        [(i, derive_seed("paper_tune_hard_01", i)) for i in (0, 1)] + [(i, k) for i in (0, 1) for k in (1, 2)])
+    assert "seeds derived, 1, 2;" in tuning.summarise([], plan)[2]
+    for seeds, msg in (("[derived, 3, derived]", "lists a seed twice"), ("[derived, x]", "'derived' among the seeds")):
+        with pytest.raises(tuning.TuningError, match=msg):
+            tuning.load_tuning(_write(tmp_path, f"""
+                runs: {{maps: [paper_tune_hard_01], starts: [0], seeds: {seeds}, budget_s: 60}}
+                planners: {{himos: [{{}}]}}
+            """))
 
 
 @pytest.mark.slow

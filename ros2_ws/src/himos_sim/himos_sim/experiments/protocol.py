@@ -193,7 +193,9 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
               params_path: str | None = None, overrides: Sequence[tuple[str, float]] = (),
               keep_trajectories: bool = False, vehicles: int = 1, fleet_mode: str = "shared",
               channel: str = "", lose: Sequence[tuple[int, float | str]] = ()) -> list[RunSpec]:
-    """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all.
+    """Every combination, in order (map, start, budget, seed, planner); ``starts`` None = all;
+    ``seeds`` None = each map/start's derived seed, and a None among them stands for it (so a
+    tuning round can add seeds to the runs an earlier round flew at the derived one).
     ``vehicles`` > 1: each start index is a fleet's start set (:func:`fleet_start_set`); ``lose``:
     (vehicle, time) pairs, time ``'half'`` = half of each budget."""
     specs = []
@@ -205,7 +207,8 @@ def plan_runs(planners: Sequence[str], maps: Sequence[str], starts: Sequence[int
                 raise ValueError(f"start index {i} out of range for {info.label} "
                                  f"(it has {len(info.starts)} start poses: 0..{len(info.starts) - 1})")
             for b in budgets:
-                for seed in (seeds if seeds else [derive_seed(info.label, i)]):
+                for seed in (seeds if seeds else [None]):
+                    seed = derive_seed(info.label, i) if seed is None else seed
                     for p in planners:
                         specs.append(RunSpec(
                             planner=p, map_ref=info.ref, map_label=info.label,

@@ -1,7 +1,8 @@
 """``himos tune``: the same tuning procedure for every planner, on the tuning maps only (issue 14).
 
 The procedure and its candidates live in ``himos_core/config/tuning.yaml`` (:func:`load_tuning`):
-fixed runs (tuning maps x starts x budget; seeds derived as in ``himos bench``) and, per planner,
+fixed runs (tuning maps x starts x budget; seeds derived as in ``himos bench``, or listed in
+``runs.seeds``, where ``derived`` stands for that derived seed) and, per planner,
 candidate settings - sets of ``section.field`` overrides on top of the parameter file, candidate 0
 being the file itself.  Every planner with open values gets the same number of candidates, so
 the same budget of tuning runs; :func:`load_tuning` refuses a file where that is not so, and any
@@ -55,7 +56,7 @@ class TuningPlan:
     starts: tuple[int, ...]
     budget_s: float
     candidates: dict[str, tuple[tuple[tuple[str, float], ...], ...]]   # planner -> candidates
-    seeds: tuple[int, ...] = ()       # empty: each map/start's derived seed (as himos bench)
+    seeds: tuple[int | None, ...] = ()   # empty: each map/start's derived seed (as himos bench); None: that one
     vehicles: int = 1                 # a fleet's tuning (issue 38): every run flies N vehicles
     fleet_mode: str = "shared"
     goals: tuple[tuple[str, object], ...] = ()   # (name, value), module docstring
@@ -89,10 +90,13 @@ def load_tuning(path: str | Path | None = None) -> TuningPlan:
     try:
         starts = tuple(int(i) for i in runs.get("starts", [0]))
         budget = float(runs["budget_s"])
-        seeds = tuple(int(i) for i in runs.get("seeds") or ())
+        seeds = tuple(None if i == "derived" else int(i) for i in runs.get("seeds") or ())
     except (KeyError, TypeError, ValueError):
-        raise TuningError(f"{path}: runs.starts and runs.seeds must be integers and runs.budget_s a number") from None
-    if any(s < 0 for s in seeds):
+        raise TuningError(f"{path}: runs.starts and runs.seeds must be integers ('derived' among the seeds: "
+                          f"each map/start's derived seed) and runs.budget_s a number") from None
+    if len(set(seeds)) < len(seeds):
+        raise TuningError(f"{path}: runs.seeds lists a seed twice: {list(seeds)}")
+    if any(s is not None and s < 0 for s in seeds):
         raise TuningError(f"{path}: runs.seeds must be non-negative, got {list(seeds)}")
     if not budget > 0:
         raise TuningError(f"{path}: runs.budget_s must be positive, got {budget}")
@@ -171,7 +175,7 @@ def summarise(records: Sequence[dict], plan: TuningPlan, figure_dir: Path | None
     fleet = f"{plan.vehicles} vehicles ({plan.fleet_mode}, start index i = start set i); " if plan.vehicles > 1 else ""
     lines = ["# Tuning summary", "",
              f"Runs: {', '.join(plan.maps)}; starts {', '.join(map(str, plan.starts))}; "
-             + (f"seeds {', '.join(map(str, plan.seeds))}; " if plan.seeds else "") + fleet + f"{plan.budget_s:g} s. "
+             + (f"seeds {', '.join('derived' if s is None else str(s) for s in plan.seeds)}; " if plan.seeds else "") + fleet + f"{plan.budget_s:g} s. "
              "Candidate 0 is the parameter file; d = candidate - candidate 0 on the same map/start/seed; "
              "significant = the 95 % t interval excludes 0.", ""]
     for planner, cands in plan.candidates.items():
