@@ -515,3 +515,18 @@ def test_replay_republishes_on_the_original_timeline_with_a_rate(tmp_path):
             replay(bag, rate=0.0, node=node)
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.slow
+@pytest.mark.lockstep
+@pytest.mark.timeout(300)
+def test_himos_plus_through_the_graph_equals_batch_mode(deterministic_params):
+    """HIMoS+ (issue 36) is a planner of the nodes too: its global planner in-process in the local
+    planner node, the himos_plus section applied there as in batch."""
+    budget = 20.0
+    graph = run_composed("easy_01", START, budget, 0, planner="himos_plus", params_file=deterministic_params,
+                         timeout=240)
+    batch = _batch("himos_plus", budget, deterministic_params)
+    assert graph["trajectory"] == batch.trajectory
+    assert graph["timeline"] == batch.timeline
+    assert len(graph["trajectory"]) == 41 and batch.directives      # it flew directives of its own
