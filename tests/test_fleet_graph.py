@@ -83,6 +83,71 @@ def test_the_team_view_waits_for_the_vehicles_before_it_and_merges_visits_in_bat
     assert others[1].tolist() == [[2.0, 0.0]] * 3               # vehicle 2: no plan yet, its pose held
 
 
+def _link_with_heard():
+    """A 3-vehicle FleetLink whose vehicle 1 has heard vehicle 0's intent of t = 2 s (vehicle 2: still its start)."""
+    from himos_sim.channel import parse_channel
+    from himos_sim.runner.fleet_link import FleetLink
+
+    world = load_map(resolve_map_path("easy_01"))
+    params = load_params()
+    starts = [(3.0, 3.0, 0.0), (10.0, 3.0, 0.0), (20.0, 3.0, 0.0)]
+    link = FleetLink(parse_channel("ideal"), 0, 3, world.grid, params.belief, starts, params.fleet.route_discount,
+                     params.vehicle.dt, params.vehicle.v_max, params.local_planner.n_exec)
+    d = type("D", (), {"exhausted": False, "v_next_id": 4, "route_ids": np.array([5, 6])})()
+    link.queue_intent(0, 2.0, d, np.array([3.5, 3.25, 0.3]))
+    link.transmit(2.0, [s for s in starts], [True] * 3)
+    link.deliver(2.0)
+    return link, params
+
+
+@pytest.mark.lockstep
+def test_fleet_heard_round_trips_what_a_vehicle_heard_and_rejects_a_malformed_one():
+    from himos_core.ros.convert import MessageError
+    from himos_planning.nodes.convert import heard_from_msg, heard_to_msg
+
+    link, _ = _link_with_heard()
+    msg = heard_to_msg(2.5, 1, link.known[1])
+    t, receiver, known = heard_from_msg(msg)
+    assert (t, receiver, sorted(known)) == (2.5, 1, [0, 2])
+    for j, k in link.known[1].items():
+        got = known[j]
+        assert (got.exhausted, got.v_next_id, got.sent_t) == (k.exhausted, k.v_next_id, k.sent_t)
+        assert got.route_ids.tolist() == k.route_ids.tolist() and got.xy.tolist() == k.xy.tolist()
+    assert known[0].xy.tolist() == [3.5, 3.25] and known[0].route_ids.tolist() == [5, 6]
+    assert known[2].exhausted and known[2].v_next_id == -1 and known[2].xy.tolist() == [20.0, 3.0]
+    for field, value, fragment in [("x", [1.0], "2 vehicles but 1 x"),
+                                   ("route_len", [1, 0], "route lengths add up to 1, but there are 2 route ids"),
+                                   ("y", [math.nan, 0.0], "not finite"),
+                                   ("vehicle", [0, 1], "repeat one or name the receiver")]:
+        bad = heard_to_msg(2.5, 1, link.known[1])
+        setattr(bad, field, value)
+        with pytest.raises(MessageError, match=fragment):
+            heard_from_msg(bad)
+
+
+@pytest.mark.lockstep
+def test_the_channel_view_gives_the_planner_what_the_fleet_link_gives_it_in_batch():
+    from himos_planning.fleet import ChannelView
+    from himos_planning.nodes.convert import heard_from_msg, heard_to_msg
+
+    link, params = _link_with_heard()
+    view = ChannelView(1, 3, params.fleet.route_discount, params.vehicle.dt, params.vehicle.v_max,
+                       params.local_planner.n_exec, planner=None)
+    assert not view.ready(7.0)
+    t, _, known = heard_from_msg(heard_to_msg(7.0, 1, link.known[1]))     # as the node hears it
+    view.add_heard(t, known)
+    assert view.ready(7.0)
+    for H in (1, 8):
+        assert view.others(7.0, H).tolist() == link.others(1, 7.0, H).tolist()
+        assert view.margins(7.0, H).tolist() == link.margins(1, 7.0, H).tolist()
+    ids, factors = view.taken(7.0)
+    assert ids.tolist() == link.taken(1)[0].tolist() == [4, 5, 6]
+    assert factors.tolist() == link.taken(1)[1].tolist()
+    # vehicle 0's intent is 5 s old, vehicle 2 never spoke (sent at 0 s: 7 s, under the cap)
+    assert view.margins(7.0, 1)[:, 0].tolist() == pytest.approx(
+        [params.vehicle.v_max * (5.0 + params.vehicle.dt), params.vehicle.v_max * (7.0 + params.vehicle.dt)])
+
+
 @pytest.mark.lockstep
 def test_in_real_time_the_team_view_waits_for_nobody_and_takes_the_newest_word():
     view = TeamView(k=0, n=3, route_discount=0.5, dt=0.5, planner=None, lost={2: 3.0}, realtime=True)
@@ -274,6 +339,9 @@ def test_a_real_time_fleet_flies_on_the_wall_clock_and_counts_each_vehicles_late
     (["--vehicles", "2", "--lose", "5@3"], "cannot lose vehicle 5"),
     (["--vehicles", "2", "--lose", "0@1", "--lose", "1@2"], "at least one must fly"),
     (["--vehicles", "2", "--lose", "1-3"], "--lose takes VEHICLE@TIME"),
+    (["--vehicles", "2", "--fleet-mode", "channel", "--channel", "unetstack"], "unknown channel preset 'unetstack'"),
+    (["--vehicles", "2", "--fleet-mode", "channel", "--mode", "realtime"], "flies lockstep only"),
+    (["--vehicles", "2", "--channel", "micromodem"], "--channel is the link of --fleet-mode channel"),
 ])
 def test_a_bad_fleet_mission_is_one_line_before_any_node_starts(tmp_path, extra, fragment):
     import subprocess
@@ -286,3 +354,86 @@ def test_a_bad_fleet_mission_is_one_line_before_any_node_starts(tmp_path, extra,
     assert run.returncode == 2 and fragment in run.stderr, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert not (tmp_path / "logs" / "pids.json").exists()
+
+
+@pytest.mark.lockstep
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_two_vehicle_lockstep_graph_mission_over_the_channel_equals_the_batch_channel_run(deterministic_params):
+    """Fleet mode channel (issue 38): each vehicle on its own belief, the others heard over a lossy
+    micromodem (himos_channel) - the graph flies what ``himos run --fleet-mode channel`` flies."""
+    from himos_sim.channel import parse_channel
+
+    budget, spec = 20.0, "micromodem:0.3"
+    world = load_map(resolve_map_path("easy_01"))
+    params = load_params(deterministic_params)
+    batch = run_fleet(world, [make_planner("himos") for _ in STARTS], STARTS, budget, 0, params, mode="channel",
+                      channel=parse_channel(spec))
+    graph = run_composed_fleet("easy_01", STARTS, budget, 0, planner="himos", params_file=deterministic_params,
+                               timeout=500, channel=spec)
+    assert graph["timeline"] == batch.timeline
+    for k, v in enumerate(batch.per_vehicle):
+        assert graph["trajectories"][k] == v["trajectory"], f"vehicle {k}"
+    assert graph["sampled"] == batch.sampled
+    assert math.isclose(graph["min_separation_m"], batch.min_separation_m, abs_tol=1e-6)
+    assert len(graph["trajectories"][0]) == int(budget / params.vehicle.dt) + 1
+    # the link did something: frames sent and lost, the same ones as in batch (its own seeded draws);
+    # 'delivered' is left out - batch stops after the last send, the node also merges what arrived by then
+    stats = graph["nodes"]["/himos_channel"].link.stats()
+    same = ("frames_sent", "bytes_sent", "receptions", "lost", "out_of_range", "dropped_from_queue")
+    assert {k: stats[k] for k in same} == {k: batch.channel[k] for k in same}
+    assert batch.channel["lost"] > 0 and batch.channel["frames_sent"] > batch.channel["lost"]
+    # an intent heard over the link reached a global planner's allocation (vehicle 0's second call
+    # carries vehicle 1's first intent; in 20 s vehicle 1 asks only before it has heard one)
+    gps = [n for name, n in graph["nodes"].items() if name.endswith("/global_planner")]
+    assert len(gps) == 2 and sum(gp.taken_requests for gp in gps) > 0, [gp.taken_requests for gp in gps]
+
+
+@pytest.mark.lockstep
+@pytest.mark.parametrize("node, params, fragment", [
+    ("channel", {"channel": "unetstack"}, "parameter 'channel': unknown channel preset 'unetstack'"),
+    ("channel", {}, "parameter 'channel' (the acoustic link's preset"),
+    ("channel", {"channel": "micromodem", "starts": [3.0, 3.0]}, "parameter 'starts' must be 3 finite numbers"),
+    ("local", {"channel": "micromodem", "mode": "realtime"}, "mode 'lockstep' (got 'realtime')"),
+    ("local", {"channel": "micromodem", "vehicles": [""], "vehicle_index": -1}, "it needs 'vehicles'"),
+])
+def test_a_bad_channel_parameter_stops_the_node_with_one_line(node, params, fragment):
+    from rclpy.parameter import Parameter
+
+    from himos_core.ros.common import ParameterError
+    from himos_planning.nodes.local_planner_node import LocalPlannerNode
+    from himos_sim.nodes.channel_node import ChannelNode
+
+    base = {"map": "easy_01", "vehicles": ["auv0", "auv1"],
+            **({"starts": [3.0, 3.0, 0.0, 3.0, 9.0, 0.0]} if node == "channel" else {"vehicle_index": 0})}
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ParameterError) as err:
+            (ChannelNode if node == "channel" else LocalPlannerNode)(
+                context=context, namespace=None if node == "channel" else "/auv0",
+                parameter_overrides=[Parameter(k, value=v) for k, v in {**base, **params}.items()])
+        assert fragment in str(err.value) and "\n" not in str(err.value), str(err.value)
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.lockstep
+def test_the_fleet_graph_over_a_channel_puts_the_link_in_the_belief_mappers_place():
+    graph = fleet_graph(planner="himos", map_path="easy_01", starts=STARTS, budget=10.0, seed=3,
+                        channel="micromodem:0.3")
+    by = {(s.namespace, s.name): s for s in graph}
+    assert ("", "belief_mapper") not in by
+    ch = by[("", "himos_channel")]
+    assert ch.executable == "himos_channel" and ch.params["channel"] == "micromodem:0.3" and ch.params["seed"] == 3
+    assert ch.params["starts"] == [v for s in STARTS for v in s]
+    assert by[("", "himos_sim")].params["wait_for_nodes"][0] == "himos_channel"
+    for ns in ("/auv0", "/auv1"):
+        lp, gp = by[(ns, "local_planner")], by[(ns, "global_planner")]
+        assert lp.params["channel"] == "micromodem:0.3"
+        for spec in (lp, gp):          # each vehicle's own belief: not remapped to the root
+            assert not any(src == T.BELIEF_STATE.rel for src, _ in spec.remaps)
+            assert ("himos/fleet/intent", "/himos/fleet/intent") in spec.remaps
+    with pytest.raises(ValueError, match="lockstep only"):
+        fleet_graph(planner="himos", map_path="easy_01", starts=STARTS, budget=10.0, seed=0,
+                    channel="micromodem", mode="realtime")

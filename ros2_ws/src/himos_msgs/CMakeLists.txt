@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BeliefState.msg"
   "msg/NodeState.msg"
   "msg/FleetIntent.msg"
+  "msg/FleetHeard.msg"
   "srv/PlanGlobal.srv"
   "action/Survey.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs

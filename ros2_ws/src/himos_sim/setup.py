@@ -24,6 +24,7 @@ setup(
             "himos = himos_sim.cli:main",
             "himos_sim_node = himos_sim.nodes.sim_node:main",
             "himos_fleet_sim_node = himos_sim.nodes.fleet_sim_node:main",
+            "himos_channel = himos_sim.nodes.channel_node:main",
         ],
     },
 )

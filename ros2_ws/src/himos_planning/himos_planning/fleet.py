@@ -7,6 +7,11 @@ the rest of its planned route at ``fleet.route_discount`` (it may re-plan before
 The vehicles share one visited set, as they share one belief: a region one vehicle reached is
 visited for all.  :func:`link_fleet` wires planners already reset for their missions; planners
 without an in-process global planner (With Prior's route, MCTS, Boustrophedon) fly on their own.
+
+Over an acoustic link (fleet mode ``channel``) a vehicle knows of the others only what it heard:
+each one's last :class:`KnownIntent`.  :func:`held_positions`, :func:`separation_margins` and
+:func:`taken_heard` turn those into what its planner reads, in batch (himos_sim/runner/fleet_link.py
+FleetLink) and in the node graph (:class:`ChannelView`) alike.
 """
 from __future__ import annotations
 
@@ -16,7 +21,13 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["Intent", "TeamStep", "TeamView", "parse_lost", "link_fleet", "predict_from", "predicted_positions", "taken_by_others", "taken_from"]
+__all__ = ["ChannelView", "Intent", "KnownIntent", "TeamStep", "TeamView", "held_positions", "parse_lost", "link_fleet",
+           "predict_from", "predicted_positions", "separation_margins", "taken_by_others", "taken_from", "taken_heard"]
+
+INTENT_PERIOD = 4.0      # s between two intents with an unchanged directive (a position refresh: 2 micromodem frames)
+# s: an intent older than two periods means the link is down; a wider disk says nothing more, and the
+# planner's other rule (never closer than now) already holds it off
+MARGIN_AGE_CAP = 2 * INTENT_PERIOD
 
 
 def taken_by_others(planners: Sequence, k: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
@@ -37,6 +48,40 @@ def taken_from(directives: Sequence, k: int, route_discount: float) -> tuple[np.
         ids += rest.tolist()
         factors += [float(route_discount)] * rest.size
     return np.asarray(ids, dtype=np.int64), np.asarray(factors, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class KnownIntent:
+    """Another vehicle's intent as last heard over the link: what :func:`taken_from` reads
+    (``exhausted``, ``v_next_id``, ``route_ids``), where it was (``xy``) and when it said so (``sent_t``)."""
+
+    exhausted: bool
+    v_next_id: int
+    route_ids: np.ndarray
+    xy: np.ndarray
+    sent_t: float
+
+
+def held_positions(known: dict, horizon: int) -> np.ndarray:
+    """The others' last heard positions, held over the horizon (n x H x 2, by vehicle index):
+    over a link a vehicle has no plan of theirs, only where each said it was."""
+    rows = [np.repeat(known[j].xy[None, :], horizon, axis=0) for j in sorted(known)]
+    return np.stack(rows) if rows else np.zeros((0, horizon, 2))
+
+
+def separation_margins(known: dict, t: float, horizon: int, v_max: float, dt: float, n_exec: int) -> np.ndarray:
+    """Metres added to d_sep around each other vehicle's held position (n x H, the order of
+    :func:`held_positions`): where it could have flown at ``v_max`` since its intent was sent (the
+    age capped at :data:`MARGIN_AGE_CAP`), until this vehicle's next plan (``n_exec`` steps) - the
+    disk its true position is in."""
+    steps = np.minimum(np.arange(1, horizon + 1), n_exec) * dt
+    rows = [v_max * (min(max(t - known[j].sent_t, 0.0), MARGIN_AGE_CAP) + steps) for j in sorted(known)]
+    return np.stack(rows) if rows else np.zeros((0, horizon))
+
+
+def taken_heard(known: dict, k: int, n: int, route_discount: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`taken_from` of the intents vehicle ``k`` has heard (``known``: vehicle -> KnownIntent)."""
+    return taken_from([known.get(j) for j in range(n)], k, route_discount)
 
 
 def predicted_positions(planner, t: float, horizon: int, dt: float, pose) -> np.ndarray:
@@ -125,6 +170,21 @@ def intent_of(planner, vehicle: int, t: float, new_visits=()) -> Intent:
     plan_t, plan_xy = (None, None) if not plans else \
         (float(plans[-1][0]), np.asarray(plans[-1][1].x, dtype=float)[:, :2].copy())
     return Intent(vehicle, float(t), getattr(planner, "directive", None), plan_t, plan_xy, tuple(new_visits))
+
+
+def _give(planner, service, others, taken, margins=None) -> bool:
+    """Wire a node's view into a planner: ``others`` (and ``margins``, where the planner takes
+    them), and ``taken`` to its allocating global layer (``service``: the node's client of the
+    global planner service, else the planner's in-process one); True if there is one."""
+    if hasattr(planner, "others"):
+        planner.others = others
+        if margins is not None and hasattr(planner, "separation_margin"):
+            planner.separation_margin = margins
+    gp = service if service is not None else getattr(getattr(planner, "backend", None), "global_planner", None)
+    if gp is None or not hasattr(gp, "taken"):
+        return False
+    gp.taken = taken
+    return True
 
 
 class TeamView:
@@ -249,15 +309,64 @@ class TeamView:
         the others' intents (``t_of_step()``: the step being planned; ``service``: the local
         planner node's client of the global planner service, whose requests then carry them).
         Call after the planner's ``reset``; True if the planner allocates."""
-        p = self.planner
-        if hasattr(p, "others"):
-            p.others = self.others
-        gp = service if service is not None else getattr(getattr(p, "backend", None), "global_planner", None)
-        if gp is None or not hasattr(gp, "taken"):
+        if not _give(self.planner, service, self.others, lambda: self.taken(t_of_step())):
             return False
-        gp.taken = lambda: self.taken(t_of_step())
-        p.visits = self.visits
+        self.planner.visits = self.visits
         return True
+
+
+class ChannelView:
+    """One vehicle's view of the rest of the fleet over the acoustic link (fleet mode ``channel``)
+    in the node graph: what himos_channel says this vehicle heard by each step (the FleetHeard
+    message), arranged so that its planner sees exactly what FleetLink.link gives it in batch -
+    the others' held positions, the separation margins of their age and the regions their heard
+    directives take.  Nothing else of the others reaches it (no intents, no odometry: only the
+    link), and its visited set is its own (the planner's).
+
+    In batch every planner of step t reads the link as it stands once the frames due by t are
+    merged, and nothing changes it until every vehicle has planned t; so one vehicle's step needs
+    only its own heard message of t (:meth:`ready`), whatever the others are doing."""
+
+    def __init__(self, k: int, n: int, route_discount: float, dt: float, v_max: float, n_exec: int, planner) -> None:
+        self.k, self.n, self.route_discount, self.dt = k, n, float(route_discount), float(dt)
+        self.v_max, self.n_exec = float(v_max), int(n_exec)
+        self.planner = planner
+        self.heard: dict[float, dict] = {}       # step stamp -> {vehicle: KnownIntent}
+
+    def add_heard(self, t: float, known: dict) -> None:
+        self.heard[round(t, 9)] = dict(known)
+        TeamView._prune(self.heard)
+
+    def ready(self, t: float) -> bool:
+        """What this vehicle heard by step ``t`` has arrived."""
+        return round(t, 9) in self.heard
+
+    def known(self, t: float) -> dict:
+        return self.heard[round(t, 9)]
+
+    @property
+    def visits(self) -> list:
+        """The vehicle's own visited list: over a link nobody shares one."""
+        return getattr(self.planner, "visits", [])
+
+    def catch_up(self, t: float) -> None:
+        """Nothing to take in before step ``t``: the others' visits do not cross the link."""
+
+    def others(self, t: float, horizon: int) -> np.ndarray:
+        return held_positions(self.known(t), horizon)
+
+    def margins(self, t: float, horizon: int) -> np.ndarray:
+        return separation_margins(self.known(t), t, horizon, self.v_max, self.dt, self.n_exec)
+
+    def taken(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return taken_heard(self.known(t), self.k, self.n, self.route_discount)
+
+    def link(self, t_of_step, service=None) -> bool:
+        """Give the planner the link's view as FleetLink.link does in batch (``t_of_step()``: the
+        step being planned; ``service``: the local planner node's client of the global planner
+        service, whose requests then carry the taken regions).  Call after the planner's
+        ``reset``; True if the planner allocates."""
+        return _give(self.planner, service, self.others, lambda: self.taken(t_of_step()), self.margins)
 
 
 class TeamStep:

@@ -104,6 +104,12 @@ def add_subcommand(sub) -> None:
                    help="a fleet's start poses, one per vehicle")
     p.add_argument("--lose", action="append", default=[], metavar="K@T",
                    help="a fleet: vehicle K is lost at mission time T [s] - its nodes are killed then (repeatable)")
+    p.add_argument("--fleet-mode", default="shared", choices=("shared", "channel"),
+                   help="a fleet: one shared belief with allocation (default), or a belief per vehicle and an "
+                        "acoustic link between them (--channel; lockstep only), as `himos run --fleet-mode`")
+    p.add_argument("--channel", default=None, metavar="PRESET[:LOSS]",
+                   help="with --fleet-mode channel: the acoustic link (ideal, micromodem - the default; "
+                        "micromodem:0.3 = 30 %% frame loss)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the mission from the bag (needs --bag)")
     p.add_argument("--serve", action="store_true", help="serve the himos_msgs/action/Survey action on "
                    "<namespace>/himos/survey: each goal (budget, start, area) is a mission of these settings")
@@ -119,7 +125,7 @@ def main(args: argparse.Namespace) -> int:
     if args.plot and (args.serve or not args.bag):
         print("himos mission: --plot draws from the bag; give --bag (and no --serve)", file=sys.stderr)
         return 2
-    fleet = args.vehicles != 1 or args.starts is not None or bool(args.lose)
+    fleet = args.vehicles != 1 or args.starts is not None or bool(args.lose) or args.fleet_mode != "shared"
     if fleet and (args.serve or args.plot):
         print("himos mission: a fleet (--vehicles/--starts) flies one mission, without --serve or --plot yet; "
               "`himos run --vehicles N --plot` draws the batch twin", file=sys.stderr)
@@ -130,6 +136,9 @@ def main(args: argparse.Namespace) -> int:
         from himos_planning.fleet import parse_lost
 
         lose = parse_lost(args.lose)
+        if args.channel is not None and args.fleet_mode != "channel":
+            raise ValueError("--channel is the link of --fleet-mode channel")
+        channel = (args.channel or "micromodem") if args.fleet_mode == "channel" else ""
     except ValueError as exc:
         print(f"himos mission: {exc}", file=sys.stderr)
         return 2
@@ -138,7 +147,7 @@ def main(args: argparse.Namespace) -> int:
                        seed=args.seed,
                        mode=args.mode, params_file=args.params or "", bag=str(args.bag) if args.bag else None,
                        log_dir=args.log_dir, timeout=args.timeout, overrides=overrides, namespace=args.namespace,
-                       vehicles=args.vehicles, starts=args.starts, lose=lose)
+                       vehicles=args.vehicles, starts=args.starts, lose=lose, channel=channel)
     if args.serve:
         return serve(spec, Path(args.bag or "out/survey"), stop, rviz=args.rviz)
     try:

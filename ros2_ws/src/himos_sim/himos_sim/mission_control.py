@@ -43,8 +43,8 @@ from himos_sim.mission_graph import graph_namespace, mission_graph
 RESTARTABLE = {"global_planner"}
 MAX_RESTARTS = 3
 FOLLOWER = "himos_mission"   # the launcher's own node, which follows the mission status
-STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_sim_node", "himos_fleet_sim_node",
-              "himos_recorder")
+STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_channel", "himos_sim_node",
+              "himos_fleet_sim_node", "himos_recorder")
 FEEDBACK_PERIOD = 1.0        # s of wall time between two feedback reports
 POLL = 0.2                   # s between two looks at the mission
 
@@ -95,6 +95,7 @@ class MissionSpec:
     vehicles: int = 1               # a fleet (issue 38): N vehicles under /auv0 .. /auv{N-1}
     starts: list | None = None      # a fleet's start poses (None: the map's corners)
     lose: dict = field(default_factory=dict)   # a fleet: vehicle -> mission time it is lost (its nodes killed)
+    channel: str = ""               # a fleet over an acoustic link (fleet mode channel): its preset, micromodem:0.3
 
     @property
     def logs(self) -> Path:
@@ -180,7 +181,7 @@ def prepare(spec: MissionSpec):
         if not (x0 <= start[0] <= x1 and y0 <= start[1] <= y1):
             raise ValueError(f"start ({start[0]:g}, {start[1]:g}) lies outside the "
                              f"{'area' if spec.area else 'map'} [{x0:g}, {y0:g}, {x1:g}, {y1:g}]")
-    if spec.vehicles != 1 or spec.starts or spec.lose:
+    if spec.vehicles != 1 or spec.starts or spec.lose or spec.channel:
         return world, None, _fleet(spec, world, map_path)
     graph = mission_graph(planner=spec.planner, map_path=str(map_path), start=start, budget=float(spec.budget),
                           seed=int(spec.seed), mode=spec.mode, params_file=spec.params_file or "",
@@ -215,10 +216,17 @@ def _fleet(spec: MissionSpec, world, map_path):
         raise ValueError(f"cannot lose vehicle {max(spec.lose)}: the fleet has vehicles 0..{n - 1}")
     if len(spec.lose) == n:
         raise ValueError("--lose loses every vehicle: at least one must fly")
+    if spec.channel:
+        from himos_sim.channel import parse_channel
+
+        parse_channel(spec.channel)             # an unknown preset: one line, before any node starts
+        if spec.mode != "lockstep":
+            raise ValueError(f"--fleet-mode channel flies lockstep only (the channel's link runs on mission time), "
+                             f"not --mode {spec.mode}")
     return fleet_graph(planner=spec.planner, map_path=str(map_path), starts=starts, budget=float(spec.budget),
                        seed=int(spec.seed), params_file=spec.params_file or "",
                        bag=str(spec.bag) if spec.bag else None, extra_waits=[FOLLOWER], overrides=spec.overrides,
-                       lose=spec.lose, mode=spec.mode)
+                       lose=spec.lose, mode=spec.mode, channel=spec.channel)
 
 
 def _label(node) -> str:

@@ -99,9 +99,9 @@ def fleet_namespaces(n: int) -> list[str]:
 
 def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int, params_file: str = "",
                 bag: str | None = None, extra_waits=(), overrides: dict | None = None,
-                lose: dict | None = None, mode: str = "lockstep") -> list[NodeSpec]:
+                lose: dict | None = None, mode: str = "lockstep", channel: str = "") -> list[NodeSpec]:
     """The nodes of a fleet mission (issue 38), in start order: the fleet's simulator and the one
-    belief mapper at the root, then for each vehicle (``/auv0``, ``/auv1``, ...) its global
+    belief mapper at the root (with ``channel``, himos_channel in its place), then for each vehicle (``/auv0``, ``/auv1``, ...) its global
     planner (planners in :data:`GLOBAL_SERVICE_PLANNERS`) and local planner.  ``mode``: lockstep
     (equals ``himos run --vehicles N``) or realtime (every vehicle on the wall clock, planning ahead;
     TeamView then waits for nobody).
@@ -111,33 +111,52 @@ def fleet_graph(*, planner: str, map_path: str, starts, budget: float, seed: int
     ``auvK/<node>`` (himos_core/ros/lockstep.py ``fleet_member``).  ``lose`` ({vehicle: time}, the
     scenario of ``himos run --lose``) goes to the simulator, the belief mapper and every local
     planner, so each knows from when a vehicle plans and senses no more; the launcher kills the lost
-    vehicle's nodes then."""
+    vehicle's nodes then.
+
+    ``channel`` (a preset, ``micromodem:0.3``; lockstep only): the fleet over an acoustic link, the
+    graph of ``himos run --fleet-mode channel``.  There is no one belief: himos_channel
+    (himos_sim/nodes/channel_node.py) fuses each vehicle's own sensors into its own belief and
+    carries the evidence and intents between them, and publishes each vehicle's merged belief, its
+    grids and what it heard under its namespace; the vehicles' nodes keep their own belief topic
+    (no remapping to the root) and their local planners hear the others only through the link."""
+    if channel and mode != "lockstep":
+        raise ValueError(f"a fleet over an acoustic link (channel {channel}) flies lockstep only, not {mode}")
     names = fleet_namespaces(len(starts))
     common = {"map": str(map_path), "params_file": str(params_file or ""), "use_sim_time": mode == "lockstep",
               **(overrides or {})}
     if lose:
         common["lose"] = [f"{int(k)}@{float(t)!r}" for k, t in sorted(lose.items())]
     service = planner in GLOBAL_SERVICE_PLANNERS
-    mapper = NodeSpec("belief_mapper", "himos_planning", "belief_mapper", {**common, "vehicles": names})
+    flat_starts = [float(v) for s in starts for v in s]
+    if channel:
+        mapper = NodeSpec("himos_channel", "himos_sim", "himos_channel",
+                          {**common, "vehicles": names, "starts": flat_starts, "seed": int(seed),
+                           "channel": str(channel)})
+        remaps = tuple(r for r in _FLEET_REMAPS if r[0] != T.BELIEF_STATE.rel)   # each vehicle's belief is its own
+    else:
+        mapper = NodeSpec("belief_mapper", "himos_planning", "belief_mapper", {**common, "vehicles": names})
+        remaps = _FLEET_REMAPS
     vehicles: list[NodeSpec] = []
-    waits = ["belief_mapper", *extra_waits]
+    waits = [mapper.name, *extra_waits]
     recorder = []
     if bag:
         recorder = [NodeSpec("himos_recorder", "himos_planning", "himos_recorder",
-                             {**common, "bag": str(bag), "planner": planner, "vehicles": names})]
+                             {**common, "bag": str(bag), "planner": planner, "vehicles": names,
+                              **({"own_beliefs": True} if channel else {})})]
     for k, ns in enumerate(names):
         if service:
             vehicles.append(NodeSpec("global_planner", "himos_planning", "global_planner",
                                      {**common, "seed": int(seed), "vehicle_index": k},
-                                     namespace="/" + ns, remaps=_FLEET_REMAPS))
+                                     namespace="/" + ns, remaps=remaps))
             waits.append(f"{ns}/global_planner")
         vehicles.append(NodeSpec("local_planner", "himos_planning", "local_planner",
                                  {**common, "planner": planner, "budget": float(budget), "seed": int(seed),
-                                  "mode": mode, "vehicles": names, "vehicle_index": k},
-                                 namespace="/" + ns, remaps=_FLEET_REMAPS))
+                                  "mode": mode, "vehicles": names, "vehicle_index": k,
+                                  **({"channel": str(channel)} if channel else {})},
+                                 namespace="/" + ns, remaps=remaps))
         waits.append(f"{ns}/local_planner")
     sim = NodeSpec(SIM_NODE, "himos_sim", "himos_fleet_sim_node",
-                   {**common, "vehicles": names, "starts": [float(v) for s in starts for v in s],
+                   {**common, "vehicles": names, "starts": flat_starts,
                     "budget": float(budget), "seed": int(seed), "mode": mode,
                     "wait_for_nodes": waits + [n.name for n in recorder]})
     return [*recorder, sim, mapper, *vehicles]

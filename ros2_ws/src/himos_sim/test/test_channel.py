@@ -166,3 +166,31 @@ def test_the_cli_refuses_an_unknown_channel_and_a_channel_without_its_mode_in_on
     assert himos(base + ["--channel", "ideal"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--channel is the link of --fleet-mode channel" in err[0]
+
+
+def test_an_intent_goes_on_the_link_when_what_it_says_changes_not_when_it_is_reissued():
+    """FleetLink keys an intent by its content (exhausted, v_next, route), as the node graph must:
+    an identical directive re-issued within INTENT_PERIOD takes no airtime; a changed one does."""
+    from himos_sim.runner.fleet_link import INTENT_PERIOD, FleetLink
+
+    world = load_map(suite_map_path("paper_tune_hard_01"))
+    link = FleetLink(preset("ideal"), 0, 2, world.grid, P.belief, [(3.0, 3.0, 0.0), (20.0, 3.0, 0.0)],
+                     P.fleet.route_discount, P.vehicle.dt, P.vehicle.v_max, P.local_planner.n_exec)
+
+    def directive(v_next, route):
+        return type("D", (), {"exhausted": False, "v_next_id": v_next, "route_ids": np.array(route)})()
+
+    def sent(t, d):
+        before = link.frames_sent
+        link.queue_intent(0, t, d, np.array([3.0, 3.0, 0.0]))
+        link.transmit(t, [(3.0, 3.0, 0.0), (20.0, 3.0, 0.0)], [True, True])
+        return link.frames_sent - before
+
+    assert sent(0.0, directive(4, [5, 6])) == 1
+    assert sent(0.5, directive(4, [5, 6])) == 0                  # a new object, the same intent
+    assert sent(1.0, directive(4, [5, 7])) == 1                  # the route changed
+    assert sent(1.5, directive(4, [5, 7])) == 0
+    assert sent(1.0 + INTENT_PERIOD, directive(4, [5, 7])) == 1  # the position refresh
+    assert sent(5.5, None) == 0                                  # no directive: nothing to say
+    link.deliver(5.5)
+    assert link.known[1][0].route_ids.tolist() == [5, 7] and link.known[1][0].sent_t == 1.0 + INTENT_PERIOD

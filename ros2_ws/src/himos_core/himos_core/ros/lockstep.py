@@ -98,12 +98,13 @@ class GraphMember:
 
 def fleet_member(node) -> tuple[str, object]:
     """The graph name of a node of one vehicle of a fleet (issue 38), ``auv0/local_planner``, and
-    the function that names a topic as the fleet's simulator sees it: the fleet's shared topics
-    (:data:`himos_core.ros.topics.FLEET_SHARED`, remapped to the root by mission_graph.py) by
-    their root name, the vehicle's own under its namespace."""
+    the function that names a topic as the fleet's simulator sees it: the vehicle's own under its
+    namespace, the fleet's shared ones (:data:`himos_core.ros.topics.FLEET_SHARED`) where the node's
+    remappings take them - the root (mission_graph.py), or, for the belief of a fleet over an
+    acoustic link, which is each vehicle's own, the vehicle's namespace."""
     ns = node.get_namespace()
     return f"{ns.strip('/')}/{node.get_name()}", \
-        (lambda topic: topic.name if topic.name in T.FLEET_SHARED else topic.under(ns))
+        (lambda topic: node.resolve_topic_name(topic.rel) if topic.name in T.FLEET_SHARED else topic.under(ns))
 
 
 def start_blockers(states: dict[str, NodeState], wait_for, own_subscribes, own_matched: dict[str, int],

@@ -131,6 +131,9 @@ GRAPH_STATE = Topic("/himos/graph/state", "himos_msgs/msg/NodeState", "graph", r
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "diagnostics")
 # A fleet (issue 38): every vehicle's intent after each step, for the others' allocation and separation.
 FLEET_INTENT = Topic("/himos/fleet/intent", "himos_msgs/msg/FleetIntent", "reliable")
+# A fleet over an acoustic link (fleet mode channel): what each vehicle has heard of the others by each
+# step, under the vehicle's namespace (/auv0/himos/fleet/heard), from himos_channel.
+FLEET_HEARD = Topic("/himos/fleet/heard", "himos_msgs/msg/FleetHeard", "latest")
 
 PLAN_GLOBAL = Service("/himos/plan_global", "himos_msgs/srv/PlanGlobal")
 # The mission action of `himos mission --serve` (himos_sim/mission_control.py).
@@ -138,12 +141,15 @@ SURVEY = Service("/himos/survey", "himos_msgs/action/Survey")
 
 TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, TF, TF_STATIC, CMD_VEL, OBS_FLS, OBS_FLC, DLC, MISSION_STATUS, TRUTH_SUBSTRATE,
                              TRUTH_CORAL, BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
-                             GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE, DIAGNOSTICS, FLEET_INTENT)
+                             GLOBAL_DIRECTIVE, LOCAL_PLAN, LOCAL_PATH, MARKERS, GRAPH_STATE, DIAGNOSTICS, FLEET_INTENT,
+                             FLEET_HEARD)
 BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 TRUTH_TOPICS = (TRUTH_SUBSTRATE, TRUTH_CORAL)
 #: A fleet's topics at its root, one for the whole fleet (the simulator's clock, TF and team status,
 #: the one belief and its grids, the handshake, the intents); every other topic is per vehicle,
 #: under /auv0, /auv1, ...  The vehicles' nodes reach the root ones through remappings (mission_graph.py).
+#: Over an acoustic link (fleet mode channel) there is no one belief: each vehicle's belief and its
+#: grids are its own, under its namespace (the remapping is left out; lockstep.fleet_member resolves it).
 FLEET_SHARED = frozenset(t.name for t in (CLOCK, TF, TF_STATIC, MISSION_STATUS, TRUTH_SUBSTRATE, TRUTH_CORAL,
                                           BELIEF_SUBSTRATE, BELIEF_CORAL, BELIEF_ENTROPY, BELIEF_STATE,
                                           GRAPH_STATE, DIAGNOSTICS, FLEET_INTENT))

@@ -15,6 +15,7 @@ Such a plan is marked ``degraded``.  Without a deadline (batch, lockstep) nothin
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -34,7 +35,10 @@ MIN_SOLVE_S = 0.05
 SOLVED, FALLBACK_SHIFTED, FALLBACK_STRAIGHT, ACCEPTABLE, FALLBACK_TOUR = 0, 1, 2, 3, 4  # = himos_msgs/LocalPlan STATUS_*
 
 
-_NLP_CACHE: dict[tuple, LocalNlp] = {}
+# One cache per thread: an NLP holds its solve's state (the objective its callbacks read, IPOPT's
+# work memory), so two planners solving at once in one process - the vehicles of a composed fleet
+# graph over a link, which plan a step concurrently - must not share one (they crashed CasADi).
+_NLP_CACHE = threading.local()
 
 
 @dataclass
@@ -80,15 +84,19 @@ class LocalPlanner:
     def nlp(self, horizon: int, n_others: int = 0) -> LocalNlp:
         """The NLP for a horizon length, built on first use and cached (one per shape).
 
-        The cache is per process, keyed by everything the NLP is built from (horizon, local
-        planner and vehicle parameters, map extent): building one costs ~0.15 s and a mission
-        with H in [8, 60] uses ~40 shapes, so a batch worker flying many missions builds them
-        once.  A solve keeps no state between calls (nlp.py), so reuse does not change results.
+        The cache is per thread (of a process), keyed by everything the NLP is built from
+        (horizon, local planner and vehicle parameters, map extent): building one costs ~0.15 s
+        and a mission with H in [8, 60] uses ~40 shapes, so a batch worker flying many missions
+        builds them once.  A solve keeps no state between calls (nlp.py), so reuse does not
+        change results; but one NLP solves one problem at a time, hence a cache per thread.
         """
+        cache = getattr(_NLP_CACHE, "by_key", None)
+        if cache is None:
+            cache = _NLP_CACHE.by_key = {}
         key = (horizon, self.params.local_planner, self.params.vehicle, tuple(self.grid.extent), int(n_others))
-        if key not in _NLP_CACHE:
-            _NLP_CACHE[key] = LocalNlp(horizon, self.params, self.grid.extent, n_others=n_others)
-        return _NLP_CACHE[key]
+        if key not in cache:
+            cache[key] = LocalNlp(horizon, self.params, self.grid.extent, n_others=n_others)
+        return cache[key]
 
     def horizon_for(self, t_local_remaining: float) -> int:
         """H = floor(T_local / dt), clamped to [h_min, h_max] (parameter file)."""

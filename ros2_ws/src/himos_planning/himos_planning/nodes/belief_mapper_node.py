@@ -49,14 +49,24 @@ from himos_planning.nodes.convert import belief_to_msg
 
 
 class BeliefMapperNode(HimosNode):
-    def __init__(self, **kwargs):
-        super().__init__("belief_mapper", **kwargs)
+    """The fleet's (or the lone vehicle's) one belief (module docstring).  What an update needs,
+    how a complete one is fused and published, and how a resend is answered are hooks
+    (:meth:`_setup`, :meth:`_outputs`, :meth:`_extra_needs`, :meth:`_needed`, :meth:`_fuse`,
+    :meth:`_answer_resend`, :meth:`_grid_outputs`),
+    so that himos_sim's channel node (the fleet over an acoustic link) fuses each vehicle's own
+    sensors with this node's machinery: the same parsing, resend handling and lockstep answers."""
+
+    #: the parameter file's sections the node declares
+    SECTIONS = ("world", "vehicle", "sensors", "belief")
+
+    def __init__(self, node_name: str = "belief_mapper", **kwargs):
+        super().__init__(node_name, **kwargs)
         self.declare_parameter("map", "easy_01")
         self.declare_parameter("params_file", "")
         self.declare_parameter("grid_period", 5.0)
         self.declare_parameter("vehicles", [""])
         self.declare_parameter("lose", [""])
-        self.params = declare_params(self, ("world", "vehicle", "sensors", "belief"))
+        self.params = declare_params(self, self.SECTIONS)
         # Only the map's geometry is used: the mapper never sees the ground truth.
         self.grid = load_map(resolve_map_path(self.get_parameter("map").value)).grid
         self.grid_period = float(self.get_parameter("grid_period").value)
@@ -68,13 +78,10 @@ class BeliefMapperNode(HimosNode):
         self.rejected = 0
         self.updates = 0
 
-        self.pub_state = self.create_publisher(BeliefState, T.BELIEF_STATE.rel, LATEST)
-        self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.rel, LATEST)
-        self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.rel, LATEST)
-        self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.rel, LATEST)
         # A fleet (issue 38): every vehicle's sensors, under its namespace, fused into the one belief
         # in the batch runner's order - vehicle 0's FLS, FLC, DLC, then vehicle 1's, ...
         fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
+        self.fleet = fleet
         self.vehicles = len(fleet) or 1
         try:
             self.lost = parse_lost(self.get_parameter("lose").value, self.vehicles)
@@ -88,9 +95,9 @@ class BeliefMapperNode(HimosNode):
             self.create_subscription(DlcSample, name(T.DLC), lambda m, v=v: self.on_dlc(m, v), RELIABLE)
             needs += [T.OBS_FLS.name, T.OBS_FLC.name, T.DLC.name] if ns is None else \
                 [T.OBS_FLS.under(ns), T.OBS_FLC.under(ns), T.DLC.under(ns)]
-        self.graph = GraphMember(self, needs,
-                                 {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
-                                  T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy})
+        self._setup()
+        writers = self._outputs()
+        self.graph = GraphMember(self, needs + self._extra_needs(), writers)
         self.fused_t: float | None = None
         self.dropped = 0
         self._first_part_at: dict[float, float] = {}   # stamp -> wall time its first part arrived
@@ -99,8 +106,49 @@ class BeliefMapperNode(HimosNode):
         self.publish_grids(0.0)
         self.diagnostics = NodeDiagnostics(self, self.health)
 
+    # -- the hooks (class docstring) -----------------------------------------------------------
+    def _setup(self) -> None:
+        """Called once the map, the parameters and the fleet are known, before the outputs (nothing here)."""
+
+    def _outputs(self) -> dict:
+        """Create the publishers; the writers the lockstep handshake counts, by topic name."""
+        self.pub_state = self.create_publisher(BeliefState, T.BELIEF_STATE.rel, LATEST)
+        self.pub_sub = self.create_publisher(OccupancyGrid, T.BELIEF_SUBSTRATE.rel, LATEST)
+        self.pub_coral = self.create_publisher(OccupancyGrid, T.BELIEF_CORAL.rel, LATEST)
+        self.pub_entropy = self.create_publisher(OccupancyGrid, T.BELIEF_ENTROPY.rel, LATEST)
+        return {T.BELIEF_STATE.name: self.pub_state, T.BELIEF_SUBSTRATE.name: self.pub_sub,
+                T.BELIEF_CORAL.name: self.pub_coral, T.BELIEF_ENTROPY.name: self.pub_entropy}
+
+    def _extra_needs(self) -> list[str]:
+        """Topics the node needs besides the vehicles' sensors (none)."""
+        return []
+
+    def _needed(self, t: float) -> set:
+        """The parts the update at ``t`` is complete with: every sensing vehicle's FLS, FLC, DLC."""
+        return {(v, s) for v in self.sensing(t) for s in ("fls", "flc", "dlc")}
+
+    def _fuse(self, t: float, parts: dict) -> None:
+        """Fuse a complete update into the one belief, vehicle by vehicle (FLS, FLC, DLC: the batch
+        runner's order), and publish it."""
+        b = self.belief
+        for v in self.sensing(t):
+            fls, flc, dlc = parts[(v, "fls")], parts[(v, "flc")], parts[(v, "dlc")]
+            b.update_fls(fls.cells, fls.outcomes, fls.distances)
+            b.update_flc(flc.cells, flc.outcomes, flc.distances)
+            b.update_dlc(dlc.cells, dlc.targets)
+        b.t = t
+        self.pub_state.publish(belief_to_msg(b))
+
+    def _answer_resend(self, t: float) -> None:
+        """The update at ``t`` (the last fused) came again: publish its belief again."""
+        self.pub_state.publish(belief_to_msg(self.belief))
+
+    def _grid_outputs(self) -> list:
+        """(belief, (substrate, coral, entropy publishers)) of every belief drawn as grids."""
+        return [(self.belief, (self.pub_sub, self.pub_coral, self.pub_entropy))]
+
     def health(self) -> Health:
-        h = Health("belief_mapper")
+        h = Health(self.get_name())
         h.value("updates", self.updates)
         h.value("t", float(self.fused_t) if self.fused_t is not None else "n/a")
         h.value("last_update_lag_s", self.last_lag if self.last_lag is not None else "n/a")
@@ -148,13 +196,13 @@ class BeliefMapperNode(HimosNode):
         if self.fused_t is None or t > self.fused_t:
             return False
         if t == self.fused_t and part == "dlc" and vehicle == self.sensing(t)[-1]:
-            self.pub_state.publish(belief_to_msg(self.belief))
+            self._answer_resend(t)
             self.graph.answered(t)
         return True
 
     def _try_fuse(self, t: float) -> None:
         parts = self._pending.get(t, {})
-        if not {(v, s) for v in self.sensing(t) for s in ("fls", "flc", "dlc")} <= set(parts):
+        if not self._needed(t) <= set(parts):
             return
         del self._pending[t]
         for stale in [s for s in self._pending if s < t]:  # an incomplete older update is lost
@@ -162,16 +210,9 @@ class BeliefMapperNode(HimosNode):
             del self._pending[stale]
             self.dropped += 1
             self._problems.add()
-        b = self.belief
-        for v in self.sensing(t):
-            fls, flc, dlc = parts[(v, "fls")], parts[(v, "flc")], parts[(v, "dlc")]
-            b.update_fls(fls.cells, fls.outcomes, fls.distances)
-            b.update_flc(flc.cells, flc.outcomes, flc.distances)
-            b.update_dlc(dlc.cells, dlc.targets)
-        b.t = t
+        self._fuse(t, parts)
         self.fused_t = t
         self.updates += 1
-        self.pub_state.publish(belief_to_msg(b))
         arrived = self._first_part_at.pop(t, None)
         for stale in [s for s in self._first_part_at if s < t]:
             del self._first_part_at[stale]
@@ -184,13 +225,13 @@ class BeliefMapperNode(HimosNode):
 
     def publish_grids(self, t: float) -> None:
         stamp = to_time(t)
-        b = self.belief
-        p_c = b.target_prob()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bits = -(p_c * np.log2(np.where(p_c > 0, p_c, 1)) + (1 - p_c) * np.log2(np.where(p_c < 1, 1 - p_c, 1)))
-        self.pub_sub.publish(occupancy_grid(self.grid, occupancy_values(b.substrate_prob()), stamp))
-        self.pub_coral.publish(occupancy_grid(self.grid, occupancy_values(p_c), stamp))
-        self.pub_entropy.publish(occupancy_grid(self.grid, occupancy_values(bits), stamp))
+        for b, (pub_sub, pub_coral, pub_entropy) in self._grid_outputs():
+            p_c = b.target_prob()
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bits = -(p_c * np.log2(np.where(p_c > 0, p_c, 1)) + (1 - p_c) * np.log2(np.where(p_c < 1, 1 - p_c, 1)))
+            pub_sub.publish(occupancy_grid(self.grid, occupancy_values(b.substrate_prob()), stamp))
+            pub_coral.publish(occupancy_grid(self.grid, occupancy_values(p_c), stamp))
+            pub_entropy.publish(occupancy_grid(self.grid, occupancy_values(bits), stamp))
         self._next_grid_t = t + self.grid_period
 
 

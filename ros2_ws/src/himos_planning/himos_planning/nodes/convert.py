@@ -18,9 +18,9 @@ from himos_core.ros.convert import (FRAME, MessageError, as_array, from_array, f
                                     map_info, to_pose, to_time)
 from himos_core.sensors import flc_model, fls_model
 from himos_core.world.grid import GridSpec
-from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, GlobalSolveStats, LocalPlan
+from himos_msgs.msg import BeliefState, FleetHeard, FleetIntent, GlobalDirective, GlobalSolveStats, LocalPlan
 from himos_planning.belief import Belief
-from himos_planning.fleet import Intent
+from himos_planning.fleet import Intent, KnownIntent
 
 LEVELS = {"macro": GlobalDirective.LEVEL_MACRO, "micro": GlobalDirective.LEVEL_MICRO}
 LEVEL_NAMES = {v: k for k, v in LEVELS.items()}
@@ -179,3 +179,51 @@ def intent_from_msg(msg: FleetIntent) -> Intent:
                            f"{len(msg.new_visit_positions)} positions")
     visits = tuple((int(i), np.array([p.x, p.y], dtype=float)) for i, p in zip(msg.new_visit_ids, msg.new_visit_positions))
     return Intent(int(msg.vehicle), t, d, plan_t, plan_xy, visits)
+
+
+def heard_to_msg(t: float, receiver: int, known: dict) -> FleetHeard:
+    """What vehicle ``receiver`` has heard by step ``t`` (``known``: vehicle -> :class:`KnownIntent`,
+    FleetLink.known[receiver]) as himos_msgs/FleetHeard (float64 positions and times: lossless)."""
+    msg = FleetHeard()
+    msg.header.stamp = to_time(t)
+    msg.header.frame_id = FRAME
+    msg.receiver = int(receiver)
+    order = sorted(known)
+    msg.vehicle = [int(j) for j in order]
+    msg.sent_t = [float(known[j].sent_t) for j in order]
+    msg.exhausted = [bool(known[j].exhausted) for j in order]
+    msg.v_next_id = [int(known[j].v_next_id) for j in order]
+    msg.x = [float(known[j].xy[0]) for j in order]
+    msg.y = [float(known[j].xy[1]) for j in order]
+    routes = [np.asarray(known[j].route_ids, dtype=np.int64).ravel() for j in order]
+    msg.route_len = [int(r.size) for r in routes]
+    msg.route_ids = as_array(np.concatenate(routes) if routes else np.zeros(0, np.int64), np.int32)
+    return msg
+
+
+def heard_from_msg(msg: FleetHeard) -> tuple[float, int, dict]:
+    """(t, receiver, {vehicle: KnownIntent}) of a FleetHeard; MessageError for arrays that do not
+    pair, route lengths that do not add up, a repeated or the receiver's own vehicle, or a
+    non-finite position or time."""
+    n = len(msg.vehicle)
+    lengths = {name: len(getattr(msg, name)) for name in ("sent_t", "exhausted", "v_next_id", "x", "y", "route_len")}
+    if any(m != n for m in lengths.values()):
+        raise MessageError(f"heard by vehicle {msg.receiver}: {n} vehicles but "
+                           + ", ".join(f"{m} {name}" for name, m in lengths.items() if m != n))
+    route_len = [int(m) for m in msg.route_len]
+    if sum(route_len) != len(msg.route_ids):
+        raise MessageError(f"heard by vehicle {msg.receiver}: route lengths add up to {sum(route_len)}, "
+                           f"but there are {len(msg.route_ids)} route ids")
+    vehicles = [int(j) for j in msg.vehicle]
+    if len(set(vehicles)) != n or msg.receiver in vehicles:
+        raise MessageError(f"heard by vehicle {msg.receiver}: vehicles {vehicles} repeat one or name the receiver")
+    sent_t = from_array(msg.sent_t, np.float64)
+    xy = np.stack([from_array(msg.x, np.float64), from_array(msg.y, np.float64)], axis=1) if n else np.zeros((0, 2))
+    if not (np.all(np.isfinite(sent_t)) and np.all(np.isfinite(xy))):
+        raise MessageError(f"heard by vehicle {msg.receiver}: a position or time is not finite")
+    ids = np.array(list(msg.route_ids), dtype=np.int64)
+    ends = np.cumsum([0] + route_len)
+    known = {j: KnownIntent(bool(msg.exhausted[i]), int(msg.v_next_id[i]), ids[ends[i]:ends[i + 1]].copy(),
+                            xy[i].copy(), float(sent_t[i]))
+             for i, j in enumerate(vehicles)}
+    return from_time(msg.header.stamp), int(msg.receiver), known

@@ -15,6 +15,13 @@ seen again (the simulator's resend) is answered with the same command, never pla
 (realtime.py), so the command of a step is sent before the step starts; a local solve
 that would be late is cut at its deadline (LocalPlan.degraded).
 
+In a fleet (parameters ``vehicles``, ``vehicle_index``: issue 38) the planner allocates around the
+others' intents and keeps its distance from them (himos_planning/fleet.py TeamView: their intents on
+/himos/fleet/intent and their odometry).  With ``channel`` (a lockstep fleet over an acoustic link)
+it hears of the others only what crossed the link: its own /auvK/himos/fleet/heard (himos_channel's
+FleetHeard) and its own merged belief, and a step waits for its belief, odometry and heard message
+of that step (ChannelView); it still publishes its intent, which himos_channel sends over the link.
+
 Publishes, besides the command:
     /himos/local/plan        himos_msgs/LocalPlan: trajectory, controls, solver status, time, iterations
     /himos/local/path        nav_msgs/Path of the same plan
@@ -62,12 +69,12 @@ from himos_core.health import Growth, Health, Recent, percentile
 from himos_core.ros.diagnostics import NodeDiagnostics
 from himos_core.ros.lockstep import GraphMember, fleet_member
 from himos_core.world.map_io import load_map
-from himos_msgs.msg import BeliefState, FleetIntent, GlobalDirective, LocalPlan, MissionStatus
+from himos_msgs.msg import BeliefState, FleetHeard, FleetIntent, GlobalDirective, LocalPlan, MissionStatus
 from himos_msgs.srv import PlanGlobal
-from himos_planning.fleet import TeamStep, TeamView, intent_of, parse_lost
+from himos_planning.fleet import ChannelView, TeamStep, TeamView, intent_of, parse_lost
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.global_client import ServiceGlobal
-from himos_planning.nodes.convert import (belief_from_msg, directive_to_msg, intent_from_msg,
+from himos_planning.nodes.convert import (belief_from_msg, directive_to_msg, heard_from_msg, intent_from_msg,
                                          intent_to_msg, local_plan_to_msgs)
 from himos_planning.planners import PLANNERS, make_planner
 from himos_planning.realtime import AheadDriver, step_fn
@@ -93,6 +100,7 @@ class LocalPlannerNode(HimosNode):
         self.declare_parameter("vehicles", [""])
         self.declare_parameter("vehicle_index", -1)
         self.declare_parameter("lose", [""])
+        self.declare_parameter("channel", "")     # a fleet over an acoustic link (issue 38): its preset
         name = self.get_parameter("planner").value
         if name not in PLANNERS:
             raise ParameterError(f"parameter 'planner' must be one of {sorted(PLANNERS)}, got {name!r}")
@@ -155,7 +163,13 @@ class LocalPlannerNode(HimosNode):
         if name == "himos":
             writers[nm(T.PLAN_GLOBAL)] = self.client
         needs = [nm(T.BELIEF_STATE), nm(T.ODOM)]
-        if self.team is not None:
+        if isinstance(self.team, ChannelView):
+            # over the link: what this vehicle heard by each step, nothing else of the others
+            self.pub_intent = self.create_publisher(FleetIntent, T.FLEET_INTENT.rel, RELIABLE)
+            writers[nm(T.FLEET_INTENT)] = self.pub_intent
+            self.create_subscription(FleetHeard, T.FLEET_HEARD.rel, self.on_heard, LATEST)
+            needs.append(nm(T.FLEET_HEARD))
+        elif self.team is not None:
             # the others' intents and poses (TeamView): what this vehicle's step waits for besides its own
             self.pub_intent = self.create_publisher(FleetIntent, T.FLEET_INTENT.rel, RELIABLE)
             writers[nm(T.FLEET_INTENT)] = self.pub_intent
@@ -254,10 +268,15 @@ class LocalPlannerNode(HimosNode):
                                     f"{why}")
 
     # -- a fleet (issue 38) --------------------------------------------------------------------
-    def _fleet_view(self) -> TeamView | None:
-        """This vehicle's view of the fleet, or None for a lone vehicle (parameters vehicles, vehicle_index)."""
+    def _fleet_view(self) -> TeamView | ChannelView | None:
+        """This vehicle's view of the fleet, or None for a lone vehicle (parameters vehicles,
+        vehicle_index; with ``channel``, the view over the acoustic link)."""
         self.fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
         k = int(self.get_parameter("vehicle_index").value)
+        channel = str(self.get_parameter("channel").value)
+        if channel and (not self.fleet or self.mode != "lockstep"):
+            raise ParameterError(f"parameter 'channel' ({channel}) is a lockstep fleet's acoustic link: it needs "
+                                 f"'vehicles' and 'vehicle_index', and mode 'lockstep' (got {self.mode!r})")
         if not self.fleet and k == -1:
             return None
         if not 0 <= k < len(self.fleet):
@@ -270,6 +289,10 @@ class LocalPlannerNode(HimosNode):
             lost = parse_lost(self.get_parameter("lose").value, len(self.fleet))
         except ValueError as exc:
             raise ParameterError(f"parameter 'lose': {exc}") from None
+        if channel:
+            p = self.params
+            return ChannelView(k, len(self.fleet), p.fleet.route_discount, p.vehicle.dt, p.vehicle.v_max,
+                               p.local_planner.n_exec, self.planner)
         return TeamView(k, len(self.fleet), self.params.fleet.route_discount, self.params.vehicle.dt, self.planner,
                         lost=lost, realtime=self.mode == "realtime")
 
@@ -281,6 +304,18 @@ class LocalPlannerNode(HimosNode):
             self.get_logger().warning(f"rejected fleet intent: {exc}")
             return
         self.team.add_intent(intent)
+        self._try_step(resend=False)
+
+    def on_heard(self, msg: FleetHeard) -> None:
+        try:
+            t, receiver, known = heard_from_msg(msg)
+            if receiver != self.team.k:
+                raise MessageError(f"heard by vehicle {receiver}, but this is vehicle {self.team.k}")
+        except MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected fleet heard: {exc}")
+            return
+        self.team.add_heard(t, known)
         self._try_step(resend=False)
 
     def on_team_odom(self, j: int, msg: Odometry) -> None:
@@ -328,7 +363,8 @@ class LocalPlannerNode(HimosNode):
                 self.graph.answered(t)
             return
         if self.team is not None and t < self.budget - 1e-9 and not self.team.ready(t):
-            return      # the vehicles before this one have not planned this step yet (TeamView)
+            return      # the vehicles before this one have not planned this step yet (TeamView), or
+            # over a link: what this vehicle heard by this step has not come (ChannelView)
         self._last_t = t
         if t >= self.budget - 1e-9:
             self.graph.answered(t)

@@ -1,7 +1,8 @@
 """``himos_recorder``: records every HIMoS topic into a rosbag2 MCAP bag (crash-safe, see recording.bag).
 
 Parameters: ``bag`` (output folder, must not exist), ``topics`` (default: all of RECORDED; for a
-fleet, ``vehicles`` = its namespaces, the shared ones at the root and each vehicle's under its namespace),
+fleet, ``vehicles`` = its namespaces, the shared ones at the root and each vehicle's under its namespace;
+``own_beliefs``: a fleet over an acoustic link, whose beliefs and their grids are per vehicle),
 ``max_bag_duration`` (s of mission time per file, rosbag2's ``--max-bag-duration``; 0 = one file).
 
 Start-up handshake: the recorder announces every topic it records on the graph-state topic
@@ -43,6 +44,7 @@ from himos_planning.recording.bag import BagWriter
 # Name -> type of what a bag holds by default, and of what it may hold on request (himos_core/ros/topics.py).
 RECORDED = {t.name: t.type for t in T.TOPICS if t.recorded}
 OPTIONAL = {T.BELIEF_STATE.name: T.BELIEF_STATE.type}
+BELIEF_TOPICS = {t.name for t in (T.BELIEF_STATE, T.BELIEF_SUBSTRATE, T.BELIEF_CORAL, T.BELIEF_ENTROPY)}
 # Topics published transient-local (state and display layers); the rest is volatile, and a
 # subscription must not ask for more durability than the publisher offers.
 _LATCHED_TOPICS = {t.name for t in T.TOPICS if t.transient_local}
@@ -78,14 +80,17 @@ class RecorderNode(HimosNode):
         if not bag:
             raise ParameterError("parameter 'bag' (output folder) is required")
         self.declare_parameter("vehicles", [""])
+        self.declare_parameter("own_beliefs", False)
         # A fleet (issue 38): the shared topics once, at the root, and every vehicle's own under its
-        # namespace (/auv0/himos/odom, ...); ``root`` names each by its topic-table entry.
+        # namespace (/auv0/himos/odom, ...); ``root`` names each by its topic-table entry.  Over an
+        # acoustic link (``own_beliefs``: fleet mode channel) the belief and its grids are each vehicle's.
         fleet = [str(ns).strip("/") for ns in self.get_parameter("vehicles").value if str(ns).strip("/")]
+        shared = T.FLEET_SHARED - (BELIEF_TOPICS if self.get_parameter("own_beliefs").value else set())
         self._root = {t: t for t in {**RECORDED, **OPTIONAL}}
         for ns in fleet:
-            self._root.update({T.BY_NAME[t].under(ns): t for t in {**RECORDED, **OPTIONAL} if t not in T.FLEET_SHARED})
+            self._root.update({T.BY_NAME[t].under(ns): t for t in {**RECORDED, **OPTIONAL} if t not in shared})
         default = list(RECORDED) if not fleet else \
-            [t for t in RECORDED if t in T.FLEET_SHARED] + [n for n, t in self._root.items() if n != t and t in RECORDED]
+            [t for t in RECORDED if t in shared] + [n for n, t in self._root.items() if n != t and t in RECORDED]
         wanted = [t for t in self.get_parameter("topics").value if t] or default
         known = {name: {**RECORDED, **OPTIONAL}[root] for name, root in self._root.items()}
         unknown = [t for t in wanted if t not in known]

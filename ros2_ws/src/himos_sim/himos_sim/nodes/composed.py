@@ -16,6 +16,7 @@ from himos_planning.nodes.belief_mapper_node import BeliefMapperNode
 from himos_planning.nodes.global_planner_node import GlobalPlannerNode
 from himos_planning.nodes.local_planner_node import LocalPlannerNode
 from himos_sim.mission_graph import fleet_graph, mission_graph
+from himos_sim.nodes.channel_node import ChannelNode
 from himos_sim.nodes.fleet_sim_node import FleetSimNode
 from himos_sim.nodes.sim_node import SimNode
 
@@ -23,7 +24,7 @@ from himos_sim.nodes.sim_node import SimNode
 #: The node class of each entry point of the mission graph (mission_graph.py); no recorder here
 #: (``extra_nodes`` adds one where a test wants it).
 NODE_CLASSES = {"himos_sim_node": SimNode, "belief_mapper": BeliefMapperNode, "global_planner": GlobalPlannerNode,
-                "local_planner": LocalPlannerNode, "himos_fleet_sim_node": FleetSimNode}
+                "local_planner": LocalPlannerNode, "himos_fleet_sim_node": FleetSimNode, "himos_channel": ChannelNode}
 
 
 def _params(**values) -> list[Parameter]:
@@ -99,17 +100,18 @@ def run_composed(map_name: str, start, budget: float, seed: int, planner: str = 
 
 
 def run_composed_fleet(map_name: str, starts, budget: float, seed: int, planner: str = "himos",
-                       params_file: str = "", timeout: float = 600.0, lose: dict | None = None) -> dict:
+                       params_file: str = "", timeout: float = 600.0, lose: dict | None = None,
+                       channel: str = "") -> dict:
     """Fly one fleet mission (issue 38) through the fleet's node graph (mission_graph.fleet_graph),
-    lockstep; returns the simulator's team timeline, each vehicle's trajectory, the team's count
-    and the least separation."""
+    lockstep (``channel``: over that acoustic link); returns the simulator's team timeline, each
+    vehicle's trajectory, the team's count and the least separation."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     nodes: list = []
     spins: list[BackgroundSpin] = []
     try:
         nodes += _start(fleet_graph(planner=planner, map_path=map_name, starts=starts, budget=budget, seed=seed,
-                                   params_file=params_file, lose=lose), context)
+                                   params_file=params_file, lose=lose, channel=channel), context)
         sim = nodes[0]
         spins += _fly(nodes, sim, timeout, "fleet mission", lambda: sim.t)
         time.sleep(0.5)

@@ -1,7 +1,8 @@
 """``himos_fleet_sim_node``: one seabed world with N vehicles on it, each behind its own topics (issue 38).
 
 The simulator of a fleet's node graph, the node-graph twin of :func:`himos_sim.runner.fleet.run_fleet`
-in its ``shared`` mode.  Vehicle k (namespace ``vehicles[k]``, e.g. ``auv0``) has its own entity
+in its ``shared`` mode, and with himos_channel (channel_node.py) in its ``channel`` mode: the
+vehicles' sensing and stepping are the same in both.  Vehicle k (namespace ``vehicles[k]``, e.g. ``auv0``) has its own entity
 and topics:
 
     /auv0/himos/odom                       nav_msgs/Odometry (frames auv0/odom -> auv0/base_link)
@@ -327,7 +328,8 @@ class FleetSimNode(WorldNode):
             self._reported_at = time.monotonic()
             missing = [ns for k, ns in enumerate(self.fleet) if k not in self._commands and self.flying(k, self.t)]
             # who holds each one up, and what it said it was doing (its NodeState detail)
-            late = [who_is_late(self._graph, self.t, ("belief_mapper", f"{ns}/local_planner")) for ns in missing]
+            fuser = "himos_channel" if "himos_channel" in self.wait_for else "belief_mapper"   # channel mode's
+            late = [who_is_late(self._graph, self.t, (fuser, f"{ns}/local_planner")) for ns in missing]
             why = [f"/{ns}" + ("" if w is None else f" ({w[0]} has not answered" + (f": {w[1]})" if w[1] else ")"))
                    for ns, w in zip(missing, late)]
             self._stall = f"stalled {waited:.0f} s at t = {self.t:.1f} s: no command yet from {', '.join(why)}"

@@ -4,7 +4,7 @@ what they plan on - the ``channel`` mode of :func:`himos_sim.runner.fleet.run_fl
 Each vehicle fuses its own sensors into a belief of its own at once, as a lone vehicle does.  It
 broadcasts, on its own link of the channel (himos_sim/channel.py), frames of
 
-1. its **intent** whenever its directive changes, and every ``INTENT_PERIOD`` s: header, its
+1. its **intent** whenever what its directive says changes, and every ``INTENT_PERIOD`` s: header, its
    position, v_next and as much of its route as the frame holds (4 bytes a region id);
 2. its **evidence** (belief/evidence.py): the DLC summaries first (a sampled target is the most
    expensive thing to rediscover), then the FLC's, then the FLS's, each cut to frames.
@@ -25,31 +25,26 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 
 from himos_planning.belief.evidence import HEADER_BYTES, EvidenceLedger, chunk, merged_belief, summarise_update
-from himos_planning.fleet import taken_from
+from himos_planning.fleet import (INTENT_PERIOD, MARGIN_AGE_CAP, KnownIntent, held_positions, separation_margins,
+                                  taken_heard)
 from himos_sim.channel import AcousticChannel, ChannelPreset
 
-INTENT_PERIOD = 4.0      # s between two intents with an unchanged directive (a position refresh: 2 micromodem frames)
+__all__ = ["BACKLOG_S", "INTENT_PERIOD", "MARGIN_AGE_CAP", "PRIORITY", "FleetLink", "KnownIntent", "intent_key"]
+
 BACKLOG_S = 30.0         # s of airtime a link's queue may hold before the lowest priority is dropped
 PRIORITY = ("intent", "dlc", "flc", "fls")
-# s: an intent older than two periods means the link is down; a wider disk says nothing more, and the
-# planner's other rule (never closer than now) already holds it off
-MARGIN_AGE_CAP = 2 * INTENT_PERIOD
 
 
-@dataclass(frozen=True)
-class KnownIntent:
-    """Another vehicle's intent as last heard: what taken_from reads, and where it was."""
-
-    exhausted: bool
-    v_next_id: int
-    route_ids: np.ndarray
-    xy: np.ndarray
-    sent_t: float
+def intent_key(directive) -> tuple:
+    """What makes two directives the same intent on the wire: what the others read of it
+    (:class:`KnownIntent`'s exhausted, v_next_id, route_ids), not which object it is - the node
+    graph sees a directive only as a message, and an identical re-issue says nothing new."""
+    return (bool(directive.exhausted), int(directive.v_next_id),
+            tuple(int(i) for i in np.asarray(directive.route_ids).ravel()))
 
 
 class FleetLink:
@@ -71,7 +66,7 @@ class FleetLink:
         self.seq = [0] * n
         self.pending: list[tuple[float, int, int, str, object]] = []   # (arrive_t, order, receiver, kind, payload)
         self._order = 0
-        self._last_intent: list[tuple[int, float] | None] = [None] * n
+        self._last_intent: list[tuple[tuple, float] | None] = [None] * n
         self.frames_sent = 0
         self.bytes_sent = 0
         self.dropped = 0
@@ -89,10 +84,13 @@ class FleetLink:
         self._bound(k)
 
     def queue_intent(self, k: int, t: float, directive, xy) -> None:
-        """Vehicle k's intent, if its directive changed or the last one is INTENT_PERIOD old."""
-        key = id(directive)
+        """Vehicle k's intent, if its directive's content changed (:func:`intent_key`) or the last
+        one sent is INTENT_PERIOD old (a position refresh)."""
+        if directive is None:
+            return
+        key = intent_key(directive)
         last = self._last_intent[k]
-        if directive is None or (last is not None and last[0] == key and t - last[1] < INTENT_PERIOD - 1e-9):
+        if last is not None and last[0] == key and t - last[1] < INTENT_PERIOD - 1e-9:
             return
         self._last_intent[k] = (key, t)
         room = max(0, (self.p.frame_bytes - HEADER_BYTES - 8 - 4) // 4)
@@ -153,22 +151,17 @@ class FleetLink:
         return merged_belief(own, self.remote[k])
 
     def taken(self, k: int):
-        directives = [self.known[k].get(j) for j in range(self.n)]
-        return taken_from(directives, k, self.route_discount)
+        """The regions vehicle k's allocation counts as taken: the others' heard directives."""
+        return taken_heard(self.known[k], k, self.n, self.route_discount)
 
     def others(self, k: int, t: float, horizon: int) -> np.ndarray:
         """The others' last known positions, held over the horizon (H x 2 each)."""
-        rows = [np.repeat(self.known[k][j].xy[None, :], horizon, axis=0) for j in sorted(self.known[k])]
-        return np.stack(rows) if rows else np.zeros((0, horizon, 2))
+        return held_positions(self.known[k], horizon)
 
     def margins(self, k: int, t: float, horizon: int) -> np.ndarray:
         """Metres added to d_sep around each other vehicle's held position (n x H, the order of
-        :meth:`others`): where it could have flown at v_max since its intent was sent, until this
-        vehicle's next plan (``n_exec`` steps) - the disk its true position is in."""
-        steps = np.minimum(np.arange(1, horizon + 1), self.n_exec) * self.dt
-        rows = [self.v_max * (min(max(t - self.known[k][j].sent_t, 0.0), MARGIN_AGE_CAP) + steps)
-                for j in sorted(self.known[k])]
-        return np.stack(rows) if rows else np.zeros((0, horizon))
+        :meth:`others`; himos_planning/fleet.py separation_margins)."""
+        return separation_margins(self.known[k], t, horizon, self.v_max, self.dt, self.n_exec)
 
     def link(self, planners) -> None:
         """Give each planner the others' last known intents and positions (call after reset)."""
