@@ -359,7 +359,8 @@ def test_a_bad_fleet_mission_is_one_line_before_any_node_starts(tmp_path, extra,
 @pytest.mark.lockstep
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-def test_a_two_vehicle_lockstep_graph_mission_over_the_channel_equals_the_batch_channel_run(deterministic_params):
+@pytest.mark.parametrize("lose", [None, {0: 10.0}])
+def test_a_two_vehicle_lockstep_graph_mission_over_the_channel_equals_the_batch_channel_run(lose, deterministic_params):
     """Fleet mode channel (issue 38): each vehicle on its own belief, the others heard over a lossy
     micromodem (himos_channel) - the graph flies what ``himos run --fleet-mode channel`` flies."""
     from himos_sim.channel import parse_channel
@@ -368,21 +369,24 @@ def test_a_two_vehicle_lockstep_graph_mission_over_the_channel_equals_the_batch_
     world = load_map(resolve_map_path("easy_01"))
     params = load_params(deterministic_params)
     batch = run_fleet(world, [make_planner("himos") for _ in STARTS], STARTS, budget, 0, params, mode="channel",
-                      channel=parse_channel(spec))
+                      channel=parse_channel(spec), lost=lose)
     graph = run_composed_fleet("easy_01", STARTS, budget, 0, planner="himos", params_file=deterministic_params,
-                               timeout=500, channel=spec)
+                               timeout=500, channel=spec, lose=lose)
     assert graph["timeline"] == batch.timeline
     for k, v in enumerate(batch.per_vehicle):
         assert graph["trajectories"][k] == v["trajectory"], f"vehicle {k}"
     assert graph["sampled"] == batch.sampled
     assert math.isclose(graph["min_separation_m"], batch.min_separation_m, abs_tol=1e-6)
-    assert len(graph["trajectories"][0]) == int(budget / params.vehicle.dt) + 1
+    # lost at 10 s (vehicle 0): it sensed at 10 s, then no more, and its link fell silent
+    assert len(graph["trajectories"][0]) == (21 if lose else int(budget / params.vehicle.dt) + 1)
     # the link did something: frames sent and lost, the same ones as in batch (its own seeded draws);
     # 'delivered' is left out - batch stops after the last send, the node also merges what arrived by then
     stats = graph["nodes"]["/himos_channel"].link.stats()
     same = ("frames_sent", "bytes_sent", "receptions", "lost", "out_of_range", "dropped_from_queue")
     assert {k: stats[k] for k in same} == {k: batch.channel[k] for k in same}
     assert batch.channel["lost"] > 0 and batch.channel["frames_sent"] > batch.channel["lost"]
+    if lose:        # vehicle 0 gone at 10 s: no global call is made after an intent is heard
+        return
     # an intent heard over the link reached a global planner's allocation (vehicle 0's second call
     # carries vehicle 1's first intent; in 20 s vehicle 1 asks only before it has heard one)
     gps = [n for name, n in graph["nodes"].items() if name.endswith("/global_planner")]
