@@ -611,3 +611,228 @@ def test_write_report_coverage_section_names_an_unreadable_map_and_goes_on(tmp_p
     assert "| HIMoS | 1 |" in cov
     assert "1 runs without a recorded trajectory or a readable map are left out." in cov
     assert f"Map `{tmp_path / 'gone.yaml'}` could not be read" in cov
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 37: HIMoS+ as a second reference, the lower tail, With Prior tuned against literal, the
+# claims with HIMoS+ in HIMoS's place, the numerics of every run, before / after per planner
+# --------------------------------------------------------------------------------------------
+def _second_reference_runs():
+    """48 missions at 2000 s: HIMoS+ 0.05 above HIMoS on every one, With Prior 0.02 below HIMoS,
+    Boustrophedon 0.3 below."""
+    return protocol({"himos": BASE, "himos_plus": BASE + 0.05, "with_prior": BASE - 0.02,
+                     "boustrophedon": BASE - 0.3})
+
+
+def _section(md: str, title: str) -> str:
+    return md.split(f"\n{title}\n")[1].split("\n## ")[0]
+
+
+def test_himos_plus_is_a_second_reference_with_its_own_paired_part_and_a_direct_table():
+    runs = _second_reference_runs()
+    planners = ["himos", "himos_plus", "with_prior", "mcts", "boustrophedon"]
+    md = "\n".join(["", *C.statistics_lines(runs, runs, [], 2000.0, planners, ["hard_04"])])
+    # Against HIMoS: HIMoS+ is one planner P among the others.
+    against_himos = _section(md, "## Paired differences against HIMoS")
+    assert _row(against_himos, "| all | HIMoS+")[2:4] == ["48 (0 / 0)", "+0.050"]
+    # The direct table: a row per measure and group, both sides' means over the pairs.  The synthetic
+    # timelines hold 0 until the budget, so at 1000 / 1500 s and over the mission both are 0: ties.
+    direct = _section(md, "## HIMoS+ against HIMoS")
+    assert _row(direct, "| 2000 s (final) | all |")[2:9] == [
+        "48 (0 / 0)", f"{(BASE + 0.05).mean():.3f}", f"{BASE.mean():.3f}", "+0.050", "[+0.050, +0.050]",
+        "[+0.050, +0.050]", "48 / 0 / 0"]
+    assert _row(direct, "| 2000 s (final) | hard |")[2] == "16 (0 / 0)"
+    assert _row(direct, "| 1000 s | all |")[2:9] == ["48 (0 / 0)", "0.000", "0.000", "+0.000", "[+0.000, +0.000]",
+                                                    "[+0.000, +0.000]", "0 / 48 / 0"]
+    assert [r[0] for r in C.head_to_head_rows(runs, "himos_plus", "himos", 2000.0)[1]] == (
+        ["1000 s"] * 4 + ["1500 s"] * 4 + ["2000 s (final)"] * 4 + ["mean over the mission"] * 4)
+    assert "- The final ratio, all maps: HIMoS+ − HIMoS = +0.050 [+0.050, +0.050] over 48 pairs (significant)." in direct
+    # Against HIMoS+: the baselines, the same tables (1000 / 1500 s, over the mission); HIMoS is the
+    # direct table with the sign turned, so it is not a row here.
+    against_plus = _section(md, "## Paired differences against HIMoS+")
+    assert "d = final ratio of P − final ratio of HIMoS+" in against_plus
+    assert _row(against_plus, "| all | With Prior")[2:4] == ["48 (0 / 0)", "-0.070"]
+    assert _row(against_plus, "| hard | Boustrophedon")[2:4] == ["16 (0 / 0)", "-0.350"]
+    assert "| all | HIMoS |" not in against_plus and "#### Paired at t = 1000 s" in against_plus
+    assert "### MCTS at its" not in against_plus
+    # Without HIMoS+ runs: one line, and no direct table.
+    alone = [r for r in runs if r["planner"] != "himos_plus"]
+    md = "\n".join(["", *C.statistics_lines(alone, alone, [], 2000.0, planners, ["hard_04"])])
+    assert _section(md, "## Paired differences against HIMoS+").strip() == (
+        "No runs of HIMoS+ (`himos_plus`) in this folder: no HIMoS+ against HIMoS, no paired tables against HIMoS+.")
+    assert "## HIMoS+ against HIMoS" not in md
+    assert _section(md, "## The paper's claims with HIMoS+ in HIMoS's place").strip() == (
+        "No runs of HIMoS+ (`himos_plus`) in this folder: the claims are not judged for it.")
+
+
+def test_with_prior_tuned_against_its_literal_reading_at_1000_1500_2000_s_and_over_the_mission():
+    # _profile_runs: "with_prior" leads "himos" by 0.1 / 0.2 / 0.3 (easy / medium / hard) at 1000 s,
+    # by 0.05 at 1500 s, and ties at the end; here "himos" plays the literal reading.
+    runs = [dict(r, planner="with_prior_paper") if r["planner"] == "himos" else r for r in _profile_runs()]
+    md = "\n".join(C.head_to_head_lines(runs, "with_prior", "with_prior_paper", 2000.0, "With Prior tuned", "Intro."))
+    assert _row(md, "| 1000 s | hard |")[2:9] == ["4 (0 / 0)", "0.600", "0.300", "+0.300", "[+0.300, +0.300]",
+                                                 "[+0.300, +0.300]", "4 / 0 / 0"]
+    assert _row(md, "| 1500 s | all |")[5] == "+0.050" and _row(md, "| 2000 s (final) | all |")[8] == "0 / 12 / 0"
+    assert float(_row(md, "| mean over the mission | all |")[5]) == pytest.approx(0.0625, abs=6e-4)
+    assert "With Prior − With Prior (route_c = c) = +0.200" in md          # the 1000 s line, all maps
+    no_literal = [r for r in runs if r["planner"] != "with_prior_paper"]
+    assert C.head_to_head_lines(no_literal, "with_prior", "with_prior_paper", 2000.0, "T", "I.") == [
+        "## T", "", "No runs of With Prior (route_c = c) (`with_prior_paper`) at 2000 s in this folder: not compared.",
+        ""]
+
+
+def test_the_lower_tail_names_the_worst_run_the_10th_percentile_and_the_runs_below_0_6():
+    ratios = [0.9, 0.5, 0.8, 0.7, 0.95]
+    runs = [run("himos", "hard_01", k, v) for k, v in enumerate(ratios)] + [
+        run("himos", "easy_01", 0, 0.55), run("mcts", "easy_01", 0, 0.3)]
+    t = S.lower_tail(r for r in runs if r["difficulty"] == "hard")
+    # p10 of [0.5, 0.7, 0.8, 0.9, 0.95] (linear): 0.5 + 0.4 x 0.2 = 0.58
+    assert (t.n, t.worst["start_index"], t.worst_value, t.below) == (5, 1, 0.5, 1)
+    assert t.percentile == pytest.approx(0.58)
+    assert S.lower_tail([]).n == 0
+    md = "\n".join(C.tail_lines(runs, ["himos", "with_prior", "mcts"], 2000.0))
+    assert "| planner | group | runs | worst | worst run | p10 | below 0.6 |" in md
+    # all six HIMoS runs: [0.5, 0.55, 0.7, 0.8, 0.9, 0.95] -> p10 = 0.5 + 0.5 x 0.05 = 0.525
+    assert _row(md, "| HIMoS | all |") == ["HIMoS", "all", "6", "0.500", "hard_01 start 1 seed 101", "0.525", "2"]
+    assert _row(md, "|  | easy | 1 | 0.550") == ["", "easy", "1", "0.550", "easy_01 start 0 seed 100", "0.550", "1"]
+    assert _row(md, "|  | hard |")[2:] == ["5", "0.500", "hard_01 start 1 seed 101", "0.580", "1"]
+    assert _row(md, "| MCTS | all |")[2:] == ["1", "0.300", "easy_01 start 0 seed 100", "0.300", "1"]
+    assert "With Prior" not in md                                  # no runs: no row
+    assert C.tail_lines([], ["himos"], 2000.0)[-2] == "No finished runs at 2000 s."
+
+
+def test_the_claims_judge_himos_plus_in_himos_place_by_the_same_rules():
+    values = {"himos": BASE + 0.10 + _noise(1), "with_prior": BASE + 0.06 + _noise(2),
+              "mcts": BASE + 0.02 + _noise(3), "boustrophedon": BASE - 0.3}
+    main = protocol(values)
+    sweep = _sweep(0.2, 0.01)
+    renamed = lambda runs: [dict(r, planner="himos_plus") if r["planner"] == "himos" else r for r in runs]  # noqa: E731
+    himos = PC.evaluate_claims(main, sweep)
+    plus = PC.evaluate_claims(renamed(main), renamed(sweep), subject="himos_plus")
+    assert [c.verdict for c in plus] == [c.verdict for c in himos] and himos[0].verdict == "confirmed"
+    assert [j.stats.mean for c in plus for j in c.parts] == pytest.approx([j.stats.mean for c in himos for j in c.parts])
+    assert plus[0].text == "At 2000 s: HIMoS+ ≥ With Prior > MCTS > Boustrophedon (all maps)"
+    assert plus[0].parts[0].label == "HIMoS+ ≥ With Prior" and plus[1].parts[0].x == "gain_HIMoS+ − gain_MCTS"
+    assert plus[2].text.startswith("HIMoS+ stays at least as good") and plus[3].parts[0].label == "easy: HIMoS+ > MCTS"
+    md = "\n".join(C.claims_lines(plus, "himos_plus"))
+    assert md.startswith("## The paper's claims with HIMoS+ in HIMoS's place\n")
+    assert C.claims_lines(himos)[0] == "## The paper's claims"
+    # HIMoS+ absent: its claims have no runs, whatever HIMoS's are
+    assert {c.verdict for c in PC.evaluate_claims(main, sweep, subject="himos_plus")} == {PC.NO_RUNS}
+
+
+def _numerics(mode="portable", model="AMD EPYC", avx512=False, uses=("X86_V3",), problems=()):
+    return {"mode": mode, "cpu": {"model": model, "avx2": True, "avx512f": avx512},
+            "numpy": {"uses": list(uses)}, "problems": list(problems)}
+
+
+def test_the_header_and_runs_csv_name_the_numerics_and_machine_of_every_run(tmp_path):
+    from himos_sim.experiments.report import provenance as P
+
+    recs = [_full(run("himos", "hard_01", k, 0.8)) for k in range(4)]
+    recs[0]["numerics"] = _numerics()
+    recs[1]["numerics"] = _numerics()
+    recs[2]["numerics"] = _numerics("native", "Intel Xeon", avx512=True, uses=("X86_V3", "X86_V4"),
+                                    problems=["numpy dispatches to X86_V4"])
+    # recs[3]: flown before issue 34, no numerics field
+    assert P.numerics_of(recs[0]) == ("portable", "AMD EPYC", "AVX2 CPU, numpy X86_V3")
+    assert P.numerics_of(recs[2]) == ("native", "Intel Xeon", "AVX-512F CPU, numpy X86_V3/X86_V4")
+    assert P.numerics_of(recs[3]) == ("not recorded", "-", "-")
+    assert P.numerics_text(recs) == ("portable, AMD EPYC, AVX2 CPU, numpy X86_V3 (2 runs); "
+                                     "native, Intel Xeon, AVX-512F CPU, numpy X86_V3/X86_V4 (1 run); "
+                                     "not recorded (flown before issue 34) (1 run)")
+    head = P.header_lines(tmp_path, recs, recs, [], ["himos"], [], None)
+    assert f"Numerics (mode, CPU model, SIMD level): {P.numerics_text(recs)}." in head
+    warn = next(line for line in head if line.startswith("**Warning:** in 1 run the numerics mode"))
+    assert f"`{recs[2]['key']}`" in warn
+    rows = P.write_runs_csv(recs, tmp_path / "runs.csv").read_text().splitlines()
+    assert rows[0].split(",") == list(P.RUNS_CSV_FIELDS) and P.RUNS_CSV_FIELDS[-2:] == ("numerics", "cpu_model")
+    assert P.RUNS_CSV_FIELDS[:15] == ("key", "planner", "map", "difficulty", "start_index", "budget_s", "seed",
+                                      "total_targets", "sampled", "ratio", "run_wall_s", "commit", "dirty",
+                                      "finished_at", "error")          # the columns before issue 37, in order
+    by_start = {r.split(",")[0]: r.split(",")[-2:] for r in rows[1:]}
+    assert [by_start[r["key"]] for r in recs] == [["portable", "AMD EPYC"], ["portable", "AMD EPYC"],
+                                                 ["native", "Intel Xeon"], ["", ""]]
+
+
+def test_code_change_says_per_planner_whether_its_code_differs_between_the_two_commits(monkeypatch):
+    from himos_sim.experiments.report import provenance as P
+
+    def at(commit, planner="mcts", dirty=False, n=2):
+        return [dict(run(planner, "hard_01", k, 0.8), code={"commit": commit, "dirty": dirty}) for k in range(n)]
+
+    a, b = "a" * 40, "b" * 40
+    asked = []
+
+    def changed(x, y, paths):
+        asked.append((x, y, tuple(paths)))
+        return [] if paths == P.PLANNER_SOURCES["mcts"] else ["ros2_ws/src/himos_core/himos_core/numerics.py"]
+
+    monkeypatch.setattr(P, "_changed", changed)
+    assert P.code_change("mcts", at(a), at(b)) == (
+        "from `bbbbbbbbbbbb` to `aaaaaaaaaaaa` its own code is unchanged, the shared mission code changed (1 file: "
+        "`himos_core/himos_core/numerics.py`): its own code is the same; what differs is the numerics and the "
+        "shared files above")
+    assert asked[0][:2] == (b, a)                               # before -> after
+    monkeypatch.setattr(P, "_changed", lambda x, y, paths: [])
+    assert P.code_change("boustrophedon", at(a, "boustrophedon"), at(b, "boustrophedon")).endswith(
+        "its own code is unchanged, the shared mission code unchanged: the two sets differ by the numerics alone")
+    assert P.code_change("mcts", at(a), at(a)) == "the same commit `aaaaaaaaaaaa`: the same code"
+    assert "uncommitted" in P.code_change("mcts", at(a, dirty=True), at(b))
+    assert "several commits" in P.code_change("mcts", at(a) + at(b, n=1), at(b))
+    assert P.code_change("new_planner", at(a, "new_planner"), at(b, "new_planner")).startswith("no source list")
+    monkeypatch.setattr(P, "_changed", lambda x, y, paths: None)
+    assert P.code_change("mcts", at(a), at(b)).startswith("git cannot compare")
+    # every planner of the paper's protocol and the second set has a source list
+    assert {"himos", "himos_plus", "with_prior", "with_prior_paper", "mcts", "mcts_cheap", "boustrophedon"} <= set(
+        P.PLANNER_SOURCES)
+
+
+def test_code_change_reads_the_repository_history():
+    import subprocess
+
+    from himos_sim.experiments.report import provenance as P
+
+    repo = P._repository()
+    if repo is None:
+        pytest.skip("not in a git work tree")
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    assert P._changed(head, head, P.SHARED_SOURCES) == []
+    assert P._changed(head, "0" * 40, P.SHARED_SOURCES) is None      # a commit this clone lacks
+
+
+def test_before_after_names_each_sides_numerics_and_each_planners_code_change():
+    after, before, _ = _before_after_sets()
+    md = "\n".join(C.before_after_lines(after, before, "results/paper_reference",
+                                        numerics=lambda runs: f"{len(runs)} runs",
+                                        code_change=lambda p, a, b: f"code of {p}"))
+    # the after side without the sweep's other budgets (no twin before): 52 of 54 runs
+    assert "Numerics after: 52 runs. Numerics before: 45 runs." in md
+    assert "- `boustrophedon`: 12 runs after (easy 4, medium 4, hard 4), 12 before (easy 4, medium 4, hard 4); " \
+           "11 pairs; code of boustrophedon." in md
+    assert "- `mcts`: 12 runs after, **none before** under this name: not compared." in md   # no code note
+
+
+@pytest.mark.slow
+def test_write_report_carries_the_second_sets_sections_and_rewrites_them_byte_for_byte(tmp_path, monkeypatch):
+    monkeypatch.setattr(performance, "hardest_maps", lambda k=2, suite=None: ["hard_04", "hard_03"][:k])
+    monkeypatch.setattr(trajectories, "pick_trajectory_runs", lambda ok: None)     # no seabed drawing
+    values = {"himos": BASE + 0.10 + _noise(1), "himos_plus": BASE + 0.12 + _noise(4),
+              "with_prior": BASE + 0.06 + _noise(2), "with_prior_paper": BASE + _noise(5),
+              "mcts": BASE + 0.02 + _noise(3), "boustrophedon": BASE - 0.3}
+    recs = [dict(_full(r), numerics=_numerics()) for r in protocol(values)]
+    for r in recs:
+        bench.write_record(tmp_path, r)
+    md = report.write_report(tmp_path).read_text()
+    titles = [line for line in md.splitlines() if line.startswith("## ") or line.startswith("### Lower tail")]
+    order = ["### Lower tail of the final ratio at 2000 s", "## Paired differences against HIMoS",
+             "## HIMoS+ against HIMoS", "## Paired differences against HIMoS+",
+             "## With Prior tuned against its literal reading", "## The paper's claims",
+             "## The paper's claims with HIMoS+ in HIMoS's place"]
+    assert [t for t in titles if t in order] == order
+    wp = _section(md, "## With Prior tuned against its literal reading")
+    assert _row(wp, "| 2000 s (final) | all |")[2] == "48 (0 / 0)"
+    assert "Numerics (mode, CPU model, SIMD level): portable, AMD EPYC, AVX2 CPU, numpy X86_V3 (288 runs)." in md
+    first = {n: (tmp_path / n).read_bytes() for n in ("report.md", "runs.csv")}
+    report.write_report(tmp_path)
+    assert {n: (tmp_path / n).read_bytes() for n in first} == first

@@ -309,6 +309,37 @@ def by_budget(runs: Sequence[dict], planners: Sequence[str], reference: str = RE
 
 
 # --------------------------------------------------------------------------------------------
+# The lower tail (issue 36, issue 37): how badly a planner's worst missions go
+# --------------------------------------------------------------------------------------------
+#: The tail's figures: the 10th percentile and the runs below 0.6 of the final ratio.  A mean hides
+#: a planner's collapses (HIMoS's runs that end far below its mean, issue 36); these do not.
+TAIL_PERCENTILE = 10.0
+TAIL_BELOW = 0.6
+
+
+@dataclass(frozen=True)
+class LowerTail:
+    """The lower tail of ``value`` over some runs: the worst run, the :data:`TAIL_PERCENTILE`-th
+    percentile (numpy's linear interpolation) and how many runs are below :data:`TAIL_BELOW`."""
+
+    n: int
+    worst: dict | None                     # the lowest value; of equal values the smallest key
+    worst_value: float
+    percentile: float
+    below: int
+
+
+def lower_tail(runs: Iterable[dict], value: Callable[[dict], float] = final_ratio) -> LowerTail:
+    """:class:`LowerTail` of ``value`` (default: the final ratio) over ``runs``."""
+    rs = sorted(((value(r), str(r.get("key", "")), r) for r in runs), key=lambda t: t[:2])
+    if not rs:
+        return LowerTail(0, None, math.nan, math.nan, 0)
+    v = np.array([x for x, _, _ in rs], dtype=float)
+    return LowerTail(len(rs), rs[0][2], float(v[0]), float(np.percentile(v, TAIL_PERCENTILE)),
+                     int(np.sum(v < TAIL_BELOW)))
+
+
+# --------------------------------------------------------------------------------------------
 # Ratio-vs-time bands
 # --------------------------------------------------------------------------------------------
 def mean_ci_band(curves: np.ndarray, confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

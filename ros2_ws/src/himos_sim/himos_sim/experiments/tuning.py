@@ -40,7 +40,7 @@ import yaml
 
 from himos_core import numerics
 from himos_sim.experiments import bench, candidates, coverage as COV, stats as S
-from himos_sim.experiments.claims import commits_text
+from himos_sim.experiments.claims import commits_text, tail_cells, tail_header
 
 TUNING_OUT = "results/tuning"
 SUMMARY_NAME = "summary.md"
@@ -404,17 +404,14 @@ def _ci_low(d) -> float:
 
 def tail_lines(rows: Sequence[dict], cands) -> list[str]:
     """Markdown: each candidate's lower tail of the final ratio (issue 36): the worst run (which),
-    the 10th percentile (numpy's linear interpolation) and the runs below 0.6."""
-    out = ["", "Lower tail of the final ratio:", "", "| candidate | runs | worst | worst run | p10 | below 0.6 |",
+    the 10th percentile (numpy's linear interpolation) and the runs below 0.6
+    (:func:`.stats.lower_tail`, the report's tail table too)."""
+    out = ["", "Lower tail of the final ratio:", "", "| candidate | " + " | ".join(tail_header()) + " |",
            "|---|:---:|:---:|---|:---:|:---:|"]
     for k in range(len(cands)):
-        mine = sorted((r for r in rows if _candidate(r) == k), key=lambda r: (r["ratio"], r["key"]))
-        if not mine:
-            continue
-        ratios = np.array([r["ratio"] for r in mine])
-        worst = mine[0]
-        out.append(f"| {k} | {len(mine)} | {worst['ratio']:.3f} | {worst['map']} start {worst['start_index']} "
-                   f"seed {worst['seed']} | {np.percentile(ratios, 10):.3f} | {int(np.sum(ratios < 0.6))} |")
+        t = S.lower_tail(r for r in rows if _candidate(r) == k)
+        if t.n:
+            out.append(f"| {k} | " + " | ".join(tail_cells(t)) + " |")
     return out
 
 

@@ -25,17 +25,23 @@ Writes next to the run files:
   the same runs (ratio vs time, final ratio per map).  The ablations stay out of the other figures
   and tables, which compare the planners.
 * ``report.md`` - the figures, the planner x difficulty table of the final ratio (mean +- std, n),
+  each planner's lower tail (worst run, 10th percentile, runs below 0.6; overall and per class),
   the budget-sweep table, the paired differences of each planner against HIMoS (per class, overall
   and per sweep budget: mean, t and bootstrap 95 % CIs, W/T/L, p-values, significance; the same at
-  1000 s and 1500 s within the 2000 s runs and for the mean ratio over the mission) and the
-  paper's claims judged confirmed/refuted/undecided (:mod:`~himos_sim.experiments.stats`,
-  :mod:`~himos_sim.experiments.paper_claims`, :mod:`~himos_sim.experiments.claims`), where the
-  targets were missed (the share within sensor reach of the flown path, :mod:`.path_coverage`), compute-cost
-  numbers and the global planner's time-cost table, ablations (only if ablation runs exist), the
-  before / after pairing against an earlier folder (``--before``) and the failed runs, after a
-  header naming the commit(s), time span, load and MCTS setting of the runs.
-* ``runs.csv`` - one row per run (final numbers, commit, wall time; no timelines), small enough to
-  commit with the figures.
+  1000 s and 1500 s within the 2000 s runs and for the mean ratio over the mission), HIMoS+ against
+  HIMoS and the same paired part against HIMoS+ (the second reference, issue 37), With Prior tuned
+  against its literal reading (``with_prior`` against ``with_prior_paper``), and the paper's claims
+  judged confirmed/refuted/undecided for HIMoS and again with HIMoS+ in its place
+  (:mod:`~himos_sim.experiments.stats`, :mod:`~himos_sim.experiments.paper_claims`,
+  :mod:`~himos_sim.experiments.claims`), where the targets were missed (the share within sensor
+  reach of the flown path, :mod:`.path_coverage`), compute-cost numbers and the global planner's
+  time-cost table, ablations (only if ablation runs exist), the before / after pairing against an
+  earlier folder (``--before``: each side's numerics, and per planner whether its code changed
+  between the two commits) and the failed runs, after a header naming the commit(s), the numerics
+  and machine of every run (counts per mode, CPU model and SIMD level), time span, load and MCTS
+  setting of the runs.
+* ``runs.csv`` - one row per run (final numbers, commit, wall time, numerics mode, CPU model; no
+  timelines), small enough to commit with the figures.
 
 Missing planners or runs never stop the report: the figures and tables say what is missing.
 
@@ -43,7 +49,9 @@ Missing planners or runs never stop the report: the figures and tables say what 
 the folder named relative to the repository, every set iterated sorted, the bootstrap seeded,
 and the PNGs saved without matplotlib's version string
 (:func:`himos_sim.experiments.figures.save_png`); so ``himos report`` on an unchanged folder
-rewrites every file with the same bytes (issue 24; a test checks it).  The header's MCTS setting is
+rewrites every file with the same bytes (issue 24; a test checks it).  The before / after
+section's code comparison reads the repository's history (``git diff`` between the two commits),
+which does not change once both commits exist.  The header's MCTS setting is
 read from the current parameter file, so it is the same code that must regenerate the report.
 """
 from __future__ import annotations
@@ -56,7 +64,8 @@ from himos_sim.experiments import claims as C, labels as L
 from himos_sim.experiments.protocol import PROTOCOL_PLANNERS
 from himos_sim.experiments.records import load_records
 from himos_sim.experiments.report import ablations, computation_cost, path_coverage, performance, trajectories
-from himos_sim.experiments.report.provenance import RUNS_CSV, folder_label, header_lines, write_runs_csv
+from himos_sim.experiments.report.provenance import (RUNS_CSV, code_change, folder_label, header_lines, numerics_text,
+                                                     write_runs_csv)
 
 REPORT_NAME = "report.md"
 #: The paper's figures, always written (the ablations' and the coverage figure only with their runs).
@@ -78,11 +87,12 @@ def _failed_lines(failed) -> list[str]:
 
 
 def _before_lines(ok, before_dir: Path | None) -> list[str]:
-    """Each planner here against the same planner in ``before_dir`` (``--before``)."""
+    """Each planner here against the same planner in ``before_dir`` (``--before``), with each side's
+    numerics and whether the planner's code changed between the two commits."""
     if before_dir is None:
         return []
     before = [r for r in load_records(before_dir) if not r.get("error")]
-    return C.before_after_lines(ok, before, folder_label(before_dir))
+    return C.before_after_lines(ok, before, folder_label(before_dir), numerics_text, code_change)
 
 
 def write_report(results_dir: str | Path, budget_s: float | None = None,

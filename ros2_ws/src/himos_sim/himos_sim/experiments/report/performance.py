@@ -3,8 +3,9 @@
 HIMoS Sec. VI-B: the confirmation ratio (sampled / total targets) against mission time under the
 protocol budget per difficulty class, panels (a-c), and the mean final ratio against the budget on
 the two hardest maps, panel (d) (:func:`performance_curves`); the planner x class table of the final
-ratio (:func:`final_ratio_table`), the same per map (:func:`per_map_table`) and per sweep budget,
-then the paired statistics (:func:`himos_sim.experiments.claims.statistics_lines`).
+ratio (:func:`final_ratio_table`), the same per map (:func:`per_map_table`), each planner's lower
+tail (worst run, 10th percentile, runs below 0.6: :func:`himos_sim.experiments.claims.tail_lines`)
+and per sweep budget, then the paired statistics (:func:`himos_sim.experiments.claims.statistics_lines`).
 """
 from __future__ import annotations
 
@@ -188,6 +189,7 @@ def performance_lines(root: Path, compared, main, sweep, budget, sweep_maps, exp
         md += C.md_table(header, rows) + [""]
         md += ["Per map (mean ± std over its start poses and seeds, number of runs; the best mean in bold):", ""]
         md += C.md_table(*per_map_table(main, L.ordered_planners({r["planner"] for r in main}))) + [""]
+        md += C.tail_lines(main, L.ordered_planners({r["planner"] for r in main}), budget)
     else:
         md += [f"No finished runs at {(budget or PROTOCOL_BUDGET_S):g} s.", ""]
     if sweep:
