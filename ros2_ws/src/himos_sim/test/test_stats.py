@@ -811,6 +811,10 @@ def test_before_after_names_each_sides_numerics_and_each_planners_code_change():
     assert "- `boustrophedon`: 12 runs after (easy 4, medium 4, hard 4), 12 before (easy 4, medium 4, hard 4); " \
            "11 pairs; code of boustrophedon." in md
     assert "- `mcts`: 12 runs after, **none before** under this name: not compared." in md   # no code note
+    # a planner of the before set only (the first set's 2400-simulation MCTS): the commit it was flown at
+    deep = [dict(run("mcts_deep", "hard_01", k, 0.8), code={"commit": "c" * 40}) for k in range(4)]
+    md = "\n".join(C.before_after_lines(after, before + deep, "results/paper_reference"))
+    assert "- `mcts_deep`: 4 runs before (code `cccccccccccc` (4 runs)), **none after** under this name" in md
 
 
 @pytest.mark.slow
