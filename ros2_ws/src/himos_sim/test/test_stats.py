@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from himos_sim.experiments import bench, claims as C, paper_claims as PC, report, stats as S
-from himos_sim.experiments.report import computation_cost, performance, trajectories
+from himos_sim.experiments.report import before_after as BA, computation_cost, performance, trajectories
 
 TOTAL = 1000
 MAPS = [(f"{c}_0{i}", c) for c in ("easy", "medium", "hard") for i in (1, 2, 3, 4)]
@@ -495,7 +495,7 @@ def test_before_after_pairs_like_with_like_by_planner_name():
     bou = S.pair_before_after(after, before, "boustrophedon")
     assert len(bou.pairs) == 11 and bou.mismatched == 1
 
-    md = "\n".join(C.before_after_lines([r for r in after], before, "results/paper_before"))
+    md = "\n".join(BA.before_after_lines([r for r in after], before, "results/paper_before"))
     assert "## Before / after: this folder against `results/paper_before`" in md
     assert "Budgets of the before set: 2000 s; 2 runs here at other budgets left out (the sweep)." in md
     assert "- `mcts`: 12 runs after, **none before** under this name: not compared." in md
@@ -803,7 +803,7 @@ def test_code_change_reads_the_repository_history():
 
 def test_before_after_names_each_sides_numerics_and_each_planners_code_change():
     after, before, _ = _before_after_sets()
-    md = "\n".join(C.before_after_lines(after, before, "results/paper_reference",
+    md = "\n".join(BA.before_after_lines(after, before, "results/paper_reference",
                                         numerics=lambda runs: f"{len(runs)} runs",
                                         code_change=lambda p, a, b: f"code of {p}"))
     # the after side without the sweep's other budgets (no twin before): 52 of 54 runs
@@ -813,7 +813,7 @@ def test_before_after_names_each_sides_numerics_and_each_planners_code_change():
     assert "- `mcts`: 12 runs after, **none before** under this name: not compared." in md   # no code note
     # a planner of the before set only (the first set's 2400-simulation MCTS): the commit it was flown at
     deep = [dict(run("mcts_deep", "hard_01", k, 0.8), code={"commit": "c" * 40}) for k in range(4)]
-    md = "\n".join(C.before_after_lines(after, before + deep, "results/paper_reference"))
+    md = "\n".join(BA.before_after_lines(after, before + deep, "results/paper_reference"))
     assert "- `mcts_deep`: 4 runs before (code `cccccccccccc` (4 runs)), **none after** under this name" in md
 
 

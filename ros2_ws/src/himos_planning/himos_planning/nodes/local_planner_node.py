@@ -52,18 +52,17 @@ import threading
 import time
 
 import numpy as np
-from geometry_msgs.msg import Point, TwistStamped
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.duration import Duration
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from himos_core.ros.params import ALL_SECTIONS, declare_params
 from himos_core.planner_api import HierarchicalPlanner, MissionContext
 from himos_core.ros import topics as T
 from himos_core.ros.common import (HimosNode, LATEST, RELIABLE, BackgroundSpin, ParameterError,
                                    resolve_map_path, run_node)
-from himos_core.ros.convert import (BASE_FRAME, FRAME, MessageError, from_pose, from_time, to_time,
+from himos_core.ros.convert import (BASE_FRAME, MessageError, from_pose, from_time, to_time,
                                     vehicle_frame)
 from himos_core.health import Growth, Health, Recent, percentile
 from himos_core.ros.diagnostics import NodeDiagnostics
@@ -74,6 +73,7 @@ from himos_msgs.srv import PlanGlobal
 from himos_planning.fleet import ChannelView, TeamStep, TeamView, intent_of, parse_lost
 from himos_planning.hierarchy import HimosPlanner
 from himos_planning.nodes.global_client import ServiceGlobal
+from himos_planning.nodes.markers import planner_markers
 from himos_planning.nodes.convert import (belief_from_msg, directive_to_msg, heard_from_msg, intent_from_msg,
                                          intent_to_msg, local_plan_to_msgs)
 from himos_planning.planners import PLANNERS, make_planner
@@ -82,10 +82,6 @@ from himos_planning.safety import CommandGuard, GuardedPlanner
 
 
 ACK_WAIT = 0.3     # s the safe stop waits for its zero commands to be acknowledged
-def _color(r, g, b, a=1.0) -> ColorRGBA:
-    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
-
-
 class LocalPlannerNode(HimosNode):
     def __init__(self, **kwargs):
         super().__init__("local_planner", **kwargs)
@@ -465,53 +461,7 @@ class LocalPlannerNode(HimosNode):
             msg, path = local_plan_to_msgs(plan, t, self.params.local_planner.n_exec, self.params.vehicle.dt)
             self.pub_plan.publish(msg)
             self.pub_path.publish(path)
-            self.pub_markers.publish(self._markers(t, pose))
-
-    def _markers(self, t: float, pose: np.ndarray) -> MarkerArray:
-        stamp = to_time(t)
-        out = MarkerArray()
-
-        def marker(mid: int, ns: str, kind: int, color: ColorRGBA, width: float = 0.05, frame: str = FRAME) -> Marker:
-            m = Marker()
-            m.header.stamp = stamp
-            m.header.frame_id = frame
-            m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = m.scale.z = width
-            m.color = color
-            return m
-
-        # The sensor footprints in their own frames (TF places them at the pose of the stamp).
-        s = self.params.sensors
-        for mid, (ns, sensor, col) in enumerate([("fls_sector", s.fls, _color(0.2, 0.6, 1.0, 0.8)),
-                                                 ("flc_sector", s.flc, _color(1.0, 0.85, 0.1, 0.9))]):
-            m = marker(mid, ns, Marker.LINE_STRIP, col, frame=self.frame(ns.split("_")[0]))
-            angles = np.linspace(-sensor.half_fov, sensor.half_fov, 16)
-            pts = [(0.0, 0.0)] + [(sensor.range * math.cos(a), sensor.range * math.sin(a)) for a in angles] + [(0.0, 0.0)]
-            m.points = [Point(x=float(x), y=float(y)) for x, y in pts]
-            out.markers.append(m)
-        m = marker(2, "dlc_footprint", Marker.LINE_STRIP, _color(0.1, 0.3, 1.0), frame=self.frame(BASE_FRAME))
-        h = s.dlc.side / 2
-        m.points = [Point(x=a, y=b) for a, b in [(h, h), (-h, h), (-h, -h), (h, -h), (h, h)]]
-        out.markers.append(m)
-        directives = self.planner.directives if isinstance(self.planner, HierarchicalPlanner) else []
-        if directives:
-            d = directives[-1][1]
-            route = marker(3, "global_route", Marker.LINE_STRIP, _color(0.9, 0.1, 0.1, 0.8), 0.08)
-            pts = [pose[:2]] + ([] if d.exhausted else [d.v_next]) + list(np.asarray(d.route).reshape(-1, 2))
-            route.points = [Point(x=float(p[0]), y=float(p[1])) for p in pts]
-            out.markers.append(route)
-            if not d.exhausted:
-                star = marker(4, "v_next", Marker.SPHERE, _color(1.0, 0.0, 0.0), 0.6)
-                star.pose.position.x, star.pose.position.y = float(d.v_next[0]), float(d.v_next[1])
-                out.markers.append(star)
-        local = self.planner.local if isinstance(self.planner, HierarchicalPlanner) else None
-        snap = local.last_snapshot if local is not None else None
-        if snap is not None:
-            cand = marker(5, "candidates", Marker.POINTS, _color(0.0, 1.0, 1.0), 0.2)
-            cand.points = [Point(x=float(x), y=float(y)) for x, y in snap.cand_xy]
-            out.markers.append(cand)
-        return out
+            self.pub_markers.publish(planner_markers(t, pose, self.planner, self.params.sensors, self.frame))
 
 
 def main(args=None) -> int:

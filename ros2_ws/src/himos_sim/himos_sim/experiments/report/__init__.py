@@ -3,7 +3,7 @@
 One module per figure of the paper, each holding the figure, the numbers behind it and the report
 section that shows it, in the order of the report: :mod:`.provenance` (the header and ``runs.csv``),
 :mod:`.performance` (Fig. 5 and the final-ratio tables), :mod:`.path_coverage` (where the targets
-were missed), :mod:`.trajectories` (Fig. 6), :mod:`.computation_cost` (Fig. 7) and :mod:`.ablations`;
+were missed), :mod:`.trajectories` (Fig. 6), :mod:`.computation_cost` (Fig. 7), :mod:`.ablations` and :mod:`.before_after` (``--before``);
 the paired statistics and the paper's claims are :mod:`himos_sim.experiments.claims`'s sections.
 :func:`write_report` puts them together.
 
@@ -64,6 +64,7 @@ from himos_sim.experiments import claims as C, labels as L
 from himos_sim.experiments.protocol import PROTOCOL_PLANNERS
 from himos_sim.experiments.records import load_records
 from himos_sim.experiments.report import ablations, computation_cost, path_coverage, performance, trajectories
+from himos_sim.experiments.report import before_after as BA
 from himos_sim.experiments.report.provenance import (RUNS_CSV, code_change, folder_label, header_lines, numerics_text,
                                                      write_runs_csv)
 
@@ -92,7 +93,7 @@ def _before_lines(ok, before_dir: Path | None) -> list[str]:
     if before_dir is None:
         return []
     before = [r for r in load_records(before_dir) if not r.get("error")]
-    return C.before_after_lines(ok, before, folder_label(before_dir), numerics_text, code_change)
+    return BA.before_after_lines(ok, before, folder_label(before_dir), numerics_text, code_change)
 
 
 def write_report(results_dir: str | Path, budget_s: float | None = None,
