@@ -229,7 +229,12 @@ def _bag_topics(bag) -> dict:
 @pytest.mark.lockstep
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namespace(tmp_path, deterministic_params):
+@pytest.mark.parametrize("link", [(), ("--fleet-mode", "channel", "--channel", "micromodem:0.3")],
+                         ids=["shared", "channel"])
+def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namespace(tmp_path, deterministic_params,
+                                                                                   link):
+    """Over the link (issue 38) the himos_channel process stands where the root mapper was, and
+    each vehicle's own belief and what it heard are in the bag under its namespace."""
     import json
     import subprocess
     import sys
@@ -238,7 +243,7 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
     himos = Path(sys.executable).parent / "himos"
     starts = ";".join(",".join(repr(v) for v in s) for s in STARTS)
     common = ["--vehicles", "2", "--starts", starts, "--planner", "himos", "--map", "easy_01", "--budget", "15",
-              "--params", deterministic_params]
+              "--params", deterministic_params, *link]
     run = subprocess.run([str(himos), "mission", *common, "--bag", str(tmp_path / "bag"), "--timeout", "400"],
                          capture_output=True, text=True, timeout=500)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -256,7 +261,13 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
         assert counts[f"/{ns}/himos/odom"] == steps and counts[f"/{ns}/himos/dlc"] == steps
         assert counts[f"/{ns}/himos/cmd_vel"] >= steps - 1 and counts[f"/{ns}/himos/local/plan"] > 0
     assert counts["/clock"] == steps and counts["/himos/fleet/intent"] == steps - 1   # intents at every step flown
-    assert counts["/himos/belief/substrate"] > 0 and "/himos/odom" not in counts
+    assert "/himos/odom" not in counts
+    if not link:
+        assert counts["/himos/belief/substrate"] > 0
+        return
+    assert "/himos/belief/substrate" not in counts                # no shared belief over a link
+    for ns in ("auv0", "auv1"):
+        assert counts[f"/{ns}/himos/fleet/heard"] == steps and counts[f"/{ns}/himos/belief/substrate"] > 0
 
 
 # Not `lockstep`: the launcher kills the lost vehicle's nodes when the status it reads says T, so
