@@ -116,7 +116,10 @@ def test_himos_plus_applies_its_section_and_himos_stays_the_papers():
     hp = P.himos_plus
     assert (plus.global_planner.reward_mode, plus.global_planner.gp_prior_mode, plus.global_planner.t_local_mode,
             plus.global_planner.timeout_mode) == (hp.reward_mode, hp.gp_prior_mode, hp.t_local_mode, hp.timeout_mode)
-    assert plus.local_planner.h_min == plus.local_planner.h_max == hp.h_fixed
+    fixed = HimosPlus.plus_params(dataclasses.replace(P, himos_plus=dataclasses.replace(hp, h_fixed=8)))
+    assert fixed.local_planner.h_min == fixed.local_planner.h_max == 8
+    assert (plus.local_planner.h_min, plus.local_planner.h_max) == (
+        (hp.h_fixed, hp.h_fixed) if hp.h_fixed else (P.local_planner.h_min, P.local_planner.h_max))
     assert (P.global_planner.reward_mode, P.global_planner.gp_prior_mode, P.global_planner.timeout_mode,
             P.global_planner.t_local_mode) == ("paper", "fixed", "drop", "paper")
     assert make_planner("himos_plus").name == "himos_plus" and type(make_planner("himos")) is HimosPlanner

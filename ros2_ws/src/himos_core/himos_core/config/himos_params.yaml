@@ -234,13 +234,23 @@ with_prior:                 # With Prior upper bound (Sec. VI), baselines/with_p
   resolve_ahead_s: 0.0
 
 himos_plus:                 # HIMoS+ (issue 36, beyond the paper; hierarchy.HimosPlus): what `himos_plus` flies
-  # Untuned: the issue's hypothesis, each change with evidence from the first reference set.  The
-  # tuning round (tuning_himos_plus.yaml) measures each on its own against himos, then combined.
+  # Tuned on the tuning maps (6 maps x 4 starts, 2000 s; d = candidate - himos, 95 % t interval).
+  # Round 1, each alone (tuning_himos_plus.yaml, results/tuning_himos_plus, 144 runs at d241411):
+  #   candidate                     | 1000 s                 | 2000 s                 | mission mean           | worst
+  #   1 reward_mode unsampled       | +0.048 [+0.015, +0.081] | +0.021 [+0.005, +0.038] | +0.035 [+0.018, +0.051] | 0.897
+  #   2 gp_prior_mode empirical     | +0.012 [-0.022, +0.047] | -0.000 [-0.025, +0.025] | +0.010 [-0.010, +0.030] | 0.846
+  #   3 dynamics, timeouts kept     | +0.038 [+0.005, +0.071] | +0.019 [+0.003, +0.036] | +0.028 [+0.013, +0.044] | 0.928
+  #   4 fixed horizon h = 8         | +0.013 [-0.023, +0.049] | +0.002 [-0.013, +0.018] | +0.011 [-0.009, +0.032] | 0.877
+  #   5 all four (1-4)              | +0.080 [+0.043, +0.117] | -0.004 [-0.020, +0.011] | +0.050 [+0.034, +0.067] | 0.896
+  # Round 2, combined (tuning_himos_plus_r2.yaml, results/tuning_himos_plus_r2, 48 runs at 0d49019):
+  #   1 + 3                         | +0.050 [+0.009, +0.091] | +0.019 [+0.002, +0.035] | +0.042 [+0.026, +0.057] | 0.929
+  #   1 + 3 + 4                     | +0.066 [+0.032, +0.099] | -0.010 [-0.027, +0.007] | +0.041 [+0.025, +0.056] | 0.900
+  # Chosen: 1 + 3, the one combination that meets every goal of issue 36 (himos: worst 0.842).
   reward_mode: unsampled    # a sampled-out patch loses its pull (the demo collapse; paper_easy_03 start 3 at 0.500)
-  gp_prior_mode: empirical  # unobserved ground at the reef's observed base rate, not at 0
-  t_local_mode: dynamics    # issue 26: +0.061 [+0.028, +0.095] at 1000 s on the tuning maps ...
-  timeout_mode: keep        # ... but 40 % of its directives timed out and were dropped for good
-  h_fixed: 8                # the ablation's fixed horizon: +0.026 [+0.005, +0.047] over the mission (0 = adaptive)
+  gp_prior_mode: fixed      # empirical was level with himos at 1500 and 2000 s alone: not kept
+  t_local_mode: dynamics    # issue 26's reach + dwell budget: faster early ...
+  timeout_mode: keep        # ... and a timed-out region stays in the OP, scaled by what the DLC has not seen
+  h_fixed: 0                # adaptive H = T_local / dt: h = 8 cost 0.029 at 2000 s on top of 1 + 3 (0 = adaptive)
 
 fleet:                      # several vehicles over one belief (issue 38; himos_planning/fleet.py)
   # chosen: 3 m = 6 vehicle lengths of a 0.5 m/s AUV, one FLS range in half: two vehicles this close

@@ -1,4 +1,4 @@
-# Issue 36, the lower tail: HIMoS against the chosen HIMoS+ (round 2's candidate 1:
+# Issue 36, the lower tail: HIMoS against the chosen HIMoS+ (round 2's candidate 1 = the himos_plus section:
 # tuning_himos_plus_r2.yaml, results/tuning_himos_plus_r2/summary.md) on 3 seeds x 4 starts of
 # every tuning map, the issue's "at least 3 seeds x 4 starts on each tuning map".  The first seed
 # is each map/start's derived one, so rounds 1 and 2 already flew it (candidate 0's runs and

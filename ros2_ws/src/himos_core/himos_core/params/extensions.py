@@ -11,16 +11,17 @@ from himos_core.params.planners import GP_PRIOR_MODES, REWARD_MODES, T_LOCAL_MOD
 @dataclass(frozen=True)
 class HimosPlusParams:
     """HIMoS+ (issue 36, beyond the paper): which of the global planner's modes and which local
-    horizon the ``himos_plus`` planner flies (hierarchy.HimosPlus).  The fields mirror
+    horizon the ``himos_plus`` planner flies (hierarchy.HimosPlus); the defaults are the tuned choice
+    (the parameter file's ``himos_plus`` section, which holds the tables).  The fields mirror
     :class:`GlobalPlannerParams`' ``reward_mode``, ``gp_prior_mode``, ``t_local_mode`` and
     ``timeout_mode``; ``h_fixed`` > 0 flies H = h_fixed steps every cycle (0: the paper's
     adaptive H = T_local / dt within [h_min, h_max])."""
 
     reward_mode: str = "unsampled"
-    gp_prior_mode: str = "empirical"
+    gp_prior_mode: str = "fixed"
     t_local_mode: str = "dynamics"
     timeout_mode: str = "keep"
-    h_fixed: int = 8
+    h_fixed: int = 0
 
     def check(self) -> None:
         for name, modes in (("reward_mode", REWARD_MODES), ("gp_prior_mode", GP_PRIOR_MODES),
