@@ -318,3 +318,12 @@ def test_a_files_goals_are_judged_per_candidate(tmp_path):
             goals: {faster: yes}
             planners: {himos: [{}]}
         """))
+
+
+def test_a_combined_candidates_legend_entry_drops_the_sections_and_wraps():
+    from himos_sim.experiments.candidates import legend_label
+
+    long = tuning.candidate_label((("global_planner.reward_mode", "unsampled"), ("global_planner.t_local_mode", "dynamics"),
+                                   ("local_planner.h_max", 8)))
+    assert legend_label(1, long) == "1: reward_mode = unsampled, t_local_mode =\n    dynamics, h_max = 8"
+    assert legend_label(0, tuning.candidate_label(())) == "0: (parameter file)"

@@ -7,6 +7,8 @@ over the whole mission (:func:`difference_band`), not only at its end (:func:`ca
 """
 from __future__ import annotations
 
+import re
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
@@ -19,6 +21,14 @@ def difference_band(pairs: Sequence[tuple[dict, dict]], grid: np.ndarray) -> tup
     """Mean over ``pairs`` (run, its twin) of d(t) = ratio of run − ratio of twin at the times
     ``grid``, and the 95 % t band of that mean (stats.mean_ci_band; NaN for one pair)."""
     return S.mean_ci_band(np.stack([F.ratio_curve(p, grid) - F.ratio_curve(q, grid) for p, q in pairs]))
+
+
+def legend_label(k: int, label: str, width: int = 46) -> str:
+    """``k: label`` as a legend entry: the overrides' section prefixes dropped
+    (``global_planner.reward_mode = unsampled`` -> ``reward_mode = unsampled``) and the text wrapped,
+    so that a combined candidate's entry stays inside panel (a) (the summary's table has it whole)."""
+    short = re.sub(r"\b[a-z_]+\.(?=[a-z_]+ = )", "", label)
+    return textwrap.fill(f"{k}: {short}", width, subsequent_indent="    ")
 
 
 def candidate_curves(rows: Sequence[dict], labels: Sequence[str], candidate_of, budget_s: float,
@@ -51,10 +61,10 @@ def candidate_curves(rows: Sequence[dict], labels: Sequence[str], candidate_of, 
         for x in (ax, bx):
             F.empty_panel(x, "no pairs with candidate 0")
         return F.save_png(fig, Path(png)), notes
-    F.mean_band(ax, list(paired_refs.values()), grid, "#333333", f"0: {labels[0]}")
+    F.mean_band(ax, list(paired_refs.values()), grid, "#333333", legend_label(0, labels[0]))
     for k, pairs in drawn:
         colour = L.COLOUR_CYCLE[(k - 1) % len(L.COLOUR_CYCLE)]
-        F.mean_band(ax, [p for p, _ in pairs], grid, colour, f"{k}: {labels[k]}")
+        F.mean_band(ax, [p for p, _ in pairs], grid, colour, legend_label(k, labels[k]))
         m, lo, hi = difference_band(pairs, grid)
         bx.plot(grid, m, color=colour, lw=1.8, label=f"{k} − 0 ({len(pairs)} pairs)")
         if len(pairs) > 1:
