@@ -270,9 +270,10 @@ def test_himos_mission_flies_a_fleet_as_processes_into_one_bag_with_every_namesp
         assert counts[f"/{ns}/himos/fleet/heard"] == steps and counts[f"/{ns}/himos/belief/substrate"] > 0
 
 
-# Not `lockstep`: the launcher kills the lost vehicle's nodes when the status it reads says T, so
-# the kill lands at a wall-clock moment; once, beside a CPU-bound test, /auv0 then never answered the
-# update at T + 1.5 s (issue 38's note; the simulator's stall line now names the node that holds it up).
+# Not `lockstep`: the launcher ends the lost vehicle's nodes when the status it reads says T, so
+# the kill lands at a wall-clock moment.  Once, beside a CPU-bound test, /auv0 then never answered the
+# update at T + 1.5 s while the nodes were SIGKILLed; they now get SIGINT first (mission_control
+# kill_vehicle: Fast DDS shared-memory ports of a killed participant can hold up other readers).
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(tmp_path, deterministic_params):
@@ -290,7 +291,7 @@ def test_a_vehicle_lost_mid_mission_has_its_nodes_killed_and_the_team_flies_on(t
                          capture_output=True, text=True, timeout=500)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "/auv1 lost at 8 s (the launcher at t = " in run.stderr, run.stderr
-    assert "): killed auv1.global_planner, auv1.local_planner" in run.stderr, run.stderr
+    assert "): killed auv1.global_planner, auv1.local_planner (ended on SIGINT, " in run.stderr, run.stderr
     batch = subprocess.run([str(himos), "run", *common, "--out", str(tmp_path / "batch.json")],
                            capture_output=True, text=True, timeout=300)
     assert batch.returncode == 0, batch.stderr[-2000:]

@@ -47,6 +47,7 @@ STOP_ORDER = ("local_planner", "global_planner", "belief_mapper", "himos_channel
               "himos_fleet_sim_node", "himos_recorder")
 FEEDBACK_PERIOD = 1.0        # s of wall time between two feedback reports
 POLL = 0.2                   # s between two looks at the mission
+LOST_GRACE_S = 3.0           # s a lost vehicle's nodes get to end on SIGINT before SIGKILL
 
 
 def _executable(name: str) -> str:
@@ -278,18 +279,32 @@ class Mission:
         tmp.write_text(json.dumps(doc, indent=1) + "\n")
         os.replace(tmp, self.log_dir / "pids.json")
 
-    def kill_vehicle(self, ns: str) -> str:
-        """A fleet vehicle lost: SIGKILL to its nodes (this launcher's children under ``ns``), which
-        then leave the mission without failing it; says which."""
-        gone = []
-        for name in [n for n in self.children if n.startswith(ns + ".")]:
-            proc = self.children.pop(name)
+    def kill_vehicle(self, ns: str, grace: float = LOST_GRACE_S) -> str:
+        """A fleet vehicle lost: its nodes (this launcher's children under ``ns``) are ended - SIGINT,
+        SIGKILL after ``grace`` - and leave the mission without failing it; says which.
+
+        Not SIGKILL at once: the fleet's vehicles share this one computer, and a DDS participant
+        killed outright leaves its shared-memory ports behind, which can hold up the other vehicles'
+        readers of the same topics (Fast DDS 2.14, eProsima/Fast-DDS#5469) - an artefact of the
+        simulation that no real fleet, one computer per vehicle, has.  The team then sees what it
+        would see: a vehicle that says nothing more."""
+        procs = {name: self.children.pop(name) for name in [n for n in self.children if n.startswith(ns + ".")]}
+        t0, forced = time.monotonic(), []
+        for proc in procs.values():
             if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)      # its own session (start): exactly this node
                 proc.wait(timeout=5)
-            gone.append(name)
+                forced.append(proc)
         self._write_pids()
-        return f"killed {', '.join(gone) or 'nothing (no nodes left)'}"
+        how = f"{len(forced)} of them by SIGKILL after {grace:g} s" if forced else "on SIGINT"
+        return f"killed {', '.join(procs) or 'nothing (no nodes left)'}" + (
+            f" (ended {how}, {time.monotonic() - t0:.1f} s)" if procs else "")
 
     def dead(self) -> list[tuple[str, int]]:
         return [(n, p.returncode) for n, p in self.children.items() if p.poll() is not None]
