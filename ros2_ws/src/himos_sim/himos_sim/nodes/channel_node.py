@@ -90,7 +90,7 @@ class ChannelNode(BeliefMapperNode):
         self.link = FleetLink(preset, self.seed, n, self.grid, p.belief, starts, p.fleet.route_discount,
                               p.vehicle.dt, p.vehicle.v_max, p.local_planner.n_exec)
         self.own = [Belief(self.grid, p.belief, fls_model(p), flc_model(p)) for _ in range(n)]
-        self.merged = [b for b in self.own]          # what each vehicle plans on (before anything is heard: its own)
+        self.merged = list(self.own)                 # what each vehicle plans on (before anything is heard: its own)
         self.positions = [list(s[:2]) for s in starts]   # each vehicle's position at the last update it sensed
         self._last_out: list = []                    # (publisher, message) of the last update, for a resend
 
